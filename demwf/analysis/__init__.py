@@ -1,0 +1,1 @@
+"""Analyses: pure functions of a Result returning flat dicts of SI numbers."""

@@ -1,0 +1,188 @@
+"""The ``demwf`` command line.
+
+    demwf list
+    demwf params EXPERIMENT
+    demwf generate EXPERIMENT [--set NAME=VALUE ...] [-o DIR]
+    demwf run EXPERIMENT [--engine liggghts] [--set NAME=VALUE ...] [--np N] [--json] [--force]
+    demwf show RUN_DIR
+
+A value list ``--set mu=0.1,0.2`` runs one scene per value (all combinations
+when several parameters have lists).  Errors are one line on stderr with a
+non-zero exit code: 2 bad input, 3 engine failure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import sys
+from pathlib import Path
+
+from . import __version__, experiments, runs
+from .errors import DemwfError, InputError
+
+#: summary keys printed by ``demwf run`` (when present), in this order
+SHOWN = (
+    "pull_off_force", "equilibrium_overlap", "tangent_stiffness", "secant_stiffness", "bridge_modulus",
+    "bridge_strength", "force_law_max_rel_error", "tangential_stiffness", "analytic_tangential_stiffness",
+    "shear_plateau_force", "coulomb_limit", "bridge_shear_modulus", "shear_strength",
+)
+UNITS = {
+    "pull_off_force": "N", "equilibrium_overlap": "m", "tangent_stiffness": "N/m", "secant_stiffness": "N/m",
+    "bridge_modulus": "Pa", "bridge_strength": "Pa", "tangential_stiffness": "N/m",
+    "analytic_tangential_stiffness": "N/m", "shear_plateau_force": "N", "coulomb_limit": "N",
+    "bridge_shear_modulus": "Pa", "shear_strength": "Pa", "wall_time": "s", "dt": "s",
+}
+
+
+def _parse_sets(items: list[str]) -> dict[str, list[str]]:
+    out: dict[str, list[str]] = {}
+    for item in items or []:
+        if "=" not in item:
+            raise InputError(f"--set {item!r}: expected NAME=VALUE")
+        name, value = item.split("=", 1)
+        out[name.strip()] = [v.strip() for v in value.split(",")] if value else [""]
+    return out
+
+
+def _combinations(exp, sets: dict[str, list[str]]) -> list[dict]:
+    names = list(sets)
+    combos = []
+    for values in itertools.product(*(sets[n] for n in names)):
+        combos.append(exp.resolve(dict(zip(names, values))))
+    return combos
+
+
+def _fmt(v) -> str:
+    return f"{v:.6g}" if isinstance(v, float) else str(v)
+
+
+def cmd_list(args) -> int:
+    for name in experiments.names():
+        exp = experiments.get(name)
+        print(f"{name:14s} {exp.title}")
+    return 0
+
+
+def cmd_params(args) -> int:
+    exp = experiments.get(args.experiment)
+    print(f"{exp.name}: {exp.title}")
+    print(f"{'name':16s} {'unit':8s} {'default':>10s}  {'allowed':22s} description")
+    for p in exp.params:
+        default = "derived" if p.default is None else _fmt(p.default)
+        print(f"{p.name:16s} {p.unit:8s} {default:>10s}  {p.range_text():22s} {p.doc}")
+    return 0
+
+
+def cmd_generate(args) -> int:
+    exp = experiments.get(args.experiment)
+    combos = _combinations(exp, _parse_sets(args.set))
+    if len(combos) > 1 and args.output:
+        raise InputError("-o DIR takes one scene; drop the value lists or -o")
+    for params in combos:
+        out = runs.generate(exp, params, args.output, args.substitute_restitution)
+        print(out / "deck.in")
+    return 0
+
+
+def cmd_run(args) -> int:
+    exp = experiments.get(args.experiment)
+    combos = _combinations(exp, _parse_sets(args.set))
+    if args.np < 1:
+        raise InputError(f"--np = {args.np}: allowed range [1, inf)")
+    summaries = []
+    for params in combos:
+        out = runs.run_experiment(exp, params, engine=args.engine, root=args.runs, force=args.force,
+                                  np_ranks=args.np, timeout=args.timeout,
+                                  substitute_restitution=args.substitute_restitution, progress=not args.json)
+        s = dict(out.summary, reused=out.reused)
+        summaries.append(s)
+        if not args.json:
+            _print_summary(s)
+    if args.json:
+        print(json.dumps(summaries[0] if len(summaries) == 1 else summaries, sort_keys=True, default=str))
+    return 0
+
+
+def _print_summary(s: dict) -> None:
+    state = "reused" if s.get("reused") else "new"
+    print(f"{s['experiment']} ({state} run) -> {s['run_dir']}")
+    if "engine" in s:
+        subs = s.get("substitutions") or {}
+        print(f"  engine {s['engine']} {s.get('engine_version', '')}: {s['steps']} steps, "
+              f"{s['particle_steps']} particle-steps, {s['wall_time']:.3g} s, dt {s['dt']:.4g} s")
+        for k, v in subs.items():
+            print(f"  SUBSTITUTION {k}: {v['requested']} -> {v['used']}")
+    keys = [k for k in SHOWN if k in s] or [k for k in s if isinstance(s[k], float)]
+    for k in keys:
+        extra = ""
+        if f"analytic_{k}" in s and k != "tangential_stiffness":
+            extra = f"   (analytic {s[f'analytic_{k}']:.6g}, rel. error {s[f'{k}_rel_error']:+.2e})"
+        elif k == "tangential_stiffness":
+            extra = f"   (rel. error {s['tangential_stiffness_rel_error']:+.2e})"
+        elif k == "shear_plateau_force":
+            extra = f"   (vs Coulomb limit: {s['plateau_rel_error']:+.2e})"
+        print(f"  {k:28s} {_fmt(s[k]):>14s} {UNITS.get(k, '')}{extra}")
+
+
+def cmd_show(args) -> int:
+    path = Path(args.run_dir)
+    if not (path / "summary.json").exists():
+        raise InputError(f"RUN_DIR = {path}: holds no summary.json (not a finished demwf run)")
+    s = json.loads((path / "summary.json").read_text())
+    s["reused"] = True
+    if args.json:
+        print(json.dumps(s, sort_keys=True))
+        return 0
+    _print_summary(s)
+    print("  files: " + ", ".join(sorted(p.name for p in path.iterdir())))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="demwf", description="Virtual material tests with DEM.")
+    ap.add_argument("--version", action="version", version=f"demwf {__version__}")
+    sub = ap.add_subparsers(dest="command", required=True)
+    sub.add_parser("list", help="list the experiments").set_defaults(func=cmd_list)
+    p = sub.add_parser("params", help="parameters of an experiment: unit, default, allowed range")
+    p.add_argument("experiment")
+    p.set_defaults(func=cmd_params)
+    for name, func, hlp in (("generate", cmd_generate, "write the LIGGGHTS deck only"),
+                            ("run", cmd_run, "generate, run, analyse, plot")):
+        p = sub.add_parser(name, help=hlp)
+        p.add_argument("experiment")
+        p.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter (VALUE may be a list a,b,c)")
+        p.add_argument("--substitute-restitution", type=float, metavar="E",
+                       help="run LIGGGHTS with restitution E (0.05 < E <= 1) where the scene's value is out of its range")
+        p.set_defaults(func=func)
+        if name == "generate":
+            p.add_argument("-o", "--output", metavar="DIR", help="directory for deck.in and scene.json")
+        else:
+            p.add_argument("--engine", default="liggghts", help="engine (default liggghts)")
+            p.add_argument("--np", type=int, default=1, help="MPI ranks for LIGGGHTS (default 1)")
+            p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+            p.add_argument("--force", action="store_true", help="run again even if a finished run exists")
+            p.add_argument("--runs", default="runs", metavar="DIR", help="root of the run directories (default runs)")
+            p.add_argument("--timeout", type=float, default=3600.0, metavar="S", help="time limit of one run [s]")
+    p = sub.add_parser("show", help="print the summary of a finished run")
+    p.add_argument("run_dir")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_show)
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except DemwfError as exc:
+        print(f"demwf: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("demwf: interrupted; the unfinished run was kept as *.interrupted-* and is not reused", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,140 @@
+"""Registered experiments: small recipes of scene builder, template, analyses, plots.
+
+Each experiment module defines ``EXPERIMENT``, an :class:`Experiment`.  The
+registry maps its name (as typed on the command line) to it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+from ..errors import InputError
+
+
+@dataclass(frozen=True)
+class Param:
+    """One experiment parameter with its unit, default and allowed range.
+
+    ``lo``/``hi`` bound the value (open bounds when ``lo_open``/``hi_open``);
+    ``choices`` lists allowed strings; ``default=None`` means "derived" (the
+    ``doc`` says from what).
+    """
+
+    name: str
+    default: Any
+    unit: str
+    doc: str
+    kind: type = float
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = True
+    hi_open: bool = True
+    choices: tuple[str, ...] | None = None
+
+    def range_text(self) -> str:
+        if self.choices:
+            return " | ".join(self.choices)
+        if self.kind is bool:
+            return "true | false"
+        lo = "-inf" if self.lo is None else f"{self.lo:g}"
+        hi = "inf" if self.hi is None else f"{self.hi:g}"
+        lb = "(" if self.lo_open or self.lo is None else "["
+        rb = ")" if self.hi_open or self.hi is None else "]"
+        return f"{lb}{lo}, {hi}{rb}"
+
+    def _fail(self, value) -> InputError:
+        unit = f" {self.unit}" if self.unit and self.unit != "-" else ""
+        return InputError(f"{self.name} = {value}: allowed range {self.range_text()}{unit}")
+
+    def parse(self, text):
+        """Value from command-line text (or a value already typed), checked against the range."""
+        if text is None:
+            return None
+        if self.kind is bool:
+            if isinstance(text, bool):
+                value = text
+            elif str(text).lower() in ("true", "1", "yes", "on"):
+                value = True
+            elif str(text).lower() in ("false", "0", "no", "off"):
+                value = False
+            else:
+                raise self._fail(text)
+        elif self.kind is str:
+            value = str(text)
+        else:
+            try:
+                value = self.kind(text)
+            except (TypeError, ValueError):
+                raise self._fail(text) from None
+        self.check(value)
+        return value
+
+    def check(self, value):
+        if value is None:
+            return
+        if self.choices and value not in self.choices:
+            raise self._fail(value)
+        if self.kind in (int, float):
+            if not math.isfinite(value):
+                raise self._fail(value)
+            if self.lo is not None and (value < self.lo or (self.lo_open and value == self.lo)):
+                raise self._fail(value)
+            if self.hi is not None and (value > self.hi or (self.hi_open and value == self.hi)):
+                raise self._fail(value)
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A registered recipe.
+
+    ``build_scene(p)`` returns a Scene (None for engine-free experiments);
+    ``analyse(result, p)`` returns a flat dict of SI numbers;
+    ``plot(result, summary, p, out_dir)`` writes PNG files and returns their paths;
+    ``compute(p, out_dir)`` replaces all three for engine-free experiments.
+    """
+
+    name: str
+    title: str
+    params: tuple[Param, ...]
+    template: str | None = None
+    build_scene: Callable | None = None
+    analyse: Callable | None = None
+    plot: Callable | None = None
+    compute: Callable | None = None
+    doc: str = ""
+    analysis_params: tuple[str, ...] = field(default_factory=tuple)
+
+    def param(self, name: str) -> Param:
+        for p in self.params:
+            if p.name == name:
+                return p
+        raise InputError(
+            f"unknown parameter {name!r} for experiment {self.name}; allowed: {', '.join(p.name for p in self.params)}"
+        )
+
+    def resolve(self, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+        """Defaults updated with ``overrides`` (strings or values), each checked."""
+        values = {p.name: p.default for p in self.params}
+        for name, text in (overrides or {}).items():
+            values[name] = self.param(name).parse(text)
+        return values
+
+
+def _registry() -> dict[str, Experiment]:
+    from . import force_law, pair_shear, pair_tensile
+
+    return {m.EXPERIMENT.name: m.EXPERIMENT for m in (force_law, pair_tensile, pair_shear)}
+
+
+def get(name: str) -> Experiment:
+    """The experiment registered as ``name``."""
+    reg = _registry()
+    if name not in reg:
+        raise InputError(f"unknown experiment {name!r}; allowed: {', '.join(reg)}")
+    return reg[name]
+
+
+def names() -> list[str]:
+    return list(_registry())

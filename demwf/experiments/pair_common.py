@@ -1,0 +1,92 @@
+"""Parameters and scene pieces shared by the two-particle experiments (E5, E6)."""
+
+from __future__ import annotations
+
+import math
+
+from .. import analytic
+from ..scene import Box, ContactModel, Interactions, Material, Motion, Output, Particle, Probe, Scene, Stage, TimeStep
+from . import Param
+
+POS = dict(lo=0.0)
+
+MATERIAL_PARAMS = (
+    Param("radius", 1e-6, "m", "particle radius (both particles)", **POS),
+    Param("shear_modulus", 2.83e11, "Pa", "particle shear modulus G", **POS),
+    Param("poisson", 0.28, "-", "Poisson ratio", lo=-1.0, hi=0.5),
+    Param("density", 4240.0, "kg/m^3", "particle density", **POS),
+    Param("gamma", 5e9, "J/m^3", "cohesion energy density", **POS),
+    Param("cohesion", "sjkr2", "-", "cohesion area variant (sjkr = lens area, sjkr2 = 4 pi R* d)", kind=str,
+          choices=("sjkr", "sjkr2")),
+    Param("restitution", 1e-4, "-", "coefficient of restitution (source value; LIGGGHTS needs > 0.05)",
+          lo=0.0, hi=1.0, hi_open=False),
+    Param("velocity", 1e-4, "m/s", "driving speed of the upper particle", **POS),
+    Param("dt_fraction", 0.3, "-", "time step as a fraction of the Rayleigh step", lo=0.0, hi=1.0, hi_open=False),
+    Param("output_points", 2000, "-", "about this many output samples per stage", kind=int, lo=10, lo_open=False),
+)
+
+BRIDGE_PARAMS = (
+    Param("l_bridge", None, "m", "bridge length for the bridge modulus (default radius/10)", **POS),
+    Param("A_bridge", None, "m^2", "bridge cross-section (default pi (radius/2)^2)", **POS),
+)
+
+
+def material(p) -> Material:
+    return Material(name="TiO2", shear_modulus=p["shear_modulus"], poisson=p["poisson"], density=p["density"])
+
+
+def pair_law(p) -> analytic.PairLaw:
+    m = material(p)
+    r = p["radius"]
+    return analytic.PairLaw(r, r, m.E, m.poisson, m.E, m.poisson, p["gamma"], p["cohesion"])
+
+
+def bridge_geometry(p) -> tuple[float, float]:
+    """(l [m], A [m^2]) of the bridge, defaults r/10 and pi (r/2)^2."""
+    r = p["radius"]
+    l_b = p["l_bridge"] if p.get("l_bridge") is not None else r / 10.0
+    a_b = p["A_bridge"] if p.get("A_bridge") is not None else math.pi * (r / 2.0) ** 2
+    return l_b, a_b
+
+
+def dt_of(p) -> float:
+    m = material(p)
+    return p["dt_fraction"] * analytic.rayleigh_timestep(p["radius"], m.density, m.G, m.poisson)
+
+
+def pair_scene(p, experiment: str, overlap: float, stages: list[Stage], motions: dict, upper_velocity,
+               extent: float, meta: dict) -> Scene:
+    """Two equal spheres on the z axis, the upper one at ``overlap`` [m] into the lower.
+
+    ``extent`` [m] is how far the upper particle may travel (sizes the box).
+    Groups: ``lower`` (particle 1) and ``upper`` (particle 2); probes of the
+    same names.
+    """
+    r = p["radius"]
+    z2 = 2.0 * r - overlap
+    L = 4.0 * r + extent
+    return Scene(
+        name=f"{experiment}-{p['cohesion']}-gamma{p['gamma']:g}",
+        experiment=experiment,
+        materials=[material(p)],
+        particles=[
+            Particle(id=1, position=(0.0, 0.0, 0.0), radius=r, group="lower"),
+            Particle(id=2, position=(0.0, 0.0, z2), radius=r, group="upper", velocity=upper_velocity),
+        ],
+        motions=motions,
+        contact=ContactModel(tangential="history", cohesion=p["cohesion"], rolling="none"),
+        interactions=Interactions(
+            restitution=[[p["restitution"]]],
+            friction=[[p["mu"]]],
+            cohesion_energy_density=[[p["gamma"]]],
+        ),
+        box=Box(lo=(-L, -L, -2.0 * r), hi=(L, L, L + 2.0 * r)),
+        timestep=TimeStep(rayleigh_fraction=p["dt_fraction"]),
+        stages=stages,
+        output=Output(every=stages[0].output_every or 1, probes=[Probe(name="lower", particle=1),
+                                                                   Probe(name="upper", particle=2)]),
+        meta=meta,
+    )
+
+
+FIXED = Motion(kind="fixed")

@@ -1,0 +1,89 @@
+"""E5 — two particles pulled apart (tensile test of one cohesive bridge).
+
+Scene (``shared/spec/experiments.md``, E5): two equal TiO2 spheres,
+r = 1e-6 m, G = 2.83e11 Pa, nu = 0.28, rho = 4240 kg/m^3, Hertz normal
+contact, tangential history, linear cohesion (sjkr or sjkr2) with gamma in
+{1e9, 5e9, 1e10} J/m^3, restitution 1e-4, friction 1e-4.
+
+Simplified from the source, and why: the source lined the pair up with
+funnels under gravity and held each particle with four clamps.  Here the
+particles are placed directly on the z axis at ``start_factor`` times the
+analytic equilibrium overlap (so the recorded force crosses zero and the
+engine finds the equilibrium itself), the lower one is held in place and the
+upper one driven at ``velocity`` along +z until the gap reaches
+``end_gap_factor`` times the equilibrium overlap.  Gravity is left out: on
+these particles m g is about 1e-12 N against forces of 1e-5 N, and both
+particles are prescribed anyway.  Rolling friction is left out: nothing
+rotates, so a cdt torque (which needs a relative rotation) is zero.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import plotting
+from ..analysis import pair as pair_analysis
+from ..scene import Motion, Stage
+from . import Experiment, Param
+from .pair_common import BRIDGE_PARAMS, FIXED, MATERIAL_PARAMS, bridge_geometry, dt_of, pair_law, pair_scene
+
+PARAMS = MATERIAL_PARAMS + (
+    Param("mu", 1e-4, "-", "sliding friction coefficient", lo=0.0, lo_open=False),
+    Param("start_factor", 1.2, "-", "start overlap / analytic equilibrium overlap", lo=1.0, hi=3.0, lo_open=False),
+    Param("end_gap_factor", 0.2, "-", "stop when the gap is this many equilibrium overlaps", lo=0.0, hi=10.0),
+) + BRIDGE_PARAMS
+
+
+def build_scene(p):
+    law = pair_law(p)
+    deq = law.equilibrium_overlap()
+    if not deq > 0:
+        raise ValueError("no equilibrium overlap for these parameters")
+    d0 = p["start_factor"] * deq
+    travel = d0 + p["end_gap_factor"] * deq
+    v = p["velocity"]
+    steps = int(math.ceil(travel / (v * dt_of(p))))
+    every = max(1, steps // p["output_points"])
+    stage = Stage(name="pull", steps=steps, output_every=every)
+    return pair_scene(p, "pair-tensile", d0, [stage],
+                      motions={"lower": FIXED, "upper": Motion(kind="velocity", velocity=(0.0, 0.0, v))},
+                      upper_velocity=(0.0, 0.0, v), extent=travel,
+                      meta={"analytic_equilibrium_overlap": deq, "start_overlap": d0})
+
+
+def analyse(result, p):
+    l_b, a_b = bridge_geometry(p)
+    return pair_analysis.tensile(result, l_b, a_b)
+
+
+def plot(result, summary, p, out_dir):
+    g = pair_analysis.geometry(result)
+    law, ms, e = pair_analysis.pair_law_of(result)
+    att = g["d"] > 0
+    d = g["d"][att]
+    fig, ax = plotting.figure(
+        f"pair-tensile ({result.scene.contact.cohesion}, gamma = {law.gamma:g} J/m^3, {result.engine})",
+        "overlap d [nm]", "tensile force -F_n [uN]")
+    dd = np.linspace(d.min(), d.max(), 400)
+    ax.plot(dd * 1e9, -law.force(dd) * 1e6, "k-", lw=1, label="analytic Hertz + cohesion")
+    ax.plot(d * 1e9, -g["Fn"][att] * 1e6, ".", ms=2, label=f"{result.engine} samples")
+    ax.axvline(summary["equilibrium_overlap"] * 1e9, color="C2", ls=":", label="equilibrium")
+    ax.plot([summary["pull_off_overlap"] * 1e9], [summary["pull_off_force"] * 1e6], "rv", label="pull-off")
+    ax.invert_xaxis()
+    ax.legend(fontsize=8)
+    return [plotting.save(fig, out_dir / "force_overlap.png")]
+
+
+EXPERIMENT = Experiment(
+    name="pair-tensile",
+    title="E5: two cohesive particles pulled apart",
+    params=PARAMS,
+    template="pair_tensile.in.j2",
+    build_scene=build_scene,
+    analyse=analyse,
+    plot=plot,
+    doc=__doc__,
+    analysis_params=("l_bridge", "A_bridge"),
+)

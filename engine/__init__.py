@@ -1,0 +1,1 @@
+"""demwf reference engine (Numba). Filled in by the reference-engine issue."""

@@ -1,0 +1,110 @@
+"""Scene validation, serialisation and hashing."""
+
+import subprocess
+import sys
+
+import pytest
+
+from demwf import InputError, Scene, experiments
+
+
+def _scene_dict():
+    exp = experiments.get("pair-tensile")
+    return exp.build_scene(exp.resolve()).model_dump(mode="json")
+
+
+def test_json_round_trip_and_hash_stable():
+    s = Scene.from_dict(_scene_dict())
+    again = Scene.from_json(s.to_json())
+    assert again == s
+    assert again.digest() == s.digest()
+    code = ("from demwf import experiments; e = experiments.get('pair-tensile'); "
+            "print(e.build_scene(e.resolve()).digest())")
+    other = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert other == s.digest()
+
+
+def test_hash_changes_with_content():
+    d = _scene_dict()
+    base = Scene.from_dict(d).digest()
+    d["interactions"]["friction"] = [[0.3]]
+    assert Scene.from_dict(d).digest() != base
+    assert Scene.from_dict(_scene_dict()).digest(extra={"engine": "x"}) != base
+
+
+TOML_SCENE = """
+name = "drop"
+experiment = "user"
+gravity = [0.0, 0.0, -9.81]
+
+[[materials]]
+name = "TiO2"
+shear_modulus = 9e7
+poisson = 0.28
+density = 4240.0
+
+[[particles]]
+id = 1
+position = [0.0, 0.0, 2e-4]
+radius = 1e-4
+
+[interactions]
+restitution = [[0.5]]
+friction = [[0.2]]
+
+[box]
+lo = [-1e-3, -1e-3, 0.0]
+hi = [1e-3, 1e-3, 1e-3]
+
+[timestep]
+rayleigh_fraction = 0.2
+
+[[stages]]
+name = "fall"
+steps = 1000
+"""
+
+
+def test_toml_user_file(tmp_path):
+    path = tmp_path / "scene.toml"
+    path.write_text(TOML_SCENE)
+    s = Scene.load(path)
+    assert s.particles[0].radius == 1e-4 and s.materials[0].G == 9e7
+    assert Scene.from_json(s.to_json()) == s
+
+
+@pytest.mark.parametrize("path, value, words", [
+    (("particles", 0, "radius"), -1e-6, ["particles.0.radius", "greater than 0"]),
+    (("particles", 0, "radius"), 0.0, ["particles.0.radius", "greater than 0"]),
+    (("materials", 0, "poisson"), 0.5, ["materials.0.poisson", "less than 0.5"]),
+    (("materials", 0, "poisson"), -1.0, ["materials.0.poisson", "greater than -1"]),
+    (("interactions", "cohesion_energy_density"), [[-1.0]], ["cohesion_energy_density", "[0, inf)"]),
+    (("interactions", "restitution"), [[1.5]], ["restitution", "(0, 1]"]),
+    (("timestep", "rayleigh_fraction"), 1.5, ["timestep", "Rayleigh", "allowed range"]),
+])
+def test_validation_names_field_and_range(path, value, words):
+    d = _scene_dict()
+    obj = d
+    for key in path[:-1]:
+        obj = obj[key]
+    obj[path[-1]] = value
+    with pytest.raises(InputError) as exc:
+        Scene.from_dict(d)
+    msg = str(exc.value)
+    assert "\n" not in msg
+    for w in words:
+        assert w in msg
+
+
+def test_dt_above_rayleigh_allowed_only_when_asked():
+    d = _scene_dict()
+    d["timestep"] = {"rayleigh_fraction": 14.0, "allow_above_rayleigh": True}
+    s = Scene.from_dict(d)
+    assert s.dt == pytest.approx(14 * s.rayleigh_step)
+
+
+def test_unknown_field_rejected():
+    d = _scene_dict()
+    d["particles"][0]["radiuss"] = 1.0
+    with pytest.raises(InputError, match="radiuss"):
+        Scene.from_dict(d)
