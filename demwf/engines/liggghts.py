@@ -20,6 +20,7 @@ import os
 import re
 import shutil
 import subprocess
+import threading
 import time
 from pathlib import Path
 
@@ -273,31 +274,29 @@ def run(scene, template: str, run_dir, np_ranks: int = 1, timeout: float | None 
         cmd = [mpirun, "--allow-run-as-root", "--oversubscribe", "-np", str(np_ranks)] + cmd
     total = scene.total_steps
     t0 = time.perf_counter()
-    step_re = re.compile(r"^\s*(\d+)\s+\d+\s+\S+\s+\S+\s*$")
-    version = ""
     with open(run_dir / SCREEN_FILE, "w") as screen, tqdm(
         total=total, unit="step", desc=f"liggghts {scene.experiment}", disable=not progress or None, leave=False
     ) as bar:
-        proc = subprocess.Popen(cmd, cwd=run_dir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        # finished stages add their steps; thermo lines give progress within one
+        proc = subprocess.Popen(cmd, cwd=run_dir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                text=True, encoding="utf-8", errors="replace")
+        reader = threading.Thread(target=_follow, args=(proc.stdout, screen, bar, total), daemon=True)
+        reader.start()
         try:
-            for line in proc.stdout:
-                screen.write(line)
-                if not version and line.startswith("LIGGGHTS (Version"):
-                    version = line.strip()
-                m = step_re.match(line)
-                if m:
-                    bar.n = min(total, int(m.group(1)))
-                    bar.refresh()
-                if timeout is not None and time.perf_counter() - t0 > timeout:
-                    proc.kill()
-                    raise EngineError(f"LIGGGHTS exceeded the time limit of {timeout:g} s; log kept in {run_dir}")
-            rc = proc.wait()
+            rc = proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+            raise EngineError(f"LIGGGHTS exceeded the time limit of {timeout:g} s; deck and log kept in {run_dir}")
         finally:
             if proc.poll() is None:
                 proc.kill()
+            reader.join()
+            proc.stdout.close()
     wall = time.perf_counter() - t0
-    log_text = (run_dir / SCREEN_FILE).read_text()
+    # LIGGGHTS may abort before its screen output is flushed: read the log file too
+    log_text = "\n".join((run_dir / f).read_text(errors="replace") for f in (SCREEN_FILE, LOG_FILE)
+                         if (run_dir / f).exists())
+    version = next((ln.strip() for ln in log_text.splitlines() if ln.startswith("LIGGGHTS (Version")), "")
     errors = [ln.strip() for ln in log_text.splitlines() if "ERROR" in ln]
     if errors:
         raise EngineError(f"LIGGGHTS failed: {errors[0]} (deck and log kept in {run_dir})")
@@ -317,6 +316,20 @@ def run(scene, template: str, run_dir, np_ranks: int = 1, timeout: float | None 
         "substitutions": subs,
     }
     return frames, meta
+
+
+_STEP = re.compile(r"^\s*(\d+)\s+\d+\s+\S+\s+\S+\s*$")
+
+
+def _follow(stream, screen, bar, total) -> None:
+    """Copy LIGGGHTS' screen output to a file; move the progress bar on each thermo line."""
+    for line in stream:
+        screen.write(line)
+        m = _STEP.match(line)
+        if m:
+            bar.n = min(total, int(m.group(1)))
+            bar.refresh()
+    screen.flush()
 
 
 def parse_dump(path: Path, scene) -> Frames:

@@ -45,6 +45,7 @@ class Param:
         return f"{lb}{lo}, {hi}{rb}"
 
     def _fail(self, value) -> InputError:
+        value = f"{value:g}" if isinstance(value, float) else value
         unit = f" {self.unit}" if self.unit and self.unit != "-" else ""
         return InputError(f"{self.name} = {value}: allowed range {self.range_text()}{unit}")
 

@@ -1,0 +1,106 @@
+"""Failed, interrupted and timed-out runs keep their files and never look complete."""
+
+import stat
+
+import h5py
+import numpy as np
+import pytest
+
+from demwf import EngineError, Result, Scene, experiments, runs
+from demwf.engines import liggghts
+from demwf.result import Frames, write_result
+
+SUB = 0.06
+
+
+def _exp():
+    exp = experiments.get("pair-tensile")
+    return exp, exp.resolve()
+
+
+def test_lost_atoms_is_detected_and_deck_kept(tmp_path):
+    s = Scene.from_dict({
+        "name": "escape", "experiment": "user",
+        "materials": [{"shear_modulus": 9e7, "poisson": 0.28, "density": 4240.0}],
+        "particles": [{"id": 1, "position": [0, 0, 0], "radius": 1e-4, "velocity": [50.0, 0, 0]}],
+        "interactions": {"restitution": [[0.5]], "friction": [[0.2]]},
+        "box": {"lo": [-1e-3, -1e-3, -1e-3], "hi": [1e-3, 1e-3, 1e-3]},
+        "timestep": {"value": 1e-6}, "stages": [{"name": "fly", "steps": 200}],
+        "output": {"every": 50},
+    })
+    with pytest.raises(EngineError, match="Lost atoms|lost atoms"):
+        liggghts.run(s, "base.in.j2", tmp_path, progress=False)
+    assert (tmp_path / "deck.in").exists() and (tmp_path / "screen.txt").exists()
+
+
+def test_failed_run_renamed_with_deck_log_and_reason(tmp_path, monkeypatch):
+    fake = tmp_path / "fake-liggghts"
+    fake.write_text("#!/bin/sh\necho 'LIGGGHTS (Version LIGGGHTS-PUBLIC 3.8.0, fake)'\n"
+                    "echo 'ERROR: Illegal fix move command (fake)'\nexit 1\n")
+    fake.chmod(fake.stat().st_mode | stat.S_IEXEC)
+    monkeypatch.setenv("DEMWF_LIGGGHTS", str(fake))
+    exp, p = _exp()
+    root = tmp_path / "runs"
+    with pytest.raises(EngineError, match=r"LIGGGHTS failed: ERROR: Illegal fix move command \(fake\).*kept in"):
+        runs.run_experiment(exp, p, root=root, substitute_restitution=SUB, progress=False)
+    (failed,) = (root / "pair-tensile").glob("*.failed-*")
+    assert (failed / "deck.in").exists() and (failed / "screen.txt").exists()
+    assert "Illegal fix move" in (failed / "error.txt").read_text()
+    assert not [d for d in (root / "pair-tensile").iterdir() if "." not in d.name]
+
+
+def test_timeout(tmp_path):
+    exp, p = _exp()
+    p["velocity"] = 1e-7  # 1000x more steps than the default
+    with pytest.raises(EngineError, match="time limit of 0.2 s"):
+        runs.run_experiment(exp, p, root=tmp_path, substitute_restitution=SUB, timeout=0.2, progress=False)
+    (failed,) = (tmp_path / "pair-tensile").glob("*.failed-*")
+    assert (failed / "deck.in").exists()
+
+
+def test_interrupted_run_is_set_aside_not_reused(tmp_path, monkeypatch):
+    exp, p = _exp()
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(liggghts, "parse_dump", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        runs.run_experiment(exp, p, root=tmp_path, substitute_restitution=SUB, progress=False)
+    (kept,) = (tmp_path / "pair-tensile").glob("*.interrupted-*")
+    assert not (kept / "result.h5").exists()
+    monkeypatch.undo()
+    out = runs.run_experiment(exp, p, root=tmp_path, substitute_restitution=SUB, progress=False)
+    assert not out.reused and (out.path / "result.h5").exists()
+
+
+def _frames(n=3):
+    z = np.zeros((n, 2, 3))
+    return Frames(step=np.arange(n), stage=np.zeros(n, int), id=np.array([1, 2]), type=np.array([1, 1]),
+                  radius=np.ones(2), mass=np.ones(2), position=z + 1, velocity=z, omega=z, force=z)
+
+
+def test_result_written_atomically(tmp_path, monkeypatch):
+    exp, p = _exp()
+    scene = exp.build_scene(p)
+    meta = {"engine": "test", "wall_time": 0.0}
+
+    class Dying:  # an engine array that breaks half-way through the write
+        def __getitem__(self, key):
+            raise KeyboardInterrupt
+
+    broken = _frames()
+    broken.omega = Dying()
+    with pytest.raises(KeyboardInterrupt):
+        write_result(tmp_path / "result.h5", broken, scene, meta)
+    assert not (tmp_path / "result.h5").exists()
+    assert (tmp_path / "result.h5.part").exists()
+    with pytest.raises(ValueError, match="incomplete"):
+        Result(tmp_path / "result.h5.part")
+    write_result(tmp_path / "result.h5", _frames(), scene, meta)
+    r = Result(tmp_path)
+    assert r.probe("upper")["position"].shape == (3, 3) and r.metadata()["steps"] == 2
+    with h5py.File(tmp_path / "result.h5", "a") as h5:
+        h5.attrs["complete"] = False
+    with pytest.raises(ValueError, match="incomplete"):
+        Result(tmp_path)
