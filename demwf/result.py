@@ -19,6 +19,9 @@ Schema (HDF5, ``schema_version`` 1; all SI)::
     /particles/position, velocity, omega, force       (n, N, 3), only if the
                                                        scene keeps trajectories
     /final/position, velocity, omega, force           (N, 3), the last sample
+    /walls/<name>/force     (n, 3)     [N] force of the particles on the wall
+    /walls/<name>/position  (n, 3)     [m] its reference point (engines that
+                                       record wall loads; may be empty)
 
 The file is written as ``result.h5.part`` and renamed to ``result.h5`` only
 after every dataset and the ``complete`` attribute are on disk, so an
@@ -58,7 +61,7 @@ class Frames:
     velocity: np.ndarray
     omega: np.ndarray
     force: np.ndarray
-    meta: dict = field(default_factory=dict)
+    walls: dict = field(default_factory=dict)  # name -> {"force": (n, 3), "position": (n, 3)}
 
 
 def write_result(path: str | Path, frames: Frames, scene, meta: dict) -> Path:
@@ -106,6 +109,11 @@ def write_result(path: str | Path, frames: Frames, scene, meta: dict) -> Path:
         if scene.output.particles:
             for name in _STATE:
                 p.create_dataset(name, data=getattr(frames, name), compression="gzip", shuffle=True)
+        wg = h5.create_group("walls")
+        for name, series in frames.walls.items():
+            g = wg.create_group(name)
+            g["force"] = series["force"]
+            g["position"] = series["position"]
         f = h5.create_group("final")
         for name in _STATE:
             f[name] = getattr(frames, name)[-1]
@@ -141,6 +149,7 @@ class Result:
             self._probes = {n: {k: v[()] for k, v in g.items()} for n, g in h5["probes"].items()}
             self._particles = {k: h5["particles"][k][()] for k in ("id", "type", "radius", "mass")}
             self._final = {k: v[()] for k, v in h5["final"].items()}
+            self._walls = {n: {k: v[()] for k, v in g.items()} for n, g in h5.get("walls", {}).items()}
             self.has_trajectory = "position" in h5["particles"]
 
     @cached_property
@@ -177,6 +186,13 @@ class Result:
             return self._probes[name]
         except KeyError:
             raise KeyError(f"no probe {name!r}; probes: {self.probe_names}") from None
+
+    def wall(self, name: str) -> dict[str, np.ndarray]:
+        """Time series of wall ``name``: force [N] of the particles on it, position [m]."""
+        try:
+            return self._walls[name]
+        except KeyError:
+            raise KeyError(f"no wall series {name!r}; recorded: {list(self._walls)}") from None
 
     @property
     def particles(self) -> dict[str, np.ndarray]:

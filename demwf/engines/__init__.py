@@ -1,12 +1,12 @@
 """Engines: each takes a Scene and returns Frames plus metadata for the result file.
 
 ``liggghts`` renders a template and runs the external binary; ``reference``
-(demwf's own Numba engine, package ``engine``) arrives with its own issue.
+is demwf's own Numba engine (package ``engine``).
 """
 
 from ..errors import InputError
 
-ENGINES = ("liggghts",)
+ENGINES = ("liggghts", "reference")
 
 
 def get(name: str):
@@ -15,4 +15,8 @@ def get(name: str):
         from . import liggghts
 
         return liggghts
+    if name == "reference":
+        from engine import driver
+
+        return driver
     raise InputError(f"--engine = {name!r}: allowed values {', '.join(ENGINES)}")

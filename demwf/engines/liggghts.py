@@ -120,15 +120,26 @@ def _motion_command(group: str, motion) -> list[str]:
 
 
 def _wall(w) -> dict:
-    axes = {(1, 0, 0): "xplane", (0, 1, 0): "yplane", (0, 0, 1): "zplane"}
-    n = tuple(int(round(c / math.sqrt(sum(d * d for d in w.direction)))) for c in w.direction)
-    style = axes.get(tuple(abs(c) for c in n))
-    if w.kind != "plane" or style is None or w.motion.kind != "fixed":
+    """A fixed, axis-aligned primitive wall: plane ``{x,y,z}plane c`` or cylinder ``{x,y,z}cylinder R c1 c2``.
+
+    LIGGGHTS primitives are infinite: a cylinder's ``length`` only matters in
+    the reference engine (keep contacts away from its ends when comparing).
+    """
+    norm = math.sqrt(sum(d * d for d in w.direction))
+    axis = [abs(d) / norm for d in w.direction]
+    k = max(range(3), key=lambda i: axis[i])
+    if axis[k] != 1.0 or w.motion.kind != "fixed":
         raise InputError(
-            f"walls[{w.name}]: the LIGGGHTS engine supports fixed axis-aligned planes only so far "
-            "(moving walls and cylinders need meshes, planned)"
+            f"walls[{w.name}]: the LIGGGHTS engine supports fixed axis-aligned planes and cylinders only so far "
+            "(moving walls need meshes, planned)"
         )
-    return {"name": w.name, "type": w.type, "style": style, "coord": _num(w.point["xyz".index(style[0])])}
+    a = "xyz"[k]
+    if w.kind == "plane":
+        return {"name": w.name, "type": w.type, "style": f"{a}plane", "coord": _num(w.point[k])}
+    # LIGGGHTS' centre coordinates: x-axis (y, z); y-axis (z, x); z-axis (x, y)
+    c1, c2 = {0: (1, 2), 1: (2, 0), 2: (0, 1)}[k]
+    return {"name": w.name, "type": w.type, "style": f"{a}cylinder",
+            "coord": f"{_num(w.radius)} {_num(w.point[c1])} {_num(w.point[c2])}"}
 
 
 def deck_context(scene, substitute_restitution: float | None = None) -> tuple[dict, dict]:

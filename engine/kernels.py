@@ -1,0 +1,631 @@
+"""Numba kernels of the reference engine: contact laws, neighbour lists, integration.
+
+Everything here is plain arrays and scalars (float64, int64); no Python objects
+in any loop.  The contact laws reproduce LIGGGHTS-PUBLIC 3.8.0 as coded in
+``surface_model_default.h``, ``normal_model_hertz.h``, ``cohesion_model_sjkr.h``,
+``cohesion_model_sjkr2.h``, ``tangential_model_history.h``,
+``tangential_model_no_history.h``, ``rolling_model_cdt.h`` and
+``rolling_model_epsd2.h`` (summarised in ``shared/spec/liggghts-notes.md``),
+including the details that differ from textbook Hertz–Mindlin:
+
+* damping acts on the half-step velocity that the force evaluation sees;
+* the Coulomb cap sees Hertz + damping without cohesion (unless
+  ``tangential_reduce``), scales the spring force with no damping and resets
+  the spring to ``-Ft/kt``;
+* the tangential spring is projected onto the tangent plane, not rotated;
+* a pair that separates keeps its (stale) history until the next neighbour
+  rebuild, where only pairs that touched at the last force evaluation keep
+  theirs; primitive-wall history is zeroed on separation.
+
+Model codes: tangential 0 = no_history, 1 = history; cohesion 0 none,
+1 sjkr (lens area), 2 sjkr2 (4 pi R* d), 3 doubled (lens area at 2d);
+rolling 0 none, 1 cdt, 2 epsd2.  Wall kinds: 0 plane, 1 cylinder.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+from numba import njit, prange
+
+SQRT56 = math.sqrt(5.0 / 6.0)
+FLAGS = dict(cache=True, fastmath=False, error_model="numpy")
+
+
+# --------------------------------------------------------------- geometry
+@njit(**FLAGS)
+def _min_image(d, L, per):
+    if per and d > 0.5 * L:
+        return d - L
+    if per and d < -0.5 * L:
+        return d + L
+    return d
+
+
+@njit(**FLAGS)
+def wrap_positions(x, lo, hi, per):
+    """Map particles back into the periodic box (as LAMMPS does at a rebuild)."""
+    n = x.shape[0]
+    for k in range(3):
+        if per[k]:
+            L = hi[k] - lo[k]
+            for i in range(n):
+                if x[i, k] < lo[k]:
+                    x[i, k] += L
+                elif x[i, k] >= hi[k]:
+                    x[i, k] -= L
+
+
+@njit(**FLAGS)
+def outside_box(x, lo, hi, per):
+    """Index of a particle outside a non-periodic box side, or -1."""
+    for i in range(x.shape[0]):
+        for k in range(3):
+            if not per[k] and (x[i, k] < lo[k] or x[i, k] > hi[k]):
+                return i
+    return -1
+
+
+# --------------------------------------------------------- neighbour lists
+@njit(**FLAGS)
+def cell_order(x, lo, hi, cell):
+    """Particle order sorted by cell (counting sort) and the cell grid shape."""
+    n = x.shape[0]
+    nc = np.empty(3, np.int64)
+    for k in range(3):
+        nc[k] = max(1, int((hi[k] - lo[k]) / cell))
+    cid = np.empty(n, np.int64)
+    for i in range(n):
+        c = 0
+        for k in range(3):
+            ck = int((x[i, k] - lo[k]) / (hi[k] - lo[k]) * nc[k])
+            ck = min(max(ck, 0), nc[k] - 1)
+            c = c * nc[k] + ck
+        cid[i] = c
+    ncell = nc[0] * nc[1] * nc[2]
+    start = np.zeros(ncell + 1, np.int64)
+    for i in range(n):
+        start[cid[i] + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    order = np.empty(n, np.int64)
+    for i in range(n):
+        order[fill[cid[i]]] = i
+        fill[cid[i]] += 1
+    return order, cid, start, nc
+
+
+@njit(**FLAGS)
+def _cell(c, off, n, per):
+    """Neighbour cell index along one axis, or -1 if outside a wall-bounded box."""
+    if n < 3:
+        return off  # all cells along this axis are visited once
+    g = c + off
+    if g < 0 or g >= n:
+        if not per:
+            return -1
+        g = g % n
+    return g
+
+
+@njit(**FLAGS)
+def build_pairs(x, rad, lo, hi, per, skin, cid, start, nc):
+    """Half neighbour list (CSR by i, j > i) of pairs closer than r_i + r_j + skin.
+
+    Particles must already be sorted by cell (``cid`` non-decreasing).
+    """
+    n = x.shape[0]
+    L = hi - lo
+    # unique neighbour-cell offsets per axis (fewer than 3 cells: no duplicates)
+    offs = np.empty((3, 3), np.int64)
+    noff = np.empty(3, np.int64)
+    for k in range(3):
+        if nc[k] >= 3:
+            offs[k, 0], offs[k, 1], offs[k, 2] = -1, 0, 1
+            noff[k] = 3
+        elif nc[k] == 2:
+            offs[k, 0], offs[k, 1] = 0, 1
+            noff[k] = 2
+        else:
+            offs[k, 0] = 0
+            noff[k] = 1
+    cap = 16 * n + 64
+    nbr = np.empty(cap, np.int64)
+    first = np.zeros(n + 1, np.int64)
+    m = 0
+    for i in range(n):
+        c = cid[i]
+        cz = c % nc[2]
+        cy = (c // nc[2]) % nc[1]
+        cx = c // (nc[2] * nc[1])
+        for a in range(noff[0]):
+            gx = _cell(cx, offs[0, a], nc[0], per[0])
+            if gx < 0:
+                continue
+            for b in range(noff[1]):
+                gy = _cell(cy, offs[1, b], nc[1], per[1])
+                if gy < 0:
+                    continue
+                for e in range(noff[2]):
+                    gz = _cell(cz, offs[2, e], nc[2], per[2])
+                    if gz < 0:
+                        continue
+                    g = (gx * nc[1] + gy) * nc[2] + gz
+                    for j in range(start[g], start[g + 1]):
+                        if j <= i:
+                            continue
+                        dx = _min_image(x[i, 0] - x[j, 0], L[0], per[0])
+                        dy = _min_image(x[i, 1] - x[j, 1], L[1], per[1])
+                        dz = _min_image(x[i, 2] - x[j, 2], L[2], per[2])
+                        cut = rad[i] + rad[j] + skin
+                        if dx * dx + dy * dy + dz * dz < cut * cut:
+                            if m == cap:
+                                cap *= 2
+                                tmp = np.empty(cap, np.int64)
+                                tmp[:m] = nbr[:m]
+                                nbr = tmp
+                            nbr[m] = j
+                            m += 1
+        first[i + 1] = m
+    # sort each particle's neighbours (deterministic order for history lookup)
+    for i in range(n):
+        seg = nbr[first[i]:first[i + 1]]
+        seg.sort()
+    return first, nbr[:m].copy()
+
+
+@njit(**FLAGS)
+def transfer_history(old_first, old_nbr, old_touch, old_hist, old_roll, inv, first, nbr):
+    """Carry each old pair's history to the new list if it touched at the last evaluation.
+
+    ``inv[old_index] = new_index``.  A pair whose order flips (j < i in the
+    new numbering) gets its history negated (it is the history of i relative
+    to j).
+    """
+    m = nbr.shape[0]
+    hist = np.zeros((m, 3))
+    roll = np.zeros((m, 3))
+    touch = np.zeros(m, np.bool_)
+    n = first.shape[0] - 1
+    for io in range(n):
+        for k in range(old_first[io], old_first[io + 1]):
+            if not old_touch[k]:
+                continue
+            a = inv[io]
+            b = inv[old_nbr[k]]
+            sign = 1.0
+            if b < a:
+                a, b = b, a
+                sign = -1.0
+            for q in range(first[a], first[a + 1]):
+                if nbr[q] == b:
+                    for c in range(3):
+                        hist[q, c] = sign * old_hist[k, c]
+                        roll[q, c] = sign * old_roll[k, c]
+                    touch[q] = True
+                    break
+    return hist, roll, touch
+
+
+# ------------------------------------------------------------ contact law
+@njit(**FLAGS)
+def _contact(dx, dy, dz, r, radsum, ri, rj, vrx, vry, vrz, wix, wiy, wiz, wjx, wjy, wjz,
+             reff, meff, Es, Gs, beta, mu, gamma, mur, tang, coh, roll, limit_force, tang_reduce,
+             wall, shear_update, dt, h, hr, out):
+    """Force on i and torques on i and j of one contact; updates history h, hr in place.
+
+    ``(dx, dy, dz)`` points from j (or the wall contact point) to i, ``r``
+    is its length.  ``out`` gets Fx, Fy, Fz, Tix, Tiy, Tiz, Tjx, Tjy, Tjz.
+    """
+    rinv = 1.0 / r
+    enx, eny, enz = dx * rinv, dy * rinv, dz * rinv
+    vn = vrx * enx + vry * eny + vrz * enz
+    vtx, vty, vtz = vrx - vn * enx, vry - vn * eny, vrz - vn * enz
+    deltan = radsum - r
+    cri = ri - 0.5 * deltan
+    crj = rj - 0.5 * deltan
+    if wall:
+        wrx, wry, wrz = cri * wix * rinv, cri * wiy * rinv, cri * wiz * rinv
+    else:
+        wrx = (cri * wix + crj * wjx) * rinv
+        wry = (cri * wiy + crj * wjy) * rinv
+        wrz = (cri * wiz + crj * wjz) * rinv
+    vtr1 = vtx - (dz * wry - dy * wrz)
+    vtr2 = vty - (dx * wrz - dz * wrx)
+    vtr3 = vtz - (dy * wrx - dx * wry)
+    # normal: Hertz + damping (normal_model_hertz.h)
+    sq = math.sqrt(reff * deltan)
+    Sn = 2.0 * Es * sq
+    St = 8.0 * Gs * sq
+    kn = 4.0 / 3.0 * Es * sq
+    kt = St
+    gamman = -2.0 * SQRT56 * beta * math.sqrt(Sn * meff)
+    gammat = -2.0 * SQRT56 * beta * math.sqrt(St * meff)
+    Fn = kn * deltan - gamman * vn
+    if limit_force and Fn < 0.0:
+        Fn = 0.0
+    Fcap = Fn
+    Ftot = Fn
+    # cohesion (cohesion_model_sjkr*.h): acts only while overlapping
+    if coh != 0:
+        if coh == 2:
+            A = (2.0 * math.pi * ri * deltan) if wall else (4.0 * math.pi * reff * deltan)
+        else:
+            dd = deltan if coh == 1 else 2.0 * deltan
+            if wall:
+                dist = ri - dd
+                A = math.pi * (ri * ri - dist * dist)
+            else:
+                rr = radsum - dd
+                dl = ri - rj
+                A = -math.pi / 4.0 * ((rr - radsum) * (rr + dl) * (rr - dl) * (rr + radsum)) / (rr * rr)
+        Fc = -gamma * A
+        Ftot += Fc
+        if tang_reduce:
+            Fcap += Fc
+    Fx, Fy, Fz = Ftot * enx, Ftot * eny, Ftot * enz
+    # tangential
+    Ft1 = 0.0
+    Ft2 = 0.0
+    Ft3 = 0.0
+    if tang == 1:
+        if shear_update:
+            h[0] += vtr1 * dt
+            h[1] += vtr2 * dt
+            h[2] += vtr3 * dt
+            rsht = h[0] * enx + h[1] * eny + h[2] * enz
+            h[0] -= rsht * enx
+            h[1] -= rsht * eny
+            h[2] -= rsht * enz
+        shrmag = math.sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2])
+        Ft1, Ft2, Ft3 = -kt * h[0], -kt * h[1], -kt * h[2]
+        Ft_shear = kt * shrmag
+        Ft_fric = mu * abs(Fcap)
+        if Ft_shear > Ft_fric:
+            if shrmag != 0.0:
+                ratio = Ft_fric / Ft_shear
+                Ft1 *= ratio
+                Ft2 *= ratio
+                Ft3 *= ratio
+                h[0], h[1], h[2] = -Ft1 / kt, -Ft2 / kt, -Ft3 / kt
+            else:
+                Ft1 = Ft2 = Ft3 = 0.0
+        else:
+            Ft1 -= gammat * vtr1
+            Ft2 -= gammat * vtr2
+            Ft3 -= gammat * vtr3
+    else:
+        Ft1, Ft2, Ft3 = -gammat * vtr1, -gammat * vtr2, -gammat * vtr3
+        Ftm = math.sqrt(Ft1 * Ft1 + Ft2 * Ft2 + Ft3 * Ft3)
+        Ffr = mu * abs(Fcap)
+        if Ftm > Ffr:
+            ratio = Ffr / Ftm
+            Ft1 *= ratio
+            Ft2 *= ratio
+            Ft3 *= ratio
+    Fx += Ft1
+    Fy += Ft2
+    Fz += Ft3
+    tor1 = eny * Ft3 - enz * Ft2
+    tor2 = enz * Ft1 - enx * Ft3
+    tor3 = enx * Ft2 - eny * Ft1
+    Tix, Tiy, Tiz = -cri * tor1, -cri * tor2, -cri * tor3
+    Tjx, Tjy, Tjz = -crj * tor1, -crj * tor2, -crj * tor3
+    # rolling
+    if roll != 0:
+        if wall:
+            rwx, rwy, rwz = wrx, wry, wrz
+            rref = ri
+        else:
+            rwx, rwy, rwz = wix - wjx, wiy - wjy, wiz - wjz
+            rref = reff
+        rtx = 0.0
+        rty = 0.0
+        rtz = 0.0
+        if roll == 1:
+            wm = math.sqrt(rwx * rwx + rwy * rwy + rwz * rwz)
+            if wm > 0.0:
+                if wall:
+                    s = mur * kn * (ri - r) * cri / wm
+                else:
+                    s = mur * kn * deltan * rref / wm
+                rtx, rty, rtz = rwx * s, rwy * s, rwz * s
+                dot = rtx * enx + rty * eny + rtz * enz
+                rtx -= enx * dot
+                rty -= eny * dot
+                rtz -= enz * dot
+        else:
+            dot = rwx * enx + rwy * eny + rwz * enz
+            wtx, wty, wtz = rwx - enx * dot, rwy - eny * dot, rwz - enz * dot
+            kr = kt * rref * rref
+            rtx = hr[0] + wtx * dt * kr
+            rty = hr[1] + wty * dt * kr
+            rtz = hr[2] + wtz * dt * kr
+            rm = math.sqrt(rtx * rtx + rty * rty + rtz * rtz)
+            rmax = abs(Fcap) * rref * mur
+            if rm > rmax:
+                f = rmax / rm
+                rtx *= f
+                rty *= f
+                rtz *= f
+            if shear_update:
+                hr[0], hr[1], hr[2] = rtx, rty, rtz
+        Tix -= rtx
+        Tiy -= rty
+        Tiz -= rtz
+        Tjx += rtx
+        Tjy += rty
+        Tjz += rtz
+    out[0], out[1], out[2] = Fx, Fy, Fz
+    out[3], out[4], out[5] = Tix, Tiy, Tiz
+    out[6], out[7], out[8] = Tjx, Tjy, Tjz
+
+
+# ----------------------------------------------------------------- forces
+@njit(**FLAGS)
+def _pair_range(i0, i1, x, v, om, rad, mass, typ, first, nbr, hist, roll_h, touch, L, per,
+                Es, Gs, beta, mu, gamma, mur, model, shear_update, dt, reset_on_sep, fo, to):
+    """Contacts of the list entries of particles i0..i1-1, accumulated into fo, to (N, 3)."""
+    tang, coh, rollm, limf, tred = model[0], model[1], model[2], model[3], model[4]
+    out = np.empty(9)
+    for i in range(i0, i1):
+        ti = int(typ[i])
+        for k in range(first[i], first[i + 1]):
+            j = nbr[k]
+            dx = _min_image(x[i, 0] - x[j, 0], L[0], per[0])
+            dy = _min_image(x[i, 1] - x[j, 1], L[1], per[1])
+            dz = _min_image(x[i, 2] - x[j, 2], L[2], per[2])
+            rsq = dx * dx + dy * dy + dz * dz
+            radsum = rad[i] + rad[j]
+            if rsq >= radsum * radsum:
+                touch[k] = False
+                if reset_on_sep:
+                    for q in range(3):
+                        hist[k, q] = 0.0
+                        roll_h[k, q] = 0.0
+                continue
+            touch[k] = True
+            tj = int(typ[j])
+            reff = rad[i] * rad[j] / radsum
+            meff = mass[i] * mass[j] / (mass[i] + mass[j])
+            _contact(dx, dy, dz, math.sqrt(rsq), radsum, rad[i], rad[j],
+                     v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
+                     om[i, 0], om[i, 1], om[i, 2], om[j, 0], om[j, 1], om[j, 2],
+                     reff, meff, Es[ti, tj], Gs[ti, tj], beta[ti, tj], mu[ti, tj], gamma[ti, tj],
+                     mur[ti, tj], tang, coh, rollm, limf, tred, False, shear_update, dt,
+                     hist[k], roll_h[k], out)
+            for q in range(3):
+                fo[i, q] += out[q]
+                fo[j, q] -= out[q]
+                to[i, q] += out[3 + q]
+                to[j, q] += out[6 + q]
+
+
+@njit(parallel=True, **FLAGS)
+def pair_forces_parallel(x, v, om, rad, mass, typ, first, nbr, hist, roll_h, touch, L, per,
+                         Es, Gs, beta, mu, gamma, mur, model, shear_update, dt, reset_on_sep, fbuf, tbuf):
+    """Pair forces over chunks of particles, one force buffer per thread (race-free half list)."""
+    n = x.shape[0]
+    nthreads = fbuf.shape[0]
+    fbuf[:] = 0.0
+    tbuf[:] = 0.0
+    nchunk = 8 * nthreads
+    for c in prange(nchunk):
+        t = nb.get_thread_id()
+        _pair_range(c * n // nchunk, (c + 1) * n // nchunk, x, v, om, rad, mass, typ, first, nbr, hist, roll_h,
+                    touch, L, per, Es, Gs, beta, mu, gamma, mur, model, shear_update, dt, reset_on_sep,
+                    fbuf[t], tbuf[t])
+
+
+@njit(**FLAGS)
+def reduce_buffers(fbuf, tbuf, f, tq):
+    n = f.shape[0]
+    for i in range(n):
+        for q in range(3):
+            s = 0.0
+            u = 0.0
+            for t in range(fbuf.shape[0]):
+                s += fbuf[t, i, q]
+                u += tbuf[t, i, q]
+            f[i, q] = s
+            tq[i, q] = u
+
+
+@njit(**FLAGS)
+def wall_forces(x, v, om, rad, mass, typ, wkind, wpt, wdir, wrad, wlen, wvel, wtyp, whist,
+                Es, Gs, beta, mu, gamma, mur, model, shear_update, dt, f, tq, wforce):
+    """Particle–wall contacts (planes, finite cylinders without end caps)."""
+    n = x.shape[0]
+    nw = wkind.shape[0]
+    tang, coh, rollm, limf, tred = model[0], model[1], model[2], model[3], model[4]
+    out = np.empty(9)
+    for w in range(nw):
+        for q in range(3):
+            wforce[w, q] = 0.0
+    for i in range(n):
+        ti = int(typ[i])
+        for w in range(nw):
+            # vector from the closest wall point to the particle centre
+            px = x[i, 0] - wpt[w, 0]
+            py = x[i, 1] - wpt[w, 1]
+            pz = x[i, 2] - wpt[w, 2]
+            ax, ay, az = wdir[w, 0], wdir[w, 1], wdir[w, 2]
+            s = px * ax + py * ay + pz * az
+            if wkind[w] == 0:
+                dx, dy, dz = s * ax, s * ay, s * az
+                dist = abs(s)
+                if s < 0.0:
+                    dist = -s
+            else:
+                if abs(s) > 0.5 * wlen[w]:
+                    for q in range(3):
+                        whist[i, w, q] = 0.0
+                    continue
+                qx, qy, qz = px - s * ax, py - s * ay, pz - s * az
+                qn = math.sqrt(qx * qx + qy * qy + qz * qz)
+                if qn == 0.0:
+                    continue
+                # outside the cylinder surface: from surface point to centre
+                g = (qn - wrad[w]) / qn
+                dx, dy, dz = qx * g, qy * g, qz * g
+                dist = abs(qn - wrad[w])
+            if dist >= rad[i] or dist == 0.0:
+                for q in range(3):
+                    whist[i, w, q] = 0.0
+                continue
+            tw = wtyp[w]
+            _contact(dx, dy, dz, dist, rad[i], rad[i], 0.0,
+                     v[i, 0] - wvel[w, 0], v[i, 1] - wvel[w, 1], v[i, 2] - wvel[w, 2],
+                     om[i, 0], om[i, 1], om[i, 2], 0.0, 0.0, 0.0,
+                     rad[i], mass[i], Es[ti, tw], Gs[ti, tw], beta[ti, tw], mu[ti, tw], gamma[ti, tw],
+                     mur[ti, tw], tang, coh, rollm, limf, tred, True, shear_update, dt,
+                     whist[i, w], whist[i, w], out)
+            for q in range(3):
+                f[i, q] += out[q]
+                tq[i, q] += out[3 + q]
+                wforce[w, q] -= out[q]
+
+
+# ------------------------------------------------------------ integration
+@njit(**FLAGS)
+def initial_integrate(x, v, om, f, tq, rad, mass, mode, pvel, x0, step0, step, dt):
+    """nve/sphere first half (kick, drift, spin kick); fix move linear for prescribed particles."""
+    dtf = 0.5 * dt
+    for i in range(x.shape[0]):
+        if mode[i] == 0:
+            dtfm = dtf / mass[i]
+            for q in range(3):
+                v[i, q] += dtfm * f[i, q]
+                x[i, q] += dt * v[i, q]
+            dtir = dtf / 0.4 / (rad[i] * rad[i] * mass[i])
+            for q in range(3):
+                om[i, q] += dtir * tq[i, q]
+        else:
+            delta = (step - step0[i]) * dt
+            for q in range(3):
+                x[i, q] = x0[i, q] + pvel[i, q] * delta
+                v[i, q] = pvel[i, q]
+
+
+@njit(**FLAGS)
+def final_integrate(v, om, f, tq, rad, mass, mode, dt):
+    dtf = 0.5 * dt
+    for i in range(v.shape[0]):
+        if mode[i] == 0:
+            dtfm = dtf / mass[i]
+            dtir = dtf / 0.4 / (rad[i] * rad[i] * mass[i])
+            for q in range(3):
+                v[i, q] += dtfm * f[i, q]
+                om[i, q] += dtir * tq[i, q]
+
+
+@njit(**FLAGS)
+def max_disp_sq(x, xhold, lo, hi, per):
+    L = hi - lo
+    m = 0.0
+    for i in range(x.shape[0]):
+        dx = _min_image(x[i, 0] - xhold[i, 0], L[0], per[0])
+        dy = _min_image(x[i, 1] - xhold[i, 1], L[1], per[1])
+        dz = _min_image(x[i, 2] - xhold[i, 2], L[2], per[2])
+        d = dx * dx + dy * dy + dz * dz
+        if d > m:
+            m = d
+    return m
+
+
+# ------------------------------------------------------------- step loop
+@njit(**FLAGS)
+def _permute(a, order):
+    b = a.copy()
+    for k in range(order.shape[0]):
+        b[k] = a[order[k]]
+    return b
+
+
+@njit(**FLAGS)
+def rebuild(P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell):
+    """Wrap, sort particles by cell, build the pair list, carry touching pairs' history.
+
+    ``P`` holds the per-particle float arrays stacked as (k, N, 3): x, v, om,
+    f, tq, pvel, x0, xhold; ``I`` the per-particle scalars (k, N): rad, mass,
+    typ, mode, step0, id.  Both are permuted in place.  Returns the new
+    list, history and -1, or the id of a particle outside the box.
+    """
+    x = P[0]
+    wrap_positions(x, lo, hi, per)
+    bad = outside_box(x, lo, hi, per)
+    if bad >= 0:
+        return first, nbr, hist, rollh, touch, I[5, bad]
+    order, cid, start, nc = cell_order(x, lo, hi, cell)
+    n = x.shape[0]
+    inv = np.empty(n, np.int64)
+    for k in range(n):
+        inv[order[k]] = k
+    for k in range(P.shape[0]):
+        P[k] = _permute(P[k], order)
+    for k in range(I.shape[0]):
+        I[k] = _permute(I[k], order)
+    if whist.shape[1] > 0:
+        whist[:] = _permute(whist, order)
+    cid = _permute(cid, order)
+    nf, nn = build_pairs(P[0], I[0], lo, hi, per, skin, cid, start, nc)
+    h, r, t = transfer_history(first, nbr, touch, hist, rollh, inv, nf, nn)
+    P[7] = P[0].copy()
+    return nf, nn, h, r, t, -1.0
+
+
+@njit(**FLAGS)
+def forces(P, I, first, nbr, hist, rollh, touch, lo, hi, per, mats, model, reset_on_sep, gravity,
+           W, wkind, wtyp, whist, wforce, fbuf, tbuf, shear_update, dt):
+    """All forces and torques on the particles (pairs, walls, gravity), in LIGGGHTS' order."""
+    x, v, om, f, tq = P[0], P[1], P[2], P[3], P[4]
+    rad, mass = I[0], I[1]
+    typ = I[2]
+    L = hi - lo
+    if fbuf.shape[0] == 1:
+        f[:] = 0.0
+        tq[:] = 0.0
+        _pair_range(0, x.shape[0], x, v, om, rad, mass, typ, first, nbr, hist, rollh, touch, L, per,
+                    mats[0], mats[1], mats[2], mats[3], mats[4], mats[5], model, shear_update, dt, reset_on_sep,
+                    f, tq)
+    else:
+        pair_forces_parallel(x, v, om, rad, mass, typ, first, nbr, hist, rollh, touch, L, per,
+                             mats[0], mats[1], mats[2], mats[3], mats[4], mats[5], model, shear_update, dt,
+                             reset_on_sep, fbuf, tbuf)
+        reduce_buffers(fbuf, tbuf, f, tq)
+    if wkind.shape[0] > 0:
+        wall_forces(x, v, om, rad, mass, typ, wkind, W[0], W[1], W[2][:, 0], W[2][:, 1], W[3], wtyp, whist,
+                    mats[0], mats[1], mats[2], mats[3], mats[4], mats[5], model, shear_update, dt, f, tq, wforce)
+    for i in range(x.shape[0]):
+        for q in range(3):
+            f[i, q] += mass[i] * gravity[q]
+
+
+@njit(**FLAGS)
+def advance(nsteps, step, dt, P, I, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell, mats, model,
+            reset_on_sep, gravity, W, wkind, wtyp, whist, wforce, fbuf, tbuf):
+    """Advance ``nsteps`` velocity-Verlet steps (as LIGGGHTS' Verlet + nve/sphere + fix move).
+
+    Returns (step, first, nbr, hist, rollh, touch, rebuilds, lost_id) where
+    lost_id is -1 unless a particle left a non-periodic box.
+    """
+    nreb = 0
+    for _ in range(nsteps):
+        step += 1
+        initial_integrate(P[0], P[1], P[2], P[3], P[4], I[0], I[1], I[3], P[5], P[6], I[4], step, dt)
+        for w in range(wkind.shape[0]):
+            for q in range(3):
+                W[0][w, q] += W[3][w, q] * dt
+        if max_disp_sq(P[0], P[7], lo, hi, per) > 0.25 * skin * skin:
+            first, nbr, hist, rollh, touch, lost = rebuild(P, I, whist, first, nbr, hist, rollh, touch, lo, hi,
+                                                            per, skin, cell)
+            nreb += 1
+            if lost >= 0:
+                return step, first, nbr, hist, rollh, touch, nreb, lost
+        forces(P, I, first, nbr, hist, rollh, touch, lo, hi, per, mats, model, reset_on_sep, gravity,
+               W, wkind, wtyp, whist, wforce, fbuf, tbuf, True, dt)
+        final_integrate(P[1], P[2], P[3], P[4], I[0], I[1], I[3], dt)
+    return step, first, nbr, hist, rollh, touch, nreb, -1.0

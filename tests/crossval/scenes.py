@@ -1,0 +1,107 @@
+"""Scenes of the cross-validation suite: small, deterministic, one rank.
+
+Material of the impact scenes: alumina of Chung & Ooi (2011), E = 3.8e11 Pa,
+nu = 0.23, rho = 4000 kg/m^3, r = 0.01 m.  The rolling scenes use the E5
+micro-pair (r = 1e-6 m, G = 2.83e11 Pa, sjkr2, gamma = 5e9 J/m^3).
+"""
+
+from demwf import Scene, analytic
+
+ALUMINA = {"name": "alumina", "youngs_modulus": 3.8e11, "poisson": 0.23, "density": 4000.0}
+TIO2 = {"name": "TiO2", "shear_modulus": 2.83e11, "poisson": 0.28, "density": 4240.0}
+R = 0.01
+
+
+def scene(name, particles, *, material=ALUMINA, walls=(), gravity=(0.0, 0.0, 0.0), e=0.5, mu=0.3, mur=0.0,
+          cohesion="none", rolling="none", gamma=0.0, steps=400, every=1, box=0.1, motions=None, dt_frac=0.05,
+          periodic=(False, False, False)):
+    ntypes = 2 if walls else 1
+    mats = [material] * ntypes
+    m = lambda v: [[v] * ntypes for _ in range(ntypes)]  # noqa: E731
+    inter = {"restitution": m(e), "friction": m(mu)}
+    if cohesion != "none":
+        inter["cohesion_energy_density"] = m(gamma)
+    if rolling != "none":
+        inter["rolling_friction"] = m(mur)
+    return Scene.from_dict({
+        "name": name, "experiment": "crossval",
+        "materials": mats,
+        "particles": particles,
+        "motions": motions or {},
+        "contact": {"cohesion": cohesion, "rolling": rolling},
+        "interactions": inter,
+        "gravity": list(gravity),
+        "walls": list(walls),
+        "box": {"lo": [-box] * 3, "hi": [box] * 3, "periodic": list(periodic)},
+        "timestep": {"rayleigh_fraction": dt_frac},
+        "stages": [{"name": "run", "steps": steps}],
+        "output": {"every": every, "probes": [{"name": f"p{p['id']}", "particle": p["id"]} for p in particles]},
+    })
+
+
+def two_spheres(name, v_rel, gap=1e-5, **kw):
+    """Sphere 2 above sphere 1 on the z axis, approaching with relative velocity ``v_rel`` (of 2 w.r.t. 1)."""
+    half = [0.5 * c for c in v_rel]
+    parts = [
+        {"id": 1, "position": [0.0, 0.0, 0.0], "radius": R, "velocity": [-c for c in half]},
+        {"id": 2, "position": [0.0, 0.0, 2 * R + gap], "radius": R, "velocity": half},
+    ]
+    return scene(name, parts, **kw)
+
+
+def normal_elastic():
+    return two_spheres("normal-elastic", [0.0, 0.0, -2.0], e=1.0)
+
+
+def normal_damped():
+    return two_spheres("normal-damped", [0.0, 0.0, -2.0], e=0.5)
+
+
+def oblique_sticking():
+    return two_spheres("oblique-stick", [0.2, 0.0, -2.0], e=0.7, mu=0.9)
+
+
+def oblique_sliding():
+    return two_spheres("oblique-slide", [2.0, 0.0, -1.0], e=0.7, mu=0.1)
+
+
+def sphere_plane():
+    walls = [{"name": "floor", "kind": "plane", "type": 2, "point": [0.0, 0.0, 0.0], "direction": [0.0, 0.0, 1.0]}]
+    parts = [{"id": 1, "position": [0.0, 0.0, R + 1e-5], "radius": R, "velocity": [0.3, 0.0, -1.0],
+              "omega": [0.0, 5.0, 0.0]}]
+    return scene("sphere-plane", parts, walls=walls, e=0.7, mu=0.3)
+
+
+def sphere_cylinder():
+    walls = [{"name": "post", "kind": "cylinder", "type": 2, "point": [0.0, 0.0, 0.0],
+              "direction": [0.0, 0.0, 1.0], "radius": 0.02, "length": 1.0}]
+    parts = [{"id": 1, "position": [0.03 + 1e-5, 0.0, 0.0], "radius": R, "velocity": [-1.0, 0.2, 0.0]}]
+    return scene("sphere-cylinder", parts, walls=walls, e=0.7, mu=0.3)
+
+
+def rolling(model):
+    """A spinning micro-sphere held by cohesion on a fixed one; rolling friction brakes the spin."""
+    r = 1e-6
+    E = analytic.youngs_from_shear(TIO2["shear_modulus"], TIO2["poisson"])
+    law = analytic.PairLaw(r, r, E, 0.28, E, 0.28, 5e9, "sjkr2")
+    d = law.equilibrium_overlap()
+    parts = [
+        {"id": 1, "position": [0.0, 0.0, 0.0], "radius": r, "group": "base"},
+        {"id": 2, "position": [0.0, 0.0, 2 * r - d], "radius": r, "omega": [2e3, 0.0, 500.0]},
+    ]
+    return scene(f"rolling-{model}", parts, material=TIO2, cohesion="sjkr2", gamma=5e9, rolling=model, mur=0.2,
+                 mu=0.5, e=0.5, steps=3000, every=10, box=1e-5, motions={"base": {"kind": "fixed"}}, dt_frac=0.2)
+
+
+def open_close():
+    """A sphere bouncing on a fixed one under gravity: the contact opens and closes several times."""
+    parts = [
+        {"id": 1, "position": [0.0, 0.0, 0.0], "radius": R, "group": "base"},
+        {"id": 2, "position": [0.0, 0.0, 2 * R + 1e-6], "radius": R, "velocity": [0.02, 0.0, 0.0]},
+    ]
+    return scene("open-close", parts, gravity=(0.0, 0.0, -500.0), e=0.9, mu=0.3, steps=6000, every=5,
+                 motions={"base": {"kind": "fixed"}}, dt_frac=0.1)
+
+
+IMPACTS = [normal_elastic, normal_damped, oblique_sticking, oblique_sliding, sphere_plane, sphere_cylinder]
+ALL = IMPACTS + [lambda: rolling("cdt"), lambda: rolling("epsd2"), open_close]

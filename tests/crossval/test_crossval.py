@@ -1,0 +1,68 @@
+"""Cross-validation: the reference engine and LIGGGHTS on the same scenes, sample by sample.
+
+Every output sample of the two engines must agree within 1e-6 relative
+(same dt, float64, one LIGGGHTS rank).  ``compare`` normalises each probe
+quantity by its largest magnitude over the run.
+"""
+
+import pytest
+
+from demwf import Result, experiments, runs
+from demwf.analysis.compare import compare
+from demwf.engines import liggghts
+from demwf.result import write_result
+from engine import driver
+
+from . import scenes
+
+CASES = {f.__name__: f for f in scenes.IMPACTS + [scenes.open_close]}
+CASES["rolling_cdt"] = lambda: scenes.rolling("cdt")
+CASES["rolling_epsd2"] = lambda: scenes.rolling("epsd2")
+
+
+def _both(scene, tmp_path, **ref_options):
+    out = {}
+    for name, eng, kw in (("liggghts", liggghts, {}), ("reference", driver, ref_options)):
+        d = tmp_path / name
+        d.mkdir()
+        frames, meta = eng.run(scene, "base.in.j2", d, progress=False, **kw)
+        write_result(d / "result.h5", frames, scene, meta)
+        out[name] = Result(d)
+    return out["liggghts"], out["reference"]
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_sample_by_sample(case, tmp_path):
+    lig, ref = _both(CASES[case](), tmp_path)
+    c = compare(lig, ref)
+    assert c["steps_equal"]
+    assert c["max"] < 1e-6, c
+    # the scene does something: the compared series are not trivially zero
+    assert max(abs(ref.probe(n)["force"]).max() for n in ref.probe_names) > 0
+
+
+def test_stale_history_option_matters(tmp_path):
+    """Zeroing history on separation (textbook) departs from LIGGGHTS in the open-close scene."""
+    lig, ref = _both(scenes.open_close(), tmp_path, reset_history_on_separation=True)
+    assert compare(lig, ref)["max"] > 1e-6
+
+
+@pytest.mark.parametrize("name, overrides", [
+    ("pair-tensile", {"restitution": "0.5", "cohesion": "sjkr"}),
+    ("pair-tensile", {"restitution": "0.5", "gamma": "1e10"}),
+    ("pair-shear", {"restitution": "0.5", "mu": "0.4"}),
+])
+def test_pair_experiments_interchangeable(name, overrides, tmp_path):
+    exp = experiments.get(name)
+    p = exp.resolve(overrides)
+    a = runs.run_experiment(exp, p, engine="liggghts", root=tmp_path, progress=False)
+    b = runs.run_experiment(exp, p, engine="reference", root=tmp_path, progress=False)
+    assert a.path != b.path
+    ra, rb = Result(a.path), Result(b.path)  # one reader for both
+    assert ra.engine == "liggghts" and rb.engine == "reference"
+    c = compare(ra, rb)
+    assert c["steps_equal"] and c["max"] < 1e-6, c
+    # every analysis gives the same numbers from either result
+    for key, va in a.summary.items():
+        if isinstance(va, float) and key not in ("wall_time", "compile_time"):
+            assert b.summary[key] == pytest.approx(va, rel=1e-6, abs=1e-300), key
