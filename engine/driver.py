@@ -43,11 +43,11 @@ def _warm_up() -> float:
     P[0, 1, 2] = 1.9e-6
     I = np.zeros((6, 2))
     I[0], I[1], I[5] = 1e-6, 1e-14, (1, 2)
-    mats = np.ones((6, 1, 1))
+    mats = np.ones((8, 1, 1))
     W = np.zeros((4, 0, 3))
     lo, hi = np.full(3, -5e-6), np.full(3, 5e-6)
     per = np.zeros(3, np.bool_)
-    st = _State(P, I, np.zeros((2, 0, 3)), lo, hi, per, 1e-7, 2.1e-6, 1)
+    st = _State(P, I, np.zeros((2, 0, 6)), lo, hi, per, 1e-7, 2.1e-6, 1)
     st.setup(mats, np.array([1, 2, 1, 0, 0], np.int64), False, np.zeros(3), W, np.zeros(0, np.int64),
              np.zeros(0, np.int64), 1e-10)
     st.advance(2, 1e-10, mats, np.array([1, 2, 1, 0, 0], np.int64), False, np.zeros(3), W,
@@ -103,13 +103,16 @@ def _materials(scene, friction, gamma, rolling):
     mats = scene.materials
     T = len(mats)
     it = scene.interactions
-    M = np.zeros((6, T, T))
+    M = np.zeros((8, T, T))
     for a in range(T):
         for b in range(T):
             ma, mb = mats[a], mats[b]
             M[0, a, b] = analytic.effective_youngs(ma.E, ma.poisson, mb.E, mb.poisson)
             M[1, a, b] = analytic.effective_shear(ma.E, ma.poisson, mb.E, mb.poisson)
             M[2, a, b] = analytic.damping_beta(it.restitution[a][b])
+            # damping prefactors: gamma = c sqrt(sqrt(R* d) m*) (see kernels._contact)
+            M[6, a, b] = -2.0 * math.sqrt(5.0 / 6.0) * M[2, a, b] * math.sqrt(2.0 * M[0, a, b])
+            M[7, a, b] = -2.0 * math.sqrt(5.0 / 6.0) * M[2, a, b] * math.sqrt(8.0 * M[1, a, b])
     M[3] = friction
     M[4] = gamma
     M[5] = rolling
@@ -172,7 +175,7 @@ def run(scene, template=None, run_dir=None, np_ranks: int = 1, timeout: float | 
         I[5, k] = p.id
     group_of = {p.id: p.group for p in parts}
     W, wkind, wtyp = _walls(scene)
-    whist = np.zeros((n, len(scene.walls), 3))
+    whist = np.zeros((n, len(scene.walls), 6))  # tangential spring, epsd2 torque
     lo, hi = np.array(scene.box.lo, float), np.array(scene.box.hi, float)
     per = np.array(scene.box.periodic, np.bool_)
     rmax = float(I[0].max())
@@ -206,6 +209,7 @@ def run(scene, template=None, run_dir=None, np_ranks: int = 1, timeout: float | 
         wp.append(W[0].copy())
 
     t0 = time.perf_counter()
+    loop_time = 0.0
     with tqdm(total=scene.total_steps, unit="step", desc=f"reference {scene.experiment}",
               disable=not progress or None, leave=False) as bar:
         for k, stage in enumerate(scene.stages):
@@ -240,7 +244,9 @@ def run(scene, template=None, run_dir=None, np_ranks: int = 1, timeout: float | 
             left = stage.steps
             while left > 0:
                 nstep = min(left, every - st.step % every)
+                t1 = time.perf_counter()
                 st.advance(nstep, dt, mats, model, reset_history_on_separation, gravity, W, wkind, wtyp)
+                loop_time += time.perf_counter() - t1
                 left -= nstep
                 bar.update(nstep)
                 if st.step % every == 0:
@@ -269,5 +275,7 @@ def run(scene, template=None, run_dir=None, np_ranks: int = 1, timeout: float | 
                            "threading_layer": os.environ.get("NUMBA_THREADING_LAYER", "")},
         "substitutions": {},
         "rebuilds": st.rebuilds,
+        "loop_time": loop_time,
+        "contacts": int(st.touch.sum()),
     }
     return frames, meta

@@ -35,7 +35,7 @@ FLAGS = dict(cache=True, fastmath=False, error_model="numpy")
 
 
 # --------------------------------------------------------------- geometry
-@njit(**FLAGS)
+@njit(inline="always", **FLAGS)
 def _min_image(d, L, per):
     if per and d > 0.5 * L:
         return d - L
@@ -211,15 +211,25 @@ def transfer_history(old_first, old_nbr, old_touch, old_hist, old_roll, inv, fir
 
 
 # ------------------------------------------------------------ contact law
-@njit(**FLAGS)
-def _contact(dx, dy, dz, r, radsum, ri, rj, vrx, vry, vrz, wix, wiy, wiz, wjx, wjy, wjz,
-             reff, meff, Es, Gs, beta, mu, gamma, mur, tang, coh, roll, limit_force, tang_reduce,
-             wall, shear_update, dt, h, hr, out):
-    """Force on i and torques on i and j of one contact; updates history h, hr in place.
+@njit(inline="always", **FLAGS)
+def _contact(geo, vel, reff, meff, par, flags, dt, h, hr):
+    """Force on i, torques on i and j, and the updated histories of one contact.
 
     ``(dx, dy, dz)`` points from j (or the wall contact point) to i, ``r``
-    is its length.  ``out`` gets Fx, Fy, Fz, Tix, Tiy, Tiz, Tjx, Tjy, Tjz.
+    is its length; ``h*`` is the tangential spring, ``hr*`` the epsd2
+    rolling torque.  Returns (Fx, Fy, Fz, Tix, Tiy, Tiz, Tjx, Tjy, Tjz,
+    h0, h1, h2, hr0, hr1, hr2).  Arguments are packed in tuples (numba
+    inlines functions of at most about 30 arguments): geo = (dx, dy, dz, r,
+    radsum, ri, rj), vel = (v_rel, omega_i, omega_j), par = (E*, G*, cn, ct,
+    mu, gamma, mu_r), flags = (tangential, cohesion, rolling, limitForce,
+    tangential_reduce, wall, shear_update).
     """
+    dx, dy, dz, r, radsum, ri, rj = geo
+    vrx, vry, vrz, wix, wiy, wiz, wjx, wjy, wjz = vel
+    Es, Gs, cn, ct, mu, gamma, mur = par
+    tang, coh, roll, limit_force, tang_reduce, wall, shear_update = flags
+    h0, h1, h2 = h
+    hr0, hr1, hr2 = hr
     rinv = 1.0 / r
     enx, eny, enz = dx * rinv, dy * rinv, dz * rinv
     vn = vrx * enx + vry * eny + vrz * enz
@@ -242,8 +252,11 @@ def _contact(dx, dy, dz, r, radsum, ri, rj, vrx, vry, vrz, wix, wiy, wiz, wjx, w
     St = 8.0 * Gs * sq
     kn = 4.0 / 3.0 * Es * sq
     kt = St
-    gamman = -2.0 * SQRT56 * beta * math.sqrt(Sn * meff)
-    gammat = -2.0 * SQRT56 * beta * math.sqrt(St * meff)
+    # gamma_n = -2 sqrt(5/6) beta sqrt(S_n m*) = cn sqrt(sq m*), cn = -2 sqrt(5/6) beta sqrt(2 E*)
+    # (cn, ct per type pair from damping_coefficients): one root per contact for both dampers
+    qsq = math.sqrt(sq * meff)
+    gamman = cn * qsq
+    gammat = ct * qsq
     Fn = kn * deltan - gamman * vn
     if limit_force and Fn < 0.0:
         Fn = 0.0
@@ -273,15 +286,15 @@ def _contact(dx, dy, dz, r, radsum, ri, rj, vrx, vry, vrz, wix, wiy, wiz, wjx, w
     Ft3 = 0.0
     if tang == 1:
         if shear_update:
-            h[0] += vtr1 * dt
-            h[1] += vtr2 * dt
-            h[2] += vtr3 * dt
-            rsht = h[0] * enx + h[1] * eny + h[2] * enz
-            h[0] -= rsht * enx
-            h[1] -= rsht * eny
-            h[2] -= rsht * enz
-        shrmag = math.sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2])
-        Ft1, Ft2, Ft3 = -kt * h[0], -kt * h[1], -kt * h[2]
+            h0 += vtr1 * dt
+            h1 += vtr2 * dt
+            h2 += vtr3 * dt
+            rsht = h0 * enx + h1 * eny + h2 * enz
+            h0 -= rsht * enx
+            h1 -= rsht * eny
+            h2 -= rsht * enz
+        shrmag = math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+        Ft1, Ft2, Ft3 = -kt * h0, -kt * h1, -kt * h2
         Ft_shear = kt * shrmag
         Ft_fric = mu * abs(Fcap)
         if Ft_shear > Ft_fric:
@@ -290,7 +303,7 @@ def _contact(dx, dy, dz, r, radsum, ri, rj, vrx, vry, vrz, wix, wiy, wiz, wjx, w
                 Ft1 *= ratio
                 Ft2 *= ratio
                 Ft3 *= ratio
-                h[0], h[1], h[2] = -Ft1 / kt, -Ft2 / kt, -Ft3 / kt
+                h0, h1, h2 = -Ft1 / kt, -Ft2 / kt, -Ft3 / kt
             else:
                 Ft1 = Ft2 = Ft3 = 0.0
         else:
@@ -329,7 +342,8 @@ def _contact(dx, dy, dz, r, radsum, ri, rj, vrx, vry, vrz, wix, wiy, wiz, wjx, w
             wm = math.sqrt(rwx * rwx + rwy * rwy + rwz * rwz)
             if wm > 0.0:
                 if wall:
-                    s = mur * kn * (ri - r) * cri / wm
+                    # LIGGGHTS 3.8.0: lever arm = particle radius for walls (found by crossval)
+                    s = mur * kn * (ri - r) * ri / wm
                 else:
                     s = mur * kn * deltan * rref / wm
                 rtx, rty, rtz = rwx * s, rwy * s, rwz * s
@@ -341,9 +355,9 @@ def _contact(dx, dy, dz, r, radsum, ri, rj, vrx, vry, vrz, wix, wiy, wiz, wjx, w
             dot = rwx * enx + rwy * eny + rwz * enz
             wtx, wty, wtz = rwx - enx * dot, rwy - eny * dot, rwz - enz * dot
             kr = kt * rref * rref
-            rtx = hr[0] + wtx * dt * kr
-            rty = hr[1] + wty * dt * kr
-            rtz = hr[2] + wtz * dt * kr
+            rtx = hr0 + wtx * dt * kr
+            rty = hr1 + wty * dt * kr
+            rtz = hr2 + wtz * dt * kr
             rm = math.sqrt(rtx * rtx + rty * rty + rtz * rtz)
             rmax = abs(Fcap) * rref * mur
             if rm > rmax:
@@ -352,25 +366,22 @@ def _contact(dx, dy, dz, r, radsum, ri, rj, vrx, vry, vrz, wix, wiy, wiz, wjx, w
                 rty *= f
                 rtz *= f
             if shear_update:
-                hr[0], hr[1], hr[2] = rtx, rty, rtz
+                hr0, hr1, hr2 = rtx, rty, rtz
         Tix -= rtx
         Tiy -= rty
         Tiz -= rtz
         Tjx += rtx
         Tjy += rty
         Tjz += rtz
-    out[0], out[1], out[2] = Fx, Fy, Fz
-    out[3], out[4], out[5] = Tix, Tiy, Tiz
-    out[6], out[7], out[8] = Tjx, Tjy, Tjz
+    return Fx, Fy, Fz, Tix, Tiy, Tiz, Tjx, Tjy, Tjz, h0, h1, h2, hr0, hr1, hr2
 
 
 # ----------------------------------------------------------------- forces
 @njit(**FLAGS)
 def _pair_range(i0, i1, x, v, om, rad, mass, typ, first, nbr, hist, roll_h, touch, L, per,
-                Es, Gs, beta, mu, gamma, mur, model, shear_update, dt, reset_on_sep, fo, to):
+                Es, Gs, cn, ct, mu, gamma, mur, model, shear_update, dt, reset_on_sep, fo, to):
     """Contacts of the list entries of particles i0..i1-1, accumulated into fo, to (N, 3)."""
     tang, coh, rollm, limf, tred = model[0], model[1], model[2], model[3], model[4]
-    out = np.empty(9)
     for i in range(i0, i1):
         ti = int(typ[i])
         for k in range(first[i], first[i + 1]):
@@ -391,22 +402,31 @@ def _pair_range(i0, i1, x, v, om, rad, mass, typ, first, nbr, hist, roll_h, touc
             tj = int(typ[j])
             reff = rad[i] * rad[j] / radsum
             meff = mass[i] * mass[j] / (mass[i] + mass[j])
-            _contact(dx, dy, dz, math.sqrt(rsq), radsum, rad[i], rad[j],
-                     v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
-                     om[i, 0], om[i, 1], om[i, 2], om[j, 0], om[j, 1], om[j, 2],
-                     reff, meff, Es[ti, tj], Gs[ti, tj], beta[ti, tj], mu[ti, tj], gamma[ti, tj],
-                     mur[ti, tj], tang, coh, rollm, limf, tred, False, shear_update, dt,
-                     hist[k], roll_h[k], out)
-            for q in range(3):
-                fo[i, q] += out[q]
-                fo[j, q] -= out[q]
-                to[i, q] += out[3 + q]
-                to[j, q] += out[6 + q]
+            (Fx, Fy, Fz, Tix, Tiy, Tiz, Tjx, Tjy, Tjz, hist[k, 0], hist[k, 1], hist[k, 2],
+             roll_h[k, 0], roll_h[k, 1], roll_h[k, 2]) = _contact(
+                (dx, dy, dz, math.sqrt(rsq), radsum, rad[i], rad[j]),
+                (v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
+                 om[i, 0], om[i, 1], om[i, 2], om[j, 0], om[j, 1], om[j, 2]),
+                reff, meff, (Es[ti, tj], Gs[ti, tj], cn[ti, tj], ct[ti, tj], mu[ti, tj], gamma[ti, tj], mur[ti, tj]),
+                (tang, coh, rollm, limf, tred, False, shear_update), dt,
+                (hist[k, 0], hist[k, 1], hist[k, 2]), (roll_h[k, 0], roll_h[k, 1], roll_h[k, 2]))
+            fo[i, 0] += Fx
+            fo[i, 1] += Fy
+            fo[i, 2] += Fz
+            fo[j, 0] -= Fx
+            fo[j, 1] -= Fy
+            fo[j, 2] -= Fz
+            to[i, 0] += Tix
+            to[i, 1] += Tiy
+            to[i, 2] += Tiz
+            to[j, 0] += Tjx
+            to[j, 1] += Tjy
+            to[j, 2] += Tjz
 
 
 @njit(parallel=True, **FLAGS)
 def pair_forces_parallel(x, v, om, rad, mass, typ, first, nbr, hist, roll_h, touch, L, per,
-                         Es, Gs, beta, mu, gamma, mur, model, shear_update, dt, reset_on_sep, fbuf, tbuf):
+                         Es, Gs, cn, ct, mu, gamma, mur, model, shear_update, dt, reset_on_sep, fbuf, tbuf):
     """Pair forces over chunks of particles, one force buffer per thread (race-free half list)."""
     n = x.shape[0]
     nthreads = fbuf.shape[0]
@@ -416,7 +436,7 @@ def pair_forces_parallel(x, v, om, rad, mass, typ, first, nbr, hist, roll_h, tou
     for c in prange(nchunk):
         t = nb.get_thread_id()
         _pair_range(c * n // nchunk, (c + 1) * n // nchunk, x, v, om, rad, mass, typ, first, nbr, hist, roll_h,
-                    touch, L, per, Es, Gs, beta, mu, gamma, mur, model, shear_update, dt, reset_on_sep,
+                    touch, L, per, Es, Gs, cn, ct, mu, gamma, mur, model, shear_update, dt, reset_on_sep,
                     fbuf[t], tbuf[t])
 
 
@@ -436,12 +456,11 @@ def reduce_buffers(fbuf, tbuf, f, tq):
 
 @njit(**FLAGS)
 def wall_forces(x, v, om, rad, mass, typ, wkind, wpt, wdir, wrad, wlen, wvel, wtyp, whist,
-                Es, Gs, beta, mu, gamma, mur, model, shear_update, dt, f, tq, wforce):
+                Es, Gs, cn, ct, mu, gamma, mur, model, shear_update, dt, f, tq, wforce):
     """Particle–wall contacts (planes, finite cylinders without end caps)."""
     n = x.shape[0]
     nw = wkind.shape[0]
     tang, coh, rollm, limf, tred = model[0], model[1], model[2], model[3], model[4]
-    out = np.empty(9)
     for w in range(nw):
         for q in range(3):
             wforce[w, q] = 0.0
@@ -461,7 +480,7 @@ def wall_forces(x, v, om, rad, mass, typ, wkind, wpt, wdir, wrad, wlen, wvel, wt
                     dist = -s
             else:
                 if abs(s) > 0.5 * wlen[w]:
-                    for q in range(3):
+                    for q in range(6):
                         whist[i, w, q] = 0.0
                     continue
                 qx, qy, qz = px - s * ax, py - s * ay, pz - s * az
@@ -473,20 +492,28 @@ def wall_forces(x, v, om, rad, mass, typ, wkind, wpt, wdir, wrad, wlen, wvel, wt
                 dx, dy, dz = qx * g, qy * g, qz * g
                 dist = abs(qn - wrad[w])
             if dist >= rad[i] or dist == 0.0:
-                for q in range(3):
+                for q in range(6):
                     whist[i, w, q] = 0.0
                 continue
             tw = wtyp[w]
-            _contact(dx, dy, dz, dist, rad[i], rad[i], 0.0,
-                     v[i, 0] - wvel[w, 0], v[i, 1] - wvel[w, 1], v[i, 2] - wvel[w, 2],
-                     om[i, 0], om[i, 1], om[i, 2], 0.0, 0.0, 0.0,
-                     rad[i], mass[i], Es[ti, tw], Gs[ti, tw], beta[ti, tw], mu[ti, tw], gamma[ti, tw],
-                     mur[ti, tw], tang, coh, rollm, limf, tred, True, shear_update, dt,
-                     whist[i, w], whist[i, w], out)
-            for q in range(3):
-                f[i, q] += out[q]
-                tq[i, q] += out[3 + q]
-                wforce[w, q] -= out[q]
+            (Fx, Fy, Fz, Tix, Tiy, Tiz, _a, _b, _c, whist[i, w, 0], whist[i, w, 1], whist[i, w, 2],
+             _d, _e, _f) = _contact(
+                (dx, dy, dz, dist, rad[i], rad[i], 0.0),
+                (v[i, 0] - wvel[w, 0], v[i, 1] - wvel[w, 1], v[i, 2] - wvel[w, 2],
+                 om[i, 0], om[i, 1], om[i, 2], 0.0, 0.0, 0.0),
+                rad[i], mass[i], (Es[ti, tw], Gs[ti, tw], cn[ti, tw], ct[ti, tw], mu[ti, tw], gamma[ti, tw], mur[ti, tw]),
+                (tang, coh, rollm, limf, tred, True, shear_update), dt,
+                (whist[i, w, 0], whist[i, w, 1], whist[i, w, 2]), (whist[i, w, 3], whist[i, w, 4], whist[i, w, 5]))
+            whist[i, w, 3], whist[i, w, 4], whist[i, w, 5] = _d, _e, _f
+            f[i, 0] += Fx
+            f[i, 1] += Fy
+            f[i, 2] += Fz
+            tq[i, 0] += Tix
+            tq[i, 1] += Tiy
+            tq[i, 2] += Tiz
+            wforce[w, 0] -= Fx
+            wforce[w, 1] -= Fy
+            wforce[w, 2] -= Fz
 
 
 # ------------------------------------------------------------ integration
@@ -589,16 +616,16 @@ def forces(P, I, first, nbr, hist, rollh, touch, lo, hi, per, mats, model, reset
         f[:] = 0.0
         tq[:] = 0.0
         _pair_range(0, x.shape[0], x, v, om, rad, mass, typ, first, nbr, hist, rollh, touch, L, per,
-                    mats[0], mats[1], mats[2], mats[3], mats[4], mats[5], model, shear_update, dt, reset_on_sep,
+                    mats[0], mats[1], mats[6], mats[7], mats[3], mats[4], mats[5], model, shear_update, dt, reset_on_sep,
                     f, tq)
     else:
         pair_forces_parallel(x, v, om, rad, mass, typ, first, nbr, hist, rollh, touch, L, per,
-                             mats[0], mats[1], mats[2], mats[3], mats[4], mats[5], model, shear_update, dt,
+                             mats[0], mats[1], mats[6], mats[7], mats[3], mats[4], mats[5], model, shear_update, dt,
                              reset_on_sep, fbuf, tbuf)
         reduce_buffers(fbuf, tbuf, f, tq)
     if wkind.shape[0] > 0:
         wall_forces(x, v, om, rad, mass, typ, wkind, W[0], W[1], W[2][:, 0], W[2][:, 1], W[3], wtyp, whist,
-                    mats[0], mats[1], mats[2], mats[3], mats[4], mats[5], model, shear_update, dt, f, tq, wforce)
+                    mats[0], mats[1], mats[6], mats[7], mats[3], mats[4], mats[5], model, shear_update, dt, f, tq, wforce)
     for i in range(x.shape[0]):
         for q in range(3):
             f[i, q] += mass[i] * gravity[q]

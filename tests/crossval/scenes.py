@@ -105,3 +105,15 @@ def open_close():
 
 IMPACTS = [normal_elastic, normal_damped, oblique_sticking, oblique_sliding, sphere_plane, sphere_cylinder]
 ALL = IMPACTS + [lambda: rolling("cdt"), lambda: rolling("epsd2"), open_close]
+
+
+def wall_cohesive_rolling(rolling_model="cdt", cohesion="sjkr2"):
+    """A spinning, sliding sphere landing on a cohesive floor (wall paths of cohesion and rolling)."""
+    walls = [{"name": "floor", "kind": "plane", "type": 2, "point": [0.0, 0.0, 0.0], "direction": [0.0, 0.0, 1.0]}]
+    r = 1e-4
+    mat = {"name": "TiO2", "shear_modulus": 9e7, "poisson": 0.28, "density": 4240.0}
+    parts = [{"id": 1, "position": [0.0, 0.0, r + 1e-7], "radius": r, "velocity": [0.01, 0.0, -0.05],
+              "omega": [30.0, 0.0, 20.0]}]
+    return scene(f"wall-{cohesion}-{rolling_model}", parts, material=mat, walls=walls, e=0.3, mu=0.2, mur=0.1,
+                 cohesion=cohesion, gamma=1e5, rolling=rolling_model, steps=4000, every=10, box=2e-3, dt_frac=0.3,
+                 gravity=(0.0, 0.0, -9.81))

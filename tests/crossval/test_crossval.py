@@ -18,6 +18,8 @@ from . import scenes
 CASES = {f.__name__: f for f in scenes.IMPACTS + [scenes.open_close]}
 CASES["rolling_cdt"] = lambda: scenes.rolling("cdt")
 CASES["rolling_epsd2"] = lambda: scenes.rolling("epsd2")
+CASES["wall_sjkr2_cdt"] = lambda: scenes.wall_cohesive_rolling("cdt", "sjkr2")
+CASES["wall_sjkr_epsd2"] = lambda: scenes.wall_cohesive_rolling("epsd2", "sjkr")
 
 
 def _both(scene, tmp_path, **ref_options):
