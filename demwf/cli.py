@@ -5,6 +5,7 @@
     demwf generate EXPERIMENT [--set NAME=VALUE ...] [-o DIR]
     demwf run EXPERIMENT [--engine liggghts] [--set NAME=VALUE ...] [--np N] [--json] [--force]
     demwf show RUN_DIR
+    demwf bench [--sizes 1000,10000,50000] [--steps N] [--json]
 
 A value list ``--set mu=0.1,0.2`` runs one scene per value (all combinations
 when several parameters have lists).  Errors are one line on stderr with a
@@ -140,6 +141,22 @@ def cmd_show(args) -> int:
     return 0
 
 
+def cmd_bench(args) -> int:
+    from . import bench
+
+    try:
+        sizes = tuple(int(v) for v in args.sizes.split(","))
+    except ValueError:
+        raise InputError(f"--sizes = {args.sizes!r}: expected a comma-separated list of particle counts") from None
+    if any(n < 8 for n in sizes):
+        raise InputError(f"--sizes = {args.sizes}: allowed range [8, inf) particles each")
+    if args.steps is not None and args.steps < 1:
+        raise InputError(f"--steps = {args.steps}: allowed range [1, inf)")
+    res = bench.run(sizes, args.steps, args.repeats)
+    print(json.dumps(res, sort_keys=True) if args.json else bench.format_table(res))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="demwf", description="Virtual material tests with DEM.")
     ap.add_argument("--version", action="version", version=f"demwf {__version__}")
@@ -165,6 +182,12 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--force", action="store_true", help="run again even if a finished run exists")
             p.add_argument("--runs", default="runs", metavar="DIR", help="root of the run directories (default runs)")
             p.add_argument("--timeout", type=float, default=3600.0, metavar="S", help="time limit of one run [s]")
+    p = sub.add_parser("bench", help="reference engine vs LIGGGHTS, particle-steps per second on a settled bed")
+    p.add_argument("--sizes", default="1000,10000,50000", help="particle counts (default 1000,10000,50000)")
+    p.add_argument("--steps", type=int, default=None, help="steps per run (default 2e7 / N, at least 200)")
+    p.add_argument("--repeats", type=int, default=1, help="runs per configuration; the fastest counts")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_bench)
     p = sub.add_parser("show", help="print the summary of a finished run")
     p.add_argument("run_dir")
     p.add_argument("--json", action="store_true")

@@ -44,7 +44,7 @@ def _warm_up() -> float:
     I = np.zeros((6, 2))
     I[0], I[1], I[5] = 1e-6, 1e-14, (1, 2)
     mats = np.ones((8, 1, 1))
-    W = np.zeros((4, 0, 3))
+    W = np.zeros((5, 0, 3))
     lo, hi = np.full(3, -5e-6), np.full(3, 5e-6)
     per = np.zeros(3, np.bool_)
     st = _State(P, I, np.zeros((2, 0, 6)), lo, hi, per, 1e-7, 2.1e-6, 1)
@@ -72,6 +72,8 @@ class _State:
         self.fbuf = np.zeros((threads, n if threads > 1 else 0, 3))
         self.tbuf = np.zeros((threads, n if threads > 1 else 0, 3))
         self.wforce = np.zeros((whist.shape[1], 3))
+        self.wfirst = np.zeros(whist.shape[1] + 1, np.int64)
+        self.wlist = np.zeros(0, np.int64)
         self.step = 0
         self.rebuilds = 0
 
@@ -81,20 +83,21 @@ class _State:
 
     def setup(self, mats, model, reset, gravity, W, wkind, wtyp, dt):
         """Start of a stage, as LIGGGHTS' run setup: rebuild, then forces without history update."""
-        (self.first, self.nbr, self.hist, self.rollh, self.touch, lost) = K.rebuild(
+        (self.first, self.nbr, self.hist, self.rollh, self.touch, self.wfirst, self.wlist, lost) = K.rebuild(
             self.P, self.I, self.whist, self.first, self.nbr, self.hist, self.rollh, self.touch,
-            self.lo, self.hi, self.per, self.skin, self.cell)
+            self.lo, self.hi, self.per, self.skin, self.cell, W, wkind)
         self.rebuilds += 1
         self._lost(lost)
         K.forces(self.P, self.I, self.first, self.nbr, self.hist, self.rollh, self.touch, self.lo, self.hi,
-                 self.per, mats, model, reset, gravity, W, wkind, wtyp, self.whist, self.wforce, self.fbuf,
-                 self.tbuf, False, dt)
+                 self.per, mats, model, reset, gravity, W, wkind, wtyp, self.whist, self.wforce, self.wfirst,
+                 self.wlist, self.fbuf, self.tbuf, False, dt)
 
     def advance(self, n, dt, mats, model, reset, gravity, W, wkind, wtyp):
-        (self.step, self.first, self.nbr, self.hist, self.rollh, self.touch, nreb, lost) = K.advance(
+        (self.step, self.first, self.nbr, self.hist, self.rollh, self.touch, self.wfirst, self.wlist, nreb,
+         lost) = K.advance(
             n, self.step, dt, self.P, self.I, self.first, self.nbr, self.hist, self.rollh, self.touch,
             self.lo, self.hi, self.per, self.skin, self.cell, mats, model, reset, gravity, W, wkind, wtyp,
-            self.whist, self.wforce, self.fbuf, self.tbuf)
+            self.whist, self.wforce, self.wfirst, self.wlist, self.fbuf, self.tbuf)
         self.rebuilds += nreb
         self._lost(lost)
 
@@ -121,7 +124,7 @@ def _materials(scene, friction, gamma, rolling):
 
 def _walls(scene):
     nw = len(scene.walls)
-    W = np.zeros((4, nw, 3))
+    W = np.zeros((5, nw, 3))  # point, direction, (radius, length, -), velocity, point at last rebuild
     kind = np.zeros(nw, np.int64)
     wtyp = np.zeros(nw, np.int64)
     for k, w in enumerate(scene.walls):

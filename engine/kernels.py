@@ -454,44 +454,63 @@ def reduce_buffers(fbuf, tbuf, f, tq):
             tq[i, q] = u
 
 
+@njit(inline="always", **FLAGS)
+def _wall_gap(x, i, w, wkind, wpt, wdir, wrad, wlen):
+    """(dx, dy, dz, dist, ok): vector from the closest wall point to particle i, its length, and
+    whether the particle faces the wall (within a cylinder's length)."""
+    px = x[i, 0] - wpt[w, 0]
+    py = x[i, 1] - wpt[w, 1]
+    pz = x[i, 2] - wpt[w, 2]
+    ax, ay, az = wdir[w, 0], wdir[w, 1], wdir[w, 2]
+    s = px * ax + py * ay + pz * az
+    if wkind[w] == 0:
+        return s * ax, s * ay, s * az, abs(s), True
+    if abs(s) > 0.5 * wlen[w]:
+        return 0.0, 0.0, 0.0, 0.0, False
+    qx, qy, qz = px - s * ax, py - s * ay, pz - s * az
+    qn = math.sqrt(qx * qx + qy * qy + qz * qz)
+    if qn == 0.0:
+        return 0.0, 0.0, 0.0, 0.0, False
+    g = (qn - wrad[w]) / qn  # outside the cylinder surface: from surface point to centre
+    return qx * g, qy * g, qz * g, abs(qn - wrad[w]), True
+
+
+@njit(**FLAGS)
+def wall_neighbours(x, rad, skin, wkind, wpt, wdir, wrad, wlen, whist):
+    """CSR list per wall of the particles within radius + skin of it; history of the others zeroed."""
+    n = x.shape[0]
+    nw = wkind.shape[0]
+    first = np.zeros(nw + 1, np.int64)
+    lst = np.empty(max(1, n * nw), np.int64)
+    m = 0
+    for w in range(nw):
+        for i in range(n):
+            dx, dy, dz, dist, ok = _wall_gap(x, i, w, wkind, wpt, wdir, wrad, wlen)
+            if ok and dist < rad[i] + skin:
+                lst[m] = i
+                m += 1
+            else:
+                for q in range(whist.shape[2]):
+                    whist[i, w, q] = 0.0
+        first[w + 1] = m
+    return first, lst[:m].copy()
+
+
 @njit(**FLAGS)
 def wall_forces(x, v, om, rad, mass, typ, wkind, wpt, wdir, wrad, wlen, wvel, wtyp, whist,
-                Es, Gs, cn, ct, mu, gamma, mur, model, shear_update, dt, f, tq, wforce):
-    """Particle–wall contacts (planes, finite cylinders without end caps)."""
-    n = x.shape[0]
+                Es, Gs, cn, ct, mu, gamma, mur, model, shear_update, dt, f, tq, wforce, wfirst, wlist):
+    """Particle–wall contacts (planes, finite cylinders without end caps) of the listed particles."""
     nw = wkind.shape[0]
     tang, coh, rollm, limf, tred = model[0], model[1], model[2], model[3], model[4]
     for w in range(nw):
         for q in range(3):
             wforce[w, q] = 0.0
-    for i in range(n):
-        ti = int(typ[i])
-        for w in range(nw):
-            # vector from the closest wall point to the particle centre
-            px = x[i, 0] - wpt[w, 0]
-            py = x[i, 1] - wpt[w, 1]
-            pz = x[i, 2] - wpt[w, 2]
-            ax, ay, az = wdir[w, 0], wdir[w, 1], wdir[w, 2]
-            s = px * ax + py * ay + pz * az
-            if wkind[w] == 0:
-                dx, dy, dz = s * ax, s * ay, s * az
-                dist = abs(s)
-                if s < 0.0:
-                    dist = -s
-            else:
-                if abs(s) > 0.5 * wlen[w]:
-                    for q in range(6):
-                        whist[i, w, q] = 0.0
-                    continue
-                qx, qy, qz = px - s * ax, py - s * ay, pz - s * az
-                qn = math.sqrt(qx * qx + qy * qy + qz * qz)
-                if qn == 0.0:
-                    continue
-                # outside the cylinder surface: from surface point to centre
-                g = (qn - wrad[w]) / qn
-                dx, dy, dz = qx * g, qy * g, qz * g
-                dist = abs(qn - wrad[w])
-            if dist >= rad[i] or dist == 0.0:
+    for w in range(nw):
+        for kk in range(wfirst[w], wfirst[w + 1]):
+            i = wlist[kk]
+            ti = int(typ[i])
+            dx, dy, dz, dist, ok = _wall_gap(x, i, w, wkind, wpt, wdir, wrad, wlen)
+            if not ok or dist >= rad[i] or dist == 0.0:
                 for q in range(6):
                     whist[i, w, q] = 0.0
                 continue
@@ -573,19 +592,20 @@ def _permute(a, order):
 
 
 @njit(**FLAGS)
-def rebuild(P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell):
+def rebuild(P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell, W, wkind):
     """Wrap, sort particles by cell, build the pair list, carry touching pairs' history.
 
     ``P`` holds the per-particle float arrays stacked as (k, N, 3): x, v, om,
     f, tq, pvel, x0, xhold; ``I`` the per-particle scalars (k, N): rad, mass,
     typ, mode, step0, id.  Both are permuted in place.  Returns the new
-    list, history and -1, or the id of a particle outside the box.
+    list, history, the wall neighbour lists and -1, or the id of a particle
+    outside the box.
     """
     x = P[0]
     wrap_positions(x, lo, hi, per)
     bad = outside_box(x, lo, hi, per)
     if bad >= 0:
-        return first, nbr, hist, rollh, touch, I[5, bad]
+        return first, nbr, hist, rollh, touch, np.zeros(1, np.int64), np.zeros(0, np.int64), I[5, bad]
     order, cid, start, nc = cell_order(x, lo, hi, cell)
     n = x.shape[0]
     inv = np.empty(n, np.int64)
@@ -601,12 +621,14 @@ def rebuild(P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell
     nf, nn = build_pairs(P[0], I[0], lo, hi, per, skin, cid, start, nc)
     h, r, t = transfer_history(first, nbr, touch, hist, rollh, inv, nf, nn)
     P[7] = P[0].copy()
-    return nf, nn, h, r, t, -1.0
+    wf, wl = wall_neighbours(P[0], I[0], skin, wkind, W[0], W[1], W[2][:, 0], W[2][:, 1], whist)
+    W[4] = W[0]  # wall positions at this build
+    return nf, nn, h, r, t, wf, wl, -1.0
 
 
 @njit(**FLAGS)
 def forces(P, I, first, nbr, hist, rollh, touch, lo, hi, per, mats, model, reset_on_sep, gravity,
-           W, wkind, wtyp, whist, wforce, fbuf, tbuf, shear_update, dt):
+           W, wkind, wtyp, whist, wforce, wfirst, wlist, fbuf, tbuf, shear_update, dt):
     """All forces and torques on the particles (pairs, walls, gravity), in LIGGGHTS' order."""
     x, v, om, f, tq = P[0], P[1], P[2], P[3], P[4]
     rad, mass = I[0], I[1]
@@ -625,7 +647,8 @@ def forces(P, I, first, nbr, hist, rollh, touch, lo, hi, per, mats, model, reset
         reduce_buffers(fbuf, tbuf, f, tq)
     if wkind.shape[0] > 0:
         wall_forces(x, v, om, rad, mass, typ, wkind, W[0], W[1], W[2][:, 0], W[2][:, 1], W[3], wtyp, whist,
-                    mats[0], mats[1], mats[6], mats[7], mats[3], mats[4], mats[5], model, shear_update, dt, f, tq, wforce)
+                    mats[0], mats[1], mats[6], mats[7], mats[3], mats[4], mats[5], model, shear_update, dt, f, tq, wforce,
+                    wfirst, wlist)
     for i in range(x.shape[0]):
         for q in range(3):
             f[i, q] += mass[i] * gravity[q]
@@ -633,11 +656,13 @@ def forces(P, I, first, nbr, hist, rollh, touch, lo, hi, per, mats, model, reset
 
 @njit(**FLAGS)
 def advance(nsteps, step, dt, P, I, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell, mats, model,
-            reset_on_sep, gravity, W, wkind, wtyp, whist, wforce, fbuf, tbuf):
+            reset_on_sep, gravity, W, wkind, wtyp, whist, wforce, wfirst, wlist, fbuf, tbuf):
     """Advance ``nsteps`` velocity-Verlet steps (as LIGGGHTS' Verlet + nve/sphere + fix move).
 
-    Returns (step, first, nbr, hist, rollh, touch, rebuilds, lost_id) where
-    lost_id is -1 unless a particle left a non-periodic box.
+    Returns (step, first, nbr, hist, rollh, touch, wfirst, wlist, rebuilds,
+    lost_id) where lost_id is -1 unless a particle left a non-periodic box.
+    A rebuild happens when a particle or a wall has moved more than half the
+    skin since the last one (LAMMPS' check for particles).
     """
     nreb = 0
     for _ in range(nsteps):
@@ -646,13 +671,19 @@ def advance(nsteps, step, dt, P, I, first, nbr, hist, rollh, touch, lo, hi, per,
         for w in range(wkind.shape[0]):
             for q in range(3):
                 W[0][w, q] += W[3][w, q] * dt
-        if max_disp_sq(P[0], P[7], lo, hi, per) > 0.25 * skin * skin:
-            first, nbr, hist, rollh, touch, lost = rebuild(P, I, whist, first, nbr, hist, rollh, touch, lo, hi,
-                                                            per, skin, cell)
+        wmove = 0.0
+        for w in range(wkind.shape[0]):
+            d2 = 0.0
+            for q in range(3):
+                d2 += (W[0][w, q] - W[4][w, q]) ** 2
+            wmove = max(wmove, d2)
+        if max(max_disp_sq(P[0], P[7], lo, hi, per), wmove) > 0.25 * skin * skin:
+            first, nbr, hist, rollh, touch, wfirst, wlist, lost = rebuild(
+                P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell, W, wkind)
             nreb += 1
             if lost >= 0:
-                return step, first, nbr, hist, rollh, touch, nreb, lost
+                return step, first, nbr, hist, rollh, touch, wfirst, wlist, nreb, lost
         forces(P, I, first, nbr, hist, rollh, touch, lo, hi, per, mats, model, reset_on_sep, gravity,
-               W, wkind, wtyp, whist, wforce, fbuf, tbuf, True, dt)
+               W, wkind, wtyp, whist, wforce, wfirst, wlist, fbuf, tbuf, True, dt)
         final_integrate(P[1], P[2], P[3], P[4], I[0], I[1], I[3], dt)
-    return step, first, nbr, hist, rollh, touch, nreb, -1.0
+    return step, first, nbr, hist, rollh, touch, wfirst, wlist, nreb, -1.0
