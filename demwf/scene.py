@@ -181,6 +181,7 @@ class Stage(_Model):
     cohesion_energy_density: float | None = Field(None, ge=0, description="new gamma [J/m^3] for every pair")
     gravity: Vec3 | None = None
     motions: dict[str, Motion] = {}
+    wall_motions: dict[str, Motion] = Field({}, description="new motion of walls (by name) from this stage on")
 
 
 class Probe(_Model):
@@ -237,6 +238,13 @@ class Scene(_Model):
             for g in motions:
                 if g not in groups:
                     raise ValueError(f"{where}: unknown particle group {g!r} (groups: {sorted(groups)})")
+        wall_names = {w.name for w in self.walls}
+        for st in self.stages:
+            for name, mo in st.wall_motions.items():
+                if name not in wall_names:
+                    raise ValueError(f"stages[{st.name}].wall_motions: unknown wall {name!r} (walls: {sorted(wall_names)})")
+                if mo.kind == "free":
+                    raise ValueError(f"stages[{st.name}].wall_motions[{name}]: walls are fixed or move at constant velocity")
         for pr in self.output.probes:
             if pr.particle not in ids:
                 raise ValueError(f"output.probes[{pr.name}].particle = {pr.particle}: no such particle id")

@@ -225,6 +225,10 @@ def run(scene, template=None, run_dir=None, np_ranks: int = 1, timeout: float | 
             if stage.gravity is not None:
                 gravity = np.array(stage.gravity, float)
             mats = _materials(scene, friction, gamma, rolling)
+            for wk, w in enumerate(scene.walls):
+                if w.name in stage.wall_motions:
+                    mo = stage.wall_motions[w.name]
+                    W[3, wk] = mo.velocity if mo.kind == "velocity" else (0.0, 0.0, 0.0)
             # motions: a changed motion is a new fix move from the current position and step
             pos_of = {int(i): r for r, i in enumerate(st.I[5])}
             for g in set(group_of.values()):

@@ -52,8 +52,8 @@ def test_restitution_engines_agree(tmp_path, e):
     b = _run(tmp_path, "reference", **_rigid(GLASS), velocity=3.9, restitution=e)
     assert b["restitution_normal"] == pytest.approx(a["restitution_normal"], rel=1e-6)
     # the Hertz + (Tsuji-type) damping with beta(e) from the linear-spring formula returns
-    # a restitution close to, but not equal to, e: within 0.1 here (measured table in docs)
-    assert abs(a["restitution_normal"] - e) < 0.1
+    # a restitution close to, but not equal to, e: 1.4e-3 below it at e = 0.1 (table in docs)
+    assert abs(a["restitution_normal"] - e) < 5e-3
 
 
 @pytest.mark.parametrize("angle", [5, 20, 40, 60, 80])

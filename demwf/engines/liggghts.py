@@ -169,6 +169,9 @@ def deck_context(scene, substitute_restitution: float | None = None) -> tuple[di
     current: dict = {}
     has_gravity = any(scene.gravity)
     for k, st in enumerate(scene.stages):
+        if st.wall_motions:
+            raise InputError(f"stages[{st.name}].wall_motions: moving walls need meshes on the LIGGGHTS engine "
+                             "(planned); the reference engine runs them")
         cmds = []
         if st.friction is not None:
             cmds.append(f"fix mat_mu all property/global coefficientFriction peratomtypepair {ntypes} "

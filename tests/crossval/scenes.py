@@ -14,7 +14,7 @@ R = 0.01
 
 def scene(name, particles, *, material=ALUMINA, walls=(), gravity=(0.0, 0.0, 0.0), e=0.5, mu=0.3, mur=0.0,
           cohesion="none", rolling="none", gamma=0.0, steps=400, every=1, box=0.1, motions=None, dt_frac=0.05,
-          periodic=(False, False, False)):
+          periodic=(False, False, False), limit_force=False, tangential_reduce=False):
     ntypes = 2 if walls else 1
     mats = [material] * ntypes
     m = lambda v: [[v] * ntypes for _ in range(ntypes)]  # noqa: E731
@@ -28,7 +28,8 @@ def scene(name, particles, *, material=ALUMINA, walls=(), gravity=(0.0, 0.0, 0.0
         "materials": mats,
         "particles": particles,
         "motions": motions or {},
-        "contact": {"cohesion": cohesion, "rolling": rolling},
+        "contact": {"cohesion": cohesion, "rolling": rolling, "limit_force": limit_force,
+                    "tangential_reduce": tangential_reduce},
         "interactions": inter,
         "gravity": list(gravity),
         "walls": list(walls),
@@ -79,7 +80,7 @@ def sphere_cylinder():
     return scene("sphere-cylinder", parts, walls=walls, e=0.7, mu=0.3)
 
 
-def rolling(model):
+def rolling(model, tangential_reduce=False):
     """A spinning micro-sphere held by cohesion on a fixed one; rolling friction brakes the spin."""
     r = 1e-6
     E = analytic.youngs_from_shear(TIO2["shear_modulus"], TIO2["poisson"])
@@ -90,7 +91,13 @@ def rolling(model):
         {"id": 2, "position": [0.0, 0.0, 2 * r - d], "radius": r, "omega": [2e3, 0.0, 500.0]},
     ]
     return scene(f"rolling-{model}", parts, material=TIO2, cohesion="sjkr2", gamma=5e9, rolling=model, mur=0.2,
-                 mu=0.5, e=0.5, steps=3000, every=10, box=1e-5, motions={"base": {"kind": "fixed"}}, dt_frac=0.2)
+                 mu=0.5, e=0.5, steps=3000, every=10, box=1e-5, motions={"base": {"kind": "fixed"}}, dt_frac=0.2,
+                 tangential_reduce=tangential_reduce)
+
+
+def normal_limit_force():
+    """Strongly damped impact: without limitForce the force turns attractive before separation."""
+    return two_spheres("normal-limitforce", [0.0, 0.0, -2.0], e=0.1, limit_force=True)
 
 
 def open_close():
@@ -103,7 +110,8 @@ def open_close():
                  motions={"base": {"kind": "fixed"}}, dt_frac=0.1)
 
 
-IMPACTS = [normal_elastic, normal_damped, oblique_sticking, oblique_sliding, sphere_plane, sphere_cylinder]
+IMPACTS = [normal_elastic, normal_damped, normal_limit_force, oblique_sticking, oblique_sliding, sphere_plane,
+           sphere_cylinder]
 ALL = IMPACTS + [lambda: rolling("cdt"), lambda: rolling("epsd2"), open_close]
 
 

@@ -5,6 +5,7 @@ Every output sample of the two engines must agree within 1e-6 relative
 quantity by its largest magnitude over the run.
 """
 
+import numpy as np
 import pytest
 
 from demwf import Result, experiments, runs
@@ -18,6 +19,7 @@ from . import scenes
 CASES = {f.__name__: f for f in scenes.IMPACTS + [scenes.open_close]}
 CASES["rolling_cdt"] = lambda: scenes.rolling("cdt")
 CASES["rolling_epsd2"] = lambda: scenes.rolling("epsd2")
+CASES["rolling_cdt_tangential_reduce"] = lambda: scenes.rolling("cdt", tangential_reduce=True)
 CASES["wall_sjkr2_cdt"] = lambda: scenes.wall_cohesive_rolling("cdt", "sjkr2")
 CASES["wall_sjkr_epsd2"] = lambda: scenes.wall_cohesive_rolling("epsd2", "sjkr")
 
@@ -41,6 +43,26 @@ def test_sample_by_sample(case, tmp_path):
     assert c["max"] < 1e-6, c
     # the scene does something: the compared series are not trivially zero
     assert max(abs(ref.probe(n)["force"]).max() for n in ref.probe_names) > 0
+
+
+def test_limit_force_and_tangential_reduce_act(tmp_path):
+    """The options change the result (so the crossval cases above exercise them)."""
+    with_lf, _ = driver.run(scenes.normal_limit_force(), progress=False)
+    plain = scenes.two_spheres("x", [0.0, 0.0, -2.0], e=0.1)
+    without, _ = driver.run(plain, progress=False)
+    assert (without.force[:, 1, 2] < 0).any() and not (with_lf.force[:, 1, 2] < -1e-300).any()
+    a, _ = driver.run(scenes.rolling("cdt"), progress=False)
+    b, _ = driver.run(scenes.rolling("cdt", tangential_reduce=True), progress=False)
+    assert np.abs(a.omega - b.omega).max() > 1e-3 * np.abs(a.omega).max()
+
+
+def test_open_close_recontacts(tmp_path):
+    """The open-close scene really opens and closes its contact several times."""
+    frames, _ = driver.run(scenes.open_close(), progress=False)
+    gap = (frames.position[:, 1, 2] - frames.position[:, 0, 2]) - 2 * scenes.R
+    touching = gap < 0
+    closings = int(np.sum(touching[1:] & ~touching[:-1]))
+    assert closings >= 3
 
 
 def test_stale_history_option_matters(tmp_path):
