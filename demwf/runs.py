@@ -76,7 +76,7 @@ def state_point(exp, params: dict, engine: str | None, substitute_restitution=No
         return None, sha256(text.encode()).hexdigest()[:16]
     try:
         scene = exp.build_scene(params)
-    except DemwfError:
+    except DemwfError:  # already a one-line input error (InputError is a ValueError too)
         raise
     except ValueError as exc:
         raise InputError(f"{exp.name}: cannot build the scene: {exc}") from None

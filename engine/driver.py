@@ -47,11 +47,14 @@ def _warm_up() -> float:
     W = np.zeros((5, 0, 3))
     lo, hi = np.full(3, -5e-6), np.full(3, 5e-6)
     per = np.zeros(3, np.bool_)
-    st = _State(P, I, np.zeros((2, 0, 6)), lo, hi, per, 1e-7, 2.1e-6, 1)
-    st.setup(mats, np.array([1, 2, 1, 0, 0], np.int64), False, np.zeros(3), W, np.zeros(0, np.int64),
-             np.zeros(0, np.int64), 1e-10)
-    st.advance(2, 1e-10, mats, np.array([1, 2, 1, 0, 0], np.int64), False, np.zeros(3), W,
-               np.zeros(0, np.int64), np.zeros(0, np.int64))
+    model = np.array([1, 2, 1, 0, 0], np.int64)
+    none = np.zeros(0, np.int64)
+    # both force paths: one thread (direct) and several (per-thread buffers)
+    for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
+        numba.set_num_threads(threads)
+        st = _State(P.copy(), I.copy(), np.zeros((2, 0, 6)), lo, hi, per, 1e-7, 2.1e-6, threads)
+        st.setup(mats, model, False, np.zeros(3), W, none, none, 1e-10)
+        st.advance(2, 1e-10, mats, model, False, np.zeros(3), W, none, none)
     _COMPILED = True
     return time.perf_counter() - t0
 

@@ -125,3 +125,21 @@ def wall_cohesive_rolling(rolling_model="cdt", cohesion="sjkr2"):
     return scene(f"wall-{cohesion}-{rolling_model}", parts, material=mat, walls=walls, e=0.3, mu=0.2, mur=0.1,
                  cohesion=cohesion, gamma=1e5, rolling=rolling_model, steps=4000, every=10, box=2e-3, dt_frac=0.3,
                  gravity=(0.0, 0.0, -9.81))
+
+
+def staged_slide():
+    """A sphere sliding on a plane; friction, gravity and rolling friction change between stages.
+
+    Gravity is 2e4 m/s^2 so that friction acts visibly within the 1200 steps (0.3 ms).
+    """
+    walls = [{"name": "floor", "kind": "plane", "type": 2, "point": [0.0, 0.0, 0.0], "direction": [0.0, 0.0, 1.0]}]
+    parts = [{"id": 1, "position": [0.0, 0.0, R - 1e-8], "radius": R, "velocity": [0.5, 0.1, 0.0]}]
+    base = scene("staged-slide", parts, walls=walls, e=0.5, mu=0.1, mur=0.05, rolling="cdt",
+                 gravity=(0.0, 0.0, -2e4), steps=400, every=5)
+    d = base.model_dump(mode="json")
+    d["stages"] = [
+        {"name": "slide", "steps": 400},
+        {"name": "grip", "steps": 400, "friction": 0.5, "rolling_friction": 0.2},
+        {"name": "tilt", "steps": 400, "gravity": [2e4, 0.0, -2e4], "output_every": 4},
+    ]
+    return Scene.from_dict(d)

@@ -19,6 +19,7 @@ from . import scenes
 CASES = {f.__name__: f for f in scenes.IMPACTS + [scenes.open_close]}
 CASES["rolling_cdt"] = lambda: scenes.rolling("cdt")
 CASES["rolling_epsd2"] = lambda: scenes.rolling("epsd2")
+CASES["staged_slide"] = scenes.staged_slide
 CASES["rolling_cdt_tangential_reduce"] = lambda: scenes.rolling("cdt", tangential_reduce=True)
 CASES["wall_sjkr2_cdt"] = lambda: scenes.wall_cohesive_rolling("cdt", "sjkr2")
 CASES["wall_sjkr_epsd2"] = lambda: scenes.wall_cohesive_rolling("epsd2", "sjkr")
@@ -54,6 +55,18 @@ def test_limit_force_and_tangential_reduce_act(tmp_path):
     a, _ = driver.run(scenes.rolling("cdt"), progress=False)
     b, _ = driver.run(scenes.rolling("cdt", tangential_reduce=True), progress=False)
     assert np.abs(a.omega - b.omega).max() > 1e-3 * np.abs(a.omega).max()
+
+
+def test_stage_changes_take_effect(tmp_path):
+    """In staged_slide the friction rise slows the slide harder and the tilted gravity speeds it up."""
+    lig, _ = _both(scenes.staged_slide(), tmp_path)
+    vx = lig.probe("p1")["velocity"][:, 0]
+    st = lig.stage
+    end = [np.nonzero(st == k)[0][-1] for k in range(3)]
+    dv_slide = vx[0] - vx[end[0]]
+    dv_grip = vx[end[0]] - vx[end[1]]
+    assert dv_grip > 1.2 * dv_slide > 0  # measured 0.31 vs 0.21 m/s
+    assert vx[end[2]] > vx[end[1]]
 
 
 def test_open_close_recontacts(tmp_path):
