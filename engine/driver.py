@@ -68,6 +68,7 @@ class _State:
         n = P.shape[1]
         self.first = np.zeros(n + 1, np.int64)
         self.nbr = np.zeros(0, np.int64)
+        self.pk = np.zeros((0, 2))
         self.hist = np.zeros((0, 3))
         self.rollh = np.zeros((0, 3))
         self.touch = np.zeros(0, np.bool_)
@@ -86,19 +87,20 @@ class _State:
 
     def setup(self, mats, model, reset, gravity, W, wkind, wtyp, dt):
         """Start of a stage, as LIGGGHTS' run setup: rebuild, then forces without history update."""
-        (self.first, self.nbr, self.hist, self.rollh, self.touch, self.wfirst, self.wlist, lost) = K.rebuild(
+        (self.first, self.nbr, self.pk, self.hist, self.rollh, self.touch, self.wfirst, self.wlist,
+         lost) = K.rebuild(
             self.P, self.I, self.whist, self.first, self.nbr, self.hist, self.rollh, self.touch,
             self.lo, self.hi, self.per, self.skin, self.cell, W, wkind)
         self.rebuilds += 1
         self._lost(lost)
-        K.forces(self.P, self.I, self.first, self.nbr, self.hist, self.rollh, self.touch, self.lo, self.hi,
+        K.forces(self.P, self.I, self.first, self.nbr, self.pk, self.hist, self.rollh, self.touch, self.lo, self.hi,
                  self.per, mats, model, reset, gravity, W, wkind, wtyp, self.whist, self.wforce, self.wfirst,
                  self.wlist, self.fbuf, self.tbuf, False, dt)
 
     def advance(self, n, dt, mats, model, reset, gravity, W, wkind, wtyp):
-        (self.step, self.first, self.nbr, self.hist, self.rollh, self.touch, self.wfirst, self.wlist, nreb,
+        (self.step, self.first, self.nbr, self.pk, self.hist, self.rollh, self.touch, self.wfirst, self.wlist, nreb,
          lost) = K.advance(
-            n, self.step, dt, self.P, self.I, self.first, self.nbr, self.hist, self.rollh, self.touch,
+            n, self.step, dt, self.P, self.I, self.first, self.nbr, self.pk, self.hist, self.rollh, self.touch,
             self.lo, self.hi, self.per, self.skin, self.cell, mats, model, reset, gravity, W, wkind, wtyp,
             self.whist, self.wforce, self.wfirst, self.wlist, self.fbuf, self.tbuf)
         self.rebuilds += nreb

@@ -32,6 +32,9 @@ from numba import njit, prange
 
 SQRT56 = math.sqrt(5.0 / 6.0)
 FLAGS = dict(cache=True, fastmath=False, error_model="numpy")
+#: the contact loops: FMA contraction and reassociation (round-off level, 1e-16) but no
+#: finite-math assumptions, so NaN/inf still propagate to the output checks
+FAST = dict(cache=True, fastmath={"contract", "arcp", "reassoc", "nsz", "afn"}, error_model="numpy")
 
 
 # --------------------------------------------------------------- geometry
@@ -211,7 +214,7 @@ def transfer_history(old_first, old_nbr, old_touch, old_hist, old_roll, inv, fir
 
 
 # ------------------------------------------------------------ contact law
-@njit(inline="always", **FLAGS)
+@njit(inline="always", **FAST)
 def _contact(geo, vel, reff, meff, par, flags, dt, h, hr):
     """Force on i, torques on i and j, and the updated histories of one contact.
 
@@ -377,8 +380,8 @@ def _contact(geo, vel, reff, meff, par, flags, dt, h, hr):
 
 
 # ----------------------------------------------------------------- forces
-@njit(**FLAGS)
-def _pair_range(i0, i1, x, v, om, rad, mass, typ, first, nbr, hist, roll_h, touch, L, per,
+@njit(**FAST)
+def _pair_range(i0, i1, x, v, om, rad, mass, typ, first, nbr, pk, hist, roll_h, touch, L, per,
                 Es, Gs, cn, ct, mu, gamma, mur, model, shear_update, dt, reset_on_sep, fo, to):
     """Contacts of the list entries of particles i0..i1-1, accumulated into fo, to (N, 3)."""
     tang, coh, rollm, limf, tred = model[0], model[1], model[2], model[3], model[4]
@@ -400,8 +403,8 @@ def _pair_range(i0, i1, x, v, om, rad, mass, typ, first, nbr, hist, roll_h, touc
                 continue
             touch[k] = True
             tj = int(typ[j])
-            reff = rad[i] * rad[j] / radsum
-            meff = mass[i] * mass[j] / (mass[i] + mass[j])
+            reff = pk[k, 0]
+            meff = pk[k, 1]
             (Fx, Fy, Fz, Tix, Tiy, Tiz, Tjx, Tjy, Tjz, hist[k, 0], hist[k, 1], hist[k, 2],
              roll_h[k, 0], roll_h[k, 1], roll_h[k, 2]) = _contact(
                 (dx, dy, dz, math.sqrt(rsq), radsum, rad[i], rad[j]),
@@ -425,7 +428,7 @@ def _pair_range(i0, i1, x, v, om, rad, mass, typ, first, nbr, hist, roll_h, touc
 
 
 @njit(parallel=True, **FLAGS)
-def pair_forces_parallel(x, v, om, rad, mass, typ, first, nbr, hist, roll_h, touch, L, per,
+def pair_forces_parallel(x, v, om, rad, mass, typ, first, nbr, pk, hist, roll_h, touch, L, per,
                          Es, Gs, cn, ct, mu, gamma, mur, model, shear_update, dt, reset_on_sep, fbuf, tbuf):
     """Pair forces over chunks of particles, one force buffer per thread (race-free half list)."""
     n = x.shape[0]
@@ -435,7 +438,7 @@ def pair_forces_parallel(x, v, om, rad, mass, typ, first, nbr, hist, roll_h, tou
     nchunk = 8 * nthreads
     for c in prange(nchunk):
         t = nb.get_thread_id()
-        _pair_range(c * n // nchunk, (c + 1) * n // nchunk, x, v, om, rad, mass, typ, first, nbr, hist, roll_h,
+        _pair_range(c * n // nchunk, (c + 1) * n // nchunk, x, v, om, rad, mass, typ, first, nbr, pk, hist, roll_h,
                     touch, L, per, Es, Gs, cn, ct, mu, gamma, mur, model, shear_update, dt, reset_on_sep,
                     fbuf[t], tbuf[t])
 
@@ -592,6 +595,18 @@ def _permute(a, order):
 
 
 @njit(**FLAGS)
+def pair_constants(first, nbr, rad, mass):
+    """Effective radius and mass of every list entry (computed once per rebuild)."""
+    pk = np.empty((nbr.shape[0], 2))
+    for i in range(first.shape[0] - 1):
+        for k in range(first[i], first[i + 1]):
+            j = nbr[k]
+            pk[k, 0] = rad[i] * rad[j] / (rad[i] + rad[j])
+            pk[k, 1] = mass[i] * mass[j] / (mass[i] + mass[j])
+    return pk
+
+
+@njit(**FLAGS)
 def rebuild(P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell, W, wkind):
     """Wrap, sort particles by cell, build the pair list, carry touching pairs' history.
 
@@ -605,7 +620,8 @@ def rebuild(P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell
     wrap_positions(x, lo, hi, per)
     bad = outside_box(x, lo, hi, per)
     if bad >= 0:
-        return first, nbr, hist, rollh, touch, np.zeros(1, np.int64), np.zeros(0, np.int64), I[5, bad]
+        return (first, nbr, np.zeros((0, 2)), hist, rollh, touch, np.zeros(1, np.int64), np.zeros(0, np.int64),
+                I[5, bad])
     order, cid, start, nc = cell_order(x, lo, hi, cell)
     n = x.shape[0]
     inv = np.empty(n, np.int64)
@@ -623,11 +639,11 @@ def rebuild(P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell
     P[7] = P[0].copy()
     wf, wl = wall_neighbours(P[0], I[0], skin, wkind, W[0], W[1], W[2][:, 0], W[2][:, 1], whist)
     W[4] = W[0]  # wall positions at this build
-    return nf, nn, h, r, t, wf, wl, -1.0
+    return nf, nn, pair_constants(nf, nn, I[0], I[1]), h, r, t, wf, wl, -1.0
 
 
 @njit(**FLAGS)
-def forces(P, I, first, nbr, hist, rollh, touch, lo, hi, per, mats, model, reset_on_sep, gravity,
+def forces(P, I, first, nbr, pk, hist, rollh, touch, lo, hi, per, mats, model, reset_on_sep, gravity,
            W, wkind, wtyp, whist, wforce, wfirst, wlist, fbuf, tbuf, shear_update, dt):
     """All forces and torques on the particles (pairs, walls, gravity), in LIGGGHTS' order."""
     x, v, om, f, tq = P[0], P[1], P[2], P[3], P[4]
@@ -637,11 +653,11 @@ def forces(P, I, first, nbr, hist, rollh, touch, lo, hi, per, mats, model, reset
     if fbuf.shape[0] == 1:
         f[:] = 0.0
         tq[:] = 0.0
-        _pair_range(0, x.shape[0], x, v, om, rad, mass, typ, first, nbr, hist, rollh, touch, L, per,
+        _pair_range(0, x.shape[0], x, v, om, rad, mass, typ, first, nbr, pk, hist, rollh, touch, L, per,
                     mats[0], mats[1], mats[6], mats[7], mats[3], mats[4], mats[5], model, shear_update, dt, reset_on_sep,
                     f, tq)
     else:
-        pair_forces_parallel(x, v, om, rad, mass, typ, first, nbr, hist, rollh, touch, L, per,
+        pair_forces_parallel(x, v, om, rad, mass, typ, first, nbr, pk, hist, rollh, touch, L, per,
                              mats[0], mats[1], mats[6], mats[7], mats[3], mats[4], mats[5], model, shear_update, dt,
                              reset_on_sep, fbuf, tbuf)
         reduce_buffers(fbuf, tbuf, f, tq)
@@ -655,11 +671,11 @@ def forces(P, I, first, nbr, hist, rollh, touch, lo, hi, per, mats, model, reset
 
 
 @njit(**FLAGS)
-def advance(nsteps, step, dt, P, I, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell, mats, model,
+def advance(nsteps, step, dt, P, I, first, nbr, pk, hist, rollh, touch, lo, hi, per, skin, cell, mats, model,
             reset_on_sep, gravity, W, wkind, wtyp, whist, wforce, wfirst, wlist, fbuf, tbuf):
     """Advance ``nsteps`` velocity-Verlet steps (as LIGGGHTS' Verlet + nve/sphere + fix move).
 
-    Returns (step, first, nbr, hist, rollh, touch, wfirst, wlist, rebuilds,
+    Returns (step, first, nbr, pk, hist, rollh, touch, wfirst, wlist, rebuilds,
     lost_id) where lost_id is -1 unless a particle left a non-periodic box.
     A rebuild happens when a particle or a wall has moved more than half the
     skin since the last one (LAMMPS' check for particles).
@@ -678,12 +694,12 @@ def advance(nsteps, step, dt, P, I, first, nbr, hist, rollh, touch, lo, hi, per,
                 d2 += (W[0][w, q] - W[4][w, q]) ** 2
             wmove = max(wmove, d2)
         if max(max_disp_sq(P[0], P[7], lo, hi, per), wmove) > 0.25 * skin * skin:
-            first, nbr, hist, rollh, touch, wfirst, wlist, lost = rebuild(
+            first, nbr, pk, hist, rollh, touch, wfirst, wlist, lost = rebuild(
                 P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell, W, wkind)
             nreb += 1
             if lost >= 0:
-                return step, first, nbr, hist, rollh, touch, wfirst, wlist, nreb, lost
-        forces(P, I, first, nbr, hist, rollh, touch, lo, hi, per, mats, model, reset_on_sep, gravity,
+                return step, first, nbr, pk, hist, rollh, touch, wfirst, wlist, nreb, lost
+        forces(P, I, first, nbr, pk, hist, rollh, touch, lo, hi, per, mats, model, reset_on_sep, gravity,
                W, wkind, wtyp, whist, wforce, wfirst, wlist, fbuf, tbuf, True, dt)
         final_integrate(P[1], P[2], P[3], P[4], I[0], I[1], I[3], dt)
-    return step, first, nbr, hist, rollh, touch, wfirst, wlist, nreb, -1.0
+    return step, first, nbr, pk, hist, rollh, touch, wfirst, wlist, nreb, -1.0

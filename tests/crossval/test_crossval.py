@@ -102,4 +102,6 @@ def test_pair_experiments_interchangeable(name, overrides, tmp_path):
     # every analysis gives the same numbers from either result
     for key, va in a.summary.items():
         if isinstance(va, float) and key not in ("wall_time", "compile_time"):
-            assert b.summary[key] == pytest.approx(va, rel=1e-6, abs=1e-300), key
+            # error measures are round-off-sized numbers themselves: compare them absolutely
+            tol = dict(abs=1e-9) if key.endswith("_rel_error") else dict(rel=1e-6, abs=1e-300)
+            assert b.summary[key] == pytest.approx(va, **tol), key
