@@ -28,12 +28,15 @@ SHOWN = (
     "pull_off_force", "equilibrium_overlap", "tangent_stiffness", "secant_stiffness", "bridge_modulus",
     "bridge_strength", "force_law_max_rel_error", "tangential_stiffness", "analytic_tangential_stiffness",
     "shear_plateau_force", "coulomb_limit", "bridge_shear_modulus", "shear_strength",
+    "max_force", "max_overlap", "contact_time", "restitution_normal", "restitution_tangential", "rebound_angle",
+    "spin_after",
 )
 UNITS = {
     "pull_off_force": "N", "equilibrium_overlap": "m", "tangent_stiffness": "N/m", "secant_stiffness": "N/m",
     "bridge_modulus": "Pa", "bridge_strength": "Pa", "tangential_stiffness": "N/m",
     "analytic_tangential_stiffness": "N/m", "shear_plateau_force": "N", "coulomb_limit": "N",
     "bridge_shear_modulus": "Pa", "shear_strength": "Pa", "wall_time": "s", "dt": "s",
+    "max_force": "N", "max_overlap": "m", "contact_time": "s", "rebound_angle": "deg", "spin_after": "rad/s",
 }
 
 

@@ -196,7 +196,6 @@ def deck_context(scene, substitute_restitution: float | None = None) -> tuple[di
             current[g] = m
         stages.append({"name": st.name, "steps": st.steps, "commands": cmds,
                        "output_every": st.output_every or scene.output.every})
-    gmag = math.sqrt(sum(c * c for c in scene.gravity))
     ctx = {
         "scene_name": scene.name,
         "experiment": scene.experiment,
@@ -223,7 +222,7 @@ def deck_context(scene, substitute_restitution: float | None = None) -> tuple[di
         "particles": particles,
         "groups": groups,
         "walls": [_wall(w) for w in scene.walls],
-        "gravity": {"magnitude": _num(gmag), "vector": [_num(c / gmag) for c in scene.gravity]} if gmag else None,
+        "gravity_commands": _gravity_commands(scene.gravity),
         "stages": stages,
         "dump_file": DUMP_FILE,
         "dump_format": "%d %d" + " %.17g" * (len(_COLS) - 2),
