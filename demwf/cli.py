@@ -95,11 +95,14 @@ def cmd_run(args) -> int:
     combos = _combinations(exp, _parse_sets(args.set))
     if args.np < 1:
         raise InputError(f"--np = {args.np}: allowed range [1, inf)")
+    if args.threads is not None and args.threads < 1:
+        raise InputError(f"--threads = {args.threads}: allowed range [1, inf)")
     summaries = []
     for params in combos:
         out = runs.run_experiment(exp, params, engine=args.engine, root=args.runs, force=args.force,
                                   np_ranks=args.np, timeout=args.timeout,
-                                  substitute_restitution=args.substitute_restitution, progress=not args.json)
+                                  substitute_restitution=args.substitute_restitution, progress=not args.json,
+                                  threads=args.threads)
         s = dict(out.summary, reused=out.reused)
         summaries.append(s)
         if not args.json:
@@ -181,6 +184,8 @@ def build_parser() -> argparse.ArgumentParser:
         else:
             p.add_argument("--engine", default="liggghts", help="engine (default liggghts)")
             p.add_argument("--np", type=int, default=1, help="MPI ranks for LIGGGHTS (default 1)")
+            p.add_argument("--threads", type=int, default=None,
+                           help="threads of the reference engine (default: 1 below 2000 particles, else all cores)")
             p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
             p.add_argument("--force", action="store_true", help="run again even if a finished run exists")
             p.add_argument("--runs", default="runs", metavar="DIR", help="root of the run directories (default runs)")

@@ -88,8 +88,12 @@ def state_point(exp, params: dict, engine: str | None, substitute_restitution=No
 
 def run_experiment(exp, params: dict, engine: str = "liggghts", root="runs", force: bool = False,
                    np_ranks: int = 1, timeout: float | None = None, substitute_restitution: float | None = None,
-                   progress: bool = True) -> Outcome:
-    """Generate, run and analyse one experiment; return where it lives and its summary."""
+                   progress: bool = True, threads: int | None = None) -> Outcome:
+    """Generate, run and analyse one experiment; return where it lives and its summary.
+
+    ``np_ranks`` (LIGGGHTS MPI ranks) and ``threads`` (reference engine) change
+    only round-off, so they are recorded in the result but not in the hash.
+    """
     if exp.compute is None:
         eng = engines.get(engine)
     scene, digest = state_point(exp, params, engine if exp.compute is None else None, substitute_restitution)
@@ -110,8 +114,9 @@ def run_experiment(exp, params: dict, engine: str = "liggghts", root="runs", for
             summary.update(values)
         else:
             (tmp / "scene.json").write_text(scene.to_json() + "\n")
+            extra = {"threads": threads} if engine == "reference" and threads else {}
             frames, meta = eng.run(scene, exp.template, tmp, np_ranks=np_ranks, timeout=timeout,
-                                   substitute_restitution=substitute_restitution, progress=progress)
+                                   substitute_restitution=substitute_restitution, progress=progress, **extra)
             write_result(tmp / "result.h5", frames, scene, meta)
             result = Result(tmp)
             values = exp.analyse(result, params)

@@ -170,6 +170,8 @@ def run(scene, template=None, run_dir=None, np_ranks: int = 1, timeout: float | 
     n = len(scene.particles)
     if threads is None:
         threads = 1 if n < 2000 else numba.config.NUMBA_NUM_THREADS
+    if not 1 <= threads <= numba.config.NUMBA_NUM_THREADS:
+        raise InputError(f"threads = {threads}: allowed range [1, {numba.config.NUMBA_NUM_THREADS}] on this machine")
     numba.set_num_threads(threads)
     parts = sorted(scene.particles, key=lambda p: p.id)
     P = np.zeros((8, n, 3))

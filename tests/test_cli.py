@@ -47,6 +47,9 @@ def existing(tmp_path_factory):
     (["run", "pair-tensile", "--substitute-restitution", "0.01"], ["substitute_restitution = 0.01", "(0.05, 1]"]),
     (["run", "pair-tensile", "--engine", "lammps", *SUB], ["--engine = 'lammps'", "allowed values"]),
     (["run", "pair-tensile", "--np", "0", *SUB], ["--np = 0", "[1, inf)"]),
+    (["run", "pair-tensile", "--engine", "reference", "--threads", "0"], ["--threads = 0", "[1, inf)"]),
+    (["run", "impact", "--set", "angle=95"], ["angle = 95", "[0, 90)"]),
+    (["bench", "--sizes", "10,x"], ["--sizes", "comma-separated"]),
     (["generate", "force-law"], ["needs no engine"]),
 ])
 def test_bad_input_one_line_nothing_touched(existing, args, words):
