@@ -16,8 +16,9 @@ MATERIAL_PARAMS = (
     Param("poisson", 0.28, "-", "Poisson ratio", lo=-1.0, hi=0.5),
     Param("density", 4240.0, "kg/m^3", "particle density", **POS),
     Param("gamma", 5e9, "J/m^3", "cohesion energy density", **POS),
-    Param("cohesion", "sjkr2", "-", "cohesion area variant (sjkr = lens area, sjkr2 = 4 pi R* d)", kind=str,
-          choices=("sjkr", "sjkr2")),
+    Param("cohesion", "sjkr2", "-", "cohesion area variant (sjkr = lens area, sjkr2 = 4 pi R* d, "
+          "doubled = lens area at twice the overlap: reference engine only)", kind=str,
+          choices=("sjkr", "sjkr2", "doubled")),
     Param("restitution", 1e-4, "-", "coefficient of restitution (source value; LIGGGHTS needs > 0.05)",
           lo=0.0, hi=1.0, hi_open=False),
     Param("velocity", 1e-4, "m/s", "driving speed of the upper particle", **POS),
