@@ -20,7 +20,6 @@ import resource
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 
@@ -32,7 +31,6 @@ def _worker(engine: str, n: int, steps: int, par: int) -> dict:
         if engine == "reference":
             from engine import driver
 
-            t0 = time.perf_counter()
             frames, meta = driver.run(scene, progress=False, threads=par)
             loop = meta["loop_time"]
             compile_time = meta["compile_time"]

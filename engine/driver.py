@@ -43,7 +43,7 @@ def _warm_up() -> float:
     P[0, 1, 2] = 1.9e-6
     I = np.zeros((6, 2))
     I[0], I[1], I[5] = 1e-6, 1e-14, (1, 2)
-    mats = np.ones((8, 1, 1))
+    mats = np.ones((7, 1, 1))
     W = np.zeros((5, 0, 3))
     lo, hi = np.full(3, -5e-6), np.full(3, 5e-6)
     per = np.zeros(3, np.bool_)
@@ -111,19 +111,20 @@ def _materials(scene, friction, gamma, rolling):
     mats = scene.materials
     T = len(mats)
     it = scene.interactions
-    M = np.zeros((8, T, T))
+    # per type pair: E*, G*, damping prefactors cn, ct (gamma = c sqrt(sqrt(R* d) m*), see
+    # kernels._contact), friction, cohesion energy density, rolling friction
+    M = np.zeros((7, T, T))
     for a in range(T):
         for b in range(T):
             ma, mb = mats[a], mats[b]
             M[0, a, b] = analytic.effective_youngs(ma.E, ma.poisson, mb.E, mb.poisson)
             M[1, a, b] = analytic.effective_shear(ma.E, ma.poisson, mb.E, mb.poisson)
-            M[2, a, b] = analytic.damping_beta(it.restitution[a][b])
-            # damping prefactors: gamma = c sqrt(sqrt(R* d) m*) (see kernels._contact)
-            M[6, a, b] = -2.0 * math.sqrt(5.0 / 6.0) * M[2, a, b] * math.sqrt(2.0 * M[0, a, b])
-            M[7, a, b] = -2.0 * math.sqrt(5.0 / 6.0) * M[2, a, b] * math.sqrt(8.0 * M[1, a, b])
-    M[3] = friction
-    M[4] = gamma
-    M[5] = rolling
+            beta = analytic.damping_beta(it.restitution[a][b])
+            M[2, a, b] = -2.0 * math.sqrt(5.0 / 6.0) * beta * math.sqrt(2.0 * M[0, a, b])
+            M[3, a, b] = -2.0 * math.sqrt(5.0 / 6.0) * beta * math.sqrt(8.0 * M[1, a, b])
+    M[4] = friction
+    M[5] = gamma
+    M[6] = rolling
     return M
 
 

@@ -251,10 +251,8 @@ def _contact(geo, vel, reff, meff, par, flags, dt, h, hr):
     vtr3 = vtz - (dy * wrx - dx * wry)
     # normal: Hertz + damping (normal_model_hertz.h)
     sq = math.sqrt(reff * deltan)
-    Sn = 2.0 * Es * sq
-    St = 8.0 * Gs * sq
     kn = 4.0 / 3.0 * Es * sq
-    kt = St
+    kt = 8.0 * Gs * sq  # = S_t
     # gamma_n = -2 sqrt(5/6) beta sqrt(S_n m*) = cn sqrt(sq m*), cn = -2 sqrt(5/6) beta sqrt(2 E*)
     # (cn, ct per type pair from damping_coefficients): one root per contact for both dampers
     qsq = math.sqrt(sq * meff)
@@ -654,16 +652,16 @@ def forces(P, I, first, nbr, pk, hist, rollh, touch, lo, hi, per, mats, model, r
         f[:] = 0.0
         tq[:] = 0.0
         _pair_range(0, x.shape[0], x, v, om, rad, mass, typ, first, nbr, pk, hist, rollh, touch, L, per,
-                    mats[0], mats[1], mats[6], mats[7], mats[3], mats[4], mats[5], model, shear_update, dt, reset_on_sep,
+                    mats[0], mats[1], mats[2], mats[3], mats[4], mats[5], mats[6], model, shear_update, dt, reset_on_sep,
                     f, tq)
     else:
         pair_forces_parallel(x, v, om, rad, mass, typ, first, nbr, pk, hist, rollh, touch, L, per,
-                             mats[0], mats[1], mats[6], mats[7], mats[3], mats[4], mats[5], model, shear_update, dt,
+                             mats[0], mats[1], mats[2], mats[3], mats[4], mats[5], mats[6], model, shear_update, dt,
                              reset_on_sep, fbuf, tbuf)
         reduce_buffers(fbuf, tbuf, f, tq)
     if wkind.shape[0] > 0:
         wall_forces(x, v, om, rad, mass, typ, wkind, W[0], W[1], W[2][:, 0], W[2][:, 1], W[3], wtyp, whist,
-                    mats[0], mats[1], mats[6], mats[7], mats[3], mats[4], mats[5], model, shear_update, dt, f, tq, wforce,
+                    mats[0], mats[1], mats[2], mats[3], mats[4], mats[5], mats[6], model, shear_update, dt, f, tq, wforce,
                     wfirst, wlist)
     for i in range(x.shape[0]):
         for q in range(3):
