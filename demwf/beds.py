@@ -1,112 +1,81 @@
-"""Cohesive beds of scene E2's material: a poured bed that settles, and a lattice bed for benchmarks.
+"""Cohesive beds of scene E2's material: the scene pieces shared by pours, continuations and the benchmark.
 
-Material (``shared/spec/experiments.md``, E2): r = 1e-4 m, G = 9e7 Pa,
-nu = 0.28, rho = 4240 kg/m^3, sjkr2 cohesion gamma = 1e4 J/m^3, cdt rolling
-friction, friction 0.2, gravity -9.81 m/s^2 along z, dt = 1e-6 s, periodic in
-x and y over a floor plane.  The source's restitution 0.01 is below LIGGGHTS'
-limit; these beds use ``restitution`` = 0.06 by default on both engines.
-
-Simplified, and why: the source inserted particles at a fixed rate from above;
-here they start at random non-overlapping positions in a column (poured bed)
-or on a simple-cubic lattice of touching spheres (benchmark bed: it is at
-rest from the first step, so a fixed number of steps measures the settled
-state without a long settling run first).
+Material (scene E2, see docs/physics.md): r = 1e-4 m, G = 9e7 Pa, nu = 0.28,
+rho = 4240 kg/m^3, sjkr2 cohesion gamma = 1e4 J/m^3, cdt rolling friction,
+friction 0.2 and rolling friction 0.1 (1e-4 and 1e-4 while the bed forms),
+restitution 0.01 (below LIGGGHTS' floor of 0.05: substitute it there, or use
+the same substitute on both engines to compare them), gravity -9.81 m/s^2
+along z, dt = 1e-6 s, periodic in x and y over a floor plane at z = 0.
 """
 
 from __future__ import annotations
 
-import math
-
-import numpy as np
-
+from .particles import ParticleTable
 from .scene import Scene
+from .specimens import lattice as lattice_table
 
 E2 = {"radius": 1e-4, "shear_modulus": 9e7, "poisson": 0.28, "density": 4240.0, "gamma": 1e4,
-      "friction": 0.2, "rolling_friction": 0.1, "restitution": 0.06, "dt": 1e-6}
+      "friction": 0.2, "rolling_friction": 0.1, "friction_form": 1e-4, "rolling_friction_form": 1e-4,
+      "restitution": 0.01, "dt": 1e-6}
 
 
-def _scene(name, positions, lx, ly, lz, steps, every, p=E2, rolling="cdt"):
-    r = p["radius"]
+def bed_scene(name: str, particles: ParticleTable, box_hi, stages, *, experiment="bed", p=None, every=1000,
+              particles_every="end", probes=(), walls=(), restitution=None, rolling="cdt") -> Scene:
+    """A scene of E2's material: ``particles`` in a box from (0, 0, 0) to ``box_hi`` [m], periodic in x, y,
+    over a floor at z = 0, with the given stages (dicts) and extra walls (dicts)."""
+    p = dict(E2, **(p or {}))
     mat = {"name": "TiO2", "shear_modulus": p["shear_modulus"], "poisson": p["poisson"], "density": p["density"]}
     m2 = lambda v: [[v, v], [v, v]]  # noqa: E731
-    parts = [{"id": i + 1, "position": [float(c) for c in xyz], "radius": r} for i, xyz in enumerate(positions)]
+    e = p["restitution"] if restitution is None else restitution
     return Scene.from_dict({
-        "name": name, "experiment": "bed",
-        "materials": [mat, dict(mat, name="floor")],
-        "particles": parts,
+        "name": name, "experiment": experiment,
+        "materials": [mat, dict(mat, name="tool")],
+        "particles": particles,
         "contact": {"cohesion": "sjkr2", "rolling": rolling},
-        "interactions": {"restitution": m2(p["restitution"]), "friction": m2(p["friction"]),
+        "interactions": {"restitution": m2(e), "friction": m2(p["friction"]),
                          "cohesion_energy_density": m2(p["gamma"]), "rolling_friction": m2(p["rolling_friction"])},
         "gravity": [0.0, 0.0, -9.81],
         "walls": [{"name": "floor", "kind": "plane", "type": 2, "point": [0.0, 0.0, 0.0],
-                   "direction": [0.0, 0.0, 1.0]}],
-        "box": {"lo": [0.0, 0.0, 0.0], "hi": [lx, ly, lz], "periodic": [True, True, False]},
+                   "direction": [0.0, 0.0, 1.0]}] + list(walls),
+        "box": {"lo": [0.0, 0.0, 0.0], "hi": list(box_hi), "periodic": [True, True, False]},
         "timestep": {"value": p["dt"]},
-        "stages": [{"name": "run", "steps": steps}],
-        "output": {"every": every, "probes": [], "particles": True},
+        "stages": list(stages),
+        "output": {"every": every, "probes": list(probes), "particles_every": particles_every},
     })
 
 
-def poured(n=200, width=8.0, seed=1, steps=40000, every=4000, fill=0.25):
-    """``n`` spheres at random non-overlapping positions above the floor of a ``width`` r square box.
-
-    ``fill`` is the solid fraction of the initial column; the bed settles
-    under gravity in ``steps`` steps (the default lets 200 spheres come to
-    rest; check with :func:`bed_statistics` over the last outputs).
-    """
-    r = E2["radius"]
-    rng = np.random.default_rng(seed)
-    lx = ly = width * r
-    h = n * 4.0 / 3.0 * math.pi * r**3 / (lx * ly * fill)
-    pos = np.empty((n, 3))
-    k = 0
-    tries = 0
-    while k < n:
-        tries += 1
-        if tries > 200000:
-            raise ValueError("could not place the particles: lower fill")
-        c = rng.uniform((0, 0, 1.05 * r), (lx, ly, 1.05 * r + h))
-        d = pos[:k] - c
-        d[:, :2] -= np.round(d[:, :2] / [lx, ly]) * [lx, ly]
-        if k == 0 or (np.einsum("ij,ij->i", d, d) >= (2.02 * r) ** 2).all():
-            pos[k] = c
-            k += 1
-    return _scene(f"poured-{n}", pos, lx, ly, 2.0 * h + 4 * r, steps, every)
-
-
-def lattice(n, overlap=1e-9, width=None, steps=1000, every=None):
-    """About ``n`` touching spheres on a simple-cubic lattice (overlap [m]) resting on the floor.
+def lattice(n, overlap=1e-9, width=None, steps=1000, every=None, restitution=0.06) -> Scene:
+    """About ``n`` touching spheres on a simple-cubic lattice (overlap [m]) resting on the floor (benchmark bed).
 
     The box is square in x-y with ``width`` lattice sites (default: a cube of
-    sites); every interior sphere has 6 contacts.
+    sites); every interior sphere has 6 contacts.  It is at rest from the
+    first step, so a fixed number of steps measures the settled state
+    without a long settling run first.
     """
     r = E2["radius"]
     a = 2.0 * r - overlap
     nx = width or max(3, round(n ** (1.0 / 3.0)))
     nz = max(1, round(n / nx**2))
-    ii, jj, kk = np.meshgrid(np.arange(nx), np.arange(nx), np.arange(nz), indexing="ij")
-    pos = np.stack([(ii + 0.5) * a, (jj + 0.5) * a, r - overlap / 2 + kk * a], axis=-1).reshape(-1, 3)
-    return _scene(f"lattice-{len(pos)}", pos, nx * a, nx * a, (nz + 4) * a, steps, every or steps)
+    table = lattice_table(nx, nx, nz, r, spacing=a, origin=(0.5 * a, 0.5 * a, r - overlap / 2))
+    return bed_scene(f"lattice-{len(table)}", table, (nx * a, nx * a, (nz + 4) * a),
+                     [{"name": "run", "steps": steps}], every=every or steps, restitution=restitution)
 
 
-def bed_statistics(result, sample=-1) -> dict:
-    """Packing fraction and mean coordination of a bed at output ``sample``.
-
-    ``packing_fraction`` = N V / (2 A <z>) with <z> the mean centre height
-    (exact for a uniform column from the floor); ``coordination`` = mean
-    number of particle–particle contacts per particle.
-    """
-    sc = result.scene
-    x = result.trajectory("position")[sample]
-    r = result.particles["radius"]
-    lx, ly = sc.box.hi[0] - sc.box.lo[0], sc.box.hi[1] - sc.box.lo[1]
-    vol = (4.0 / 3.0 * math.pi * r**3).sum()
-    phi = vol / (2.0 * lx * ly * x[:, 2].mean())
-    d = x[:, None, :] - x[None, :, :]
-    d[..., 0] -= np.round(d[..., 0] / lx) * lx
-    d[..., 1] -= np.round(d[..., 1] / ly) * ly
-    dist = np.sqrt((d**2).sum(-1))
-    touch = dist < (r[:, None] + r[None, :])
-    np.fill_diagonal(touch, False)
-    ke = 0.5 * (result.particles["mass"][:, None] * result.trajectory("velocity")[sample] ** 2).sum()
-    return {"packing_fraction": float(phi), "coordination": float(touch.sum() / len(x)), "kinetic_energy": float(ke)}
+def press(n, steps=200, speed=0.5, tool_radius=None, restitution=0.06) -> Scene:
+    """About ``n`` spheres on a lattice with a cylinder (axis along y, across the periodic width) moving down
+    into the top layer at ``speed`` [m/s] for ``steps`` steps: the scale test of moving tools and setup."""
+    r = E2["radius"]
+    a = 2.0 * r - 1e-9
+    nx = max(3, round(n ** (1.0 / 3.0)))
+    nz = max(1, round(n / nx**2))
+    R = tool_radius or 5 * r
+    table = lattice_table(nx, nx, nz, r, spacing=a, origin=(0.5 * a, 0.5 * a, r - 0.5e-9))
+    top = float(table.position[:, 2].max()) + r
+    lx = nx * a
+    zc = top + R + 0.2 * r
+    travel = speed * steps * E2["dt"]
+    cyl = {"name": "tool", "kind": "cylinder", "type": 2, "point": [0.5 * lx, 0.5 * lx, zc],
+           "direction": [0.0, 1.0, 0.0], "radius": R, "length": lx,
+           "motion": {"kind": "velocity", "velocity": [0.0, 0.0, -speed]}}
+    return bed_scene(f"press-{len(table)}", table, (lx, lx, zc + R + 4 * r + travel), [{"name": "press", "steps": steps}],
+                     experiment="press", every=max(1, steps // 20), walls=[cyl], restitution=restitution)

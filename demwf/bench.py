@@ -1,6 +1,6 @@
 """``demwf bench``: reference engine vs LIGGGHTS on the same settled cohesive bed.
 
-Scene: :func:`demwf.beds.lattice` — E2's material (r = 1e-4 m, G = 9e7 Pa,
+``demwf bench`` (speed) — scene: :func:`demwf.beds.lattice` — E2's material (r = 1e-4 m, G = 9e7 Pa,
 gamma = 1e4 J/m^3, sjkr2, cdt, friction 0.2, restitution 0.06), a
 simple-cubic stack of touching spheres on a floor, periodic in x and y, at
 rest under gravity; ``steps`` steps at dt = 1e-6 s.  Each configuration runs
@@ -9,6 +9,15 @@ in its own process (so peak memory is its own): the reference engine on 1 and
 second of the time-stepping loop only (LIGGGHTS: its "Loop time"; reference:
 the stepping after setup), so deck parsing and compilation are excluded;
 compile time is reported separately.
+
+``demwf bench setup`` — the time before the first step and the peak memory
+of ``demwf run`` on :func:`demwf.beds.press` (a lattice bed with a cylinder
+moving down into it) at several sizes, each engine in a fresh process, one
+LIGGGHTS rank and one reference thread: scene build, validation and hashing,
+writing the scene and the engine inputs (deck, data file, mesh), the engine's
+own setup (LIGGGHTS: reading the data file until the first thermo line;
+reference: compile cache, arrays, first neighbour list and forces), and the
+peak resident memory of demwf's process and of LIGGGHTS'.
 """
 
 from __future__ import annotations
@@ -24,30 +33,31 @@ from pathlib import Path
 
 
 def _worker(engine: str, n: int, steps: int, par: int) -> dict:
-    from . import beds
+    from . import beds, engines
+    from .result import ResultWriter
 
     scene = beds.lattice(n, steps=steps)
+    opts = engines.RunOptions(np_ranks=par if engine == "liggghts" else 1,
+                              threads=par if engine == "reference" else None, progress=False)
+    eng = engines.get(engine)
     with tempfile.TemporaryDirectory() as tmp:
+        eng.write_inputs(scene, tmp, opts)
+        with ResultWriter(Path(tmp) / "result.h5", scene, scene.masses) as w:
+            meta = eng.run(scene, tmp, w, opts)
+            w.close(meta)
         if engine == "reference":
-            from engine import driver
-
-            frames, meta = driver.run(scene, progress=False, threads=par)
             loop = meta["loop_time"]
-            compile_time = meta["compile_time"]
             rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
             contacts = meta.get("contacts", 0)
         else:
-            from .engines import liggghts
-
-            frames, meta = liggghts.run(scene, "base.in.j2", tmp, np_ranks=par, progress=False)
-            log = (Path(tmp) / liggghts.LOG_FILE).read_text()
+            log = (Path(tmp) / "log.liggghts").read_text()
             loop = float(re.findall(r"Loop time of (\S+) on", log)[-1])
-            compile_time = 0.0
             rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024 * par
             contacts = 0
     n_real = len(scene.particles)
     return {"engine": engine, "n": n_real, "steps": steps, "parallel": par, "loop_time": loop,
-            "rate": n_real * steps / loop, "peak_rss": rss, "compile_time": compile_time, "contacts": contacts}
+            "rate": n_real * steps / loop, "peak_rss": rss, "compile_time": meta.get("compile_time", 0.0),
+            "contacts": contacts}
 
 
 def measure(engine: str, n: int, steps: int, par: int) -> dict:
@@ -95,7 +105,54 @@ def format_table(res: dict) -> str:
     return "\n".join(lines)
 
 
+def _setup_worker(engine: str, n: int, steps: int) -> dict:
+    import time
+
+    from . import beds, runs
+    from .engines import RunOptions
+
+    t0 = time.perf_counter()
+    scene = beds.press(n, steps=steps)
+    t_build = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as tmp:
+        out = runs.run_scene(scene, "bench", engine, RunOptions(progress=False), root=tmp, t_start=t0)
+    s = out.summary
+    return {"engine": engine, "n": s["n_particles"], "steps": s["steps"], "build": t_build,
+            "prepare": s["prepare_time"], "engine_setup": s["setup_time"],
+            "before_first_step": s["prepare_time"] + s["setup_time"], "run_wall": s["wall_time"],
+            "rss_demwf": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
+            "rss_engine": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024}
+
+
+def setup_table(sizes=(10000, 50000, 200000), steps=200) -> dict:
+    """Time before the first step and peak memory of ``demwf run`` per size and engine (fresh processes)."""
+    rows = []
+    for n in sizes:
+        for engine in ("liggghts", "reference"):
+            env = dict(os.environ, PYTHONUNBUFFERED="1")
+            p = subprocess.run([sys.executable, "-m", "demwf.bench", "--setup-worker", engine, str(n), str(steps)],
+                               capture_output=True, text=True, env=env)
+            if p.returncode != 0:
+                raise RuntimeError(f"setup worker {engine} n={n} failed: {p.stderr.strip().splitlines()[-1:]}")
+            rows.append(json.loads(p.stdout.strip().splitlines()[-1]))
+    return {"scene": "lattice bed of E2 material with a cylinder moving into it (demwf.beds.press)", "rows": rows}
+
+
+def format_setup(res: dict) -> str:
+    lines = [f"{'N':>7} {'engine':>9} {'build':>7} {'prepare':>8} {'engine':>7} {'before':>7} {'run':>7} "
+             f"{'RSS demwf':>10} {'RSS LIG':>9}",
+             f"{'':>7} {'':>9} {'[s]':>7} {'[s]':>8} {'setup':>7} {'1st step':>7} {'[s]':>7} {'[MB]':>10} {'[MB]':>9}"]
+    for r in res["rows"]:
+        lines.append(f"{r['n']:7d} {r['engine']:>9} {r['build']:7.2f} {r['prepare']:8.2f} {r['engine_setup']:7.2f} "
+                     f"{r['before_first_step']:7.2f} {r['run_wall']:7.2f} {r['rss_demwf'] / 1e6:10.0f} "
+                     f"{r['rss_engine'] / 1e6:9.0f}")
+    return "\n".join(lines)
+
+
 if __name__ == "__main__":
     if sys.argv[1:2] == ["--worker"]:
         e, n, s, p = sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5])
         print(json.dumps(_worker(e, n, s, p)))
+    elif sys.argv[1:2] == ["--setup-worker"]:
+        e, n, s = sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+        print(json.dumps(_setup_worker(e, n, s)))

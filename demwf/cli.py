@@ -2,14 +2,22 @@
 
     demwf list
     demwf params EXPERIMENT
-    demwf generate EXPERIMENT [--set NAME=VALUE ...] [-o DIR]
-    demwf run EXPERIMENT [--engine liggghts] [--set NAME=VALUE ...] [--np N] [--json] [--force]
+    demwf generate EXPERIMENT|SCENE_FILE [--set NAME=VALUE ...] [-o DIR]
+    demwf run EXPERIMENT|SCENE_FILE [--engine liggghts|reference] [--set NAME=VALUE ...] [--np N]
+              [--threads N] [--json] [--force] [--vtk]
     demwf show RUN_DIR
+    demwf export vtk RUN_DIR [-o DIR] [--every K]
     demwf bench [--sizes 1000,10000,50000] [--steps N] [--json]
+    demwf bench setup [--sizes 10000,50000,200000]
 
-A value list ``--set mu=0.1,0.2`` runs one scene per value (all combinations
-when several parameters have lists).  Errors are one line on stderr with a
-non-zero exit code: 2 bad input, 3 engine failure.
+For an experiment, a value list ``--set mu=0.1,0.2`` runs one scene per value
+(all combinations when several parameters have lists).  For a scene file
+(``.toml``, ``.json`` or a directory with ``scene.json``), ``--set`` takes a
+dotted path into the file and a JSON value: ``--set stages.0.steps=200``,
+``--set particles.nx=40``.  Errors are one line on stderr with a non-zero
+exit code: 2 bad input, 3 engine failure; an interrupted run (Ctrl-C or
+SIGTERM) stops the engine's processes, is kept as ``*.interrupted-*`` and
+exits with 130 (SIGINT) or 143 (SIGTERM).
 """
 
 from __future__ import annotations
@@ -17,10 +25,12 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import signal
 import sys
 from pathlib import Path
 
 from . import __version__, experiments, runs
+from .engines import RunOptions
 from .errors import DemwfError, InputError
 
 #: summary keys printed by ``demwf run`` (when present), in this order
@@ -29,7 +39,7 @@ SHOWN = (
     "bridge_strength", "force_law_max_rel_error", "tangential_stiffness", "analytic_tangential_stiffness",
     "shear_plateau_force", "coulomb_limit", "bridge_shear_modulus", "shear_strength",
     "max_force", "max_overlap", "contact_time", "restitution_normal", "restitution_tangential", "rebound_angle",
-    "spin_after",
+    "spin_after", "n_particles", "packing_fraction", "coordination", "bed_height", "kinetic_energy", "max_speed",
 )
 UNITS = {
     "pull_off_force": "N", "equilibrium_overlap": "m", "tangent_stiffness": "N/m", "secant_stiffness": "N/m",
@@ -37,7 +47,30 @@ UNITS = {
     "analytic_tangential_stiffness": "N/m", "shear_plateau_force": "N", "coulomb_limit": "N",
     "bridge_shear_modulus": "Pa", "shear_strength": "Pa", "wall_time": "s", "dt": "s",
     "max_force": "N", "max_overlap": "m", "contact_time": "s", "rebound_angle": "deg", "spin_after": "rad/s",
+    "bed_height": "m", "kinetic_energy": "J", "max_speed": "m/s",
 }
+
+
+def is_scene_file(target: str) -> bool:
+    """True when ``target`` names a scene file or a directory with one (rather than an experiment)."""
+    p = Path(target)
+    return p.suffix in (".toml", ".json") or (p.is_dir() and (p / "scene.json").exists())
+
+
+def _scene_overrides(items: list[str]) -> dict:
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise InputError(f"--set {item!r}: expected PATH=VALUE (e.g. stages.0.steps=200)")
+        k, v = item.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
+def _options(args, **extra) -> RunOptions:
+    return RunOptions(np_ranks=getattr(args, "np", 1), threads=getattr(args, "threads", None),
+                      substitute_restitution=args.substitute_restitution, timeout=getattr(args, "timeout", None),
+                      progress=not getattr(args, "json", False), **extra)
 
 
 def _parse_sets(items: list[str]) -> dict[str, list[str]]:
@@ -80,35 +113,56 @@ def cmd_params(args) -> int:
 
 
 def cmd_generate(args) -> int:
+    from .scene import Scene
+
+    if is_scene_file(args.experiment):
+        scene = Scene.load(args.experiment, _scene_overrides(args.set))
+        out = args.output or Path("runs") / scene.experiment / f"deck-{scene.digest({'engine': 'liggghts'})}"
+        print(runs.generate(scene, out, _options(args)) / "deck.in")
+        return 0
     exp = experiments.get(args.experiment)
+    if exp.compute is not None:
+        raise InputError(f"{exp.name} needs no engine: there is no deck to generate (use 'demwf run {exp.name}')")
     combos = _combinations(exp, _parse_sets(args.set))
     if len(combos) > 1 and args.output:
         raise InputError("-o DIR takes one scene; drop the value lists or -o")
     for params in combos:
-        out = runs.generate(exp, params, args.output, args.substitute_restitution)
-        print(out / "deck.in")
+        scene = runs.build(exp, params)
+        opts = _options(args, template=exp.template or "base.in.j2")
+        out = args.output or Path("runs") / exp.name / f"deck-{scene.digest({'engine': 'liggghts'})}"
+        print(runs.generate(scene, out, opts) / "deck.in")
     return 0
 
 
 def cmd_run(args) -> int:
-    exp = experiments.get(args.experiment)
-    combos = _combinations(exp, _parse_sets(args.set))
-    if args.np < 1:
-        raise InputError(f"--np = {args.np}: allowed range [1, inf)")
-    if args.threads is not None and args.threads < 1:
-        raise InputError(f"--threads = {args.threads}: allowed range [1, inf)")
+    from .scene import Scene
+
+    opts = _options(args)
     summaries = []
-    for params in combos:
-        out = runs.run_experiment(exp, params, engine=args.engine, root=args.runs, force=args.force,
-                                  np_ranks=args.np, timeout=args.timeout,
-                                  substitute_restitution=args.substitute_restitution, progress=not args.json,
-                                  threads=args.threads)
-        s = dict(out.summary, reused=out.reused)
-        summaries.append(s)
+    if is_scene_file(args.experiment):
+        import time
+
+        t0 = time.perf_counter()
+        scene = Scene.load(args.experiment, _scene_overrides(args.set))
+        out = runs.run_scene(scene, scene.experiment, args.engine, opts, args.runs, args.force,
+                             summary={"scene_file": str(args.experiment), "experiment": scene.experiment},
+                             t_start=t0, vtk=args.vtk)
+        summaries.append(dict(out.summary, reused=out.reused))
+    else:
+        exp = experiments.get(args.experiment)
+        combos = _combinations(exp, _parse_sets(args.set))
+        for params in combos:
+            out = runs.run_experiment(exp, params, engine=args.engine, root=args.runs, force=args.force,
+                                      options=opts, vtk=args.vtk)
+            summaries.append(dict(out.summary, reused=out.reused))
+            if not args.json:
+                _print_summary(summaries[-1])
         if not args.json:
-            _print_summary(s)
+            return 0
     if args.json:
         print(json.dumps(summaries[0] if len(summaries) == 1 else summaries, sort_keys=True, default=str))
+    else:
+        _print_summary(summaries[0])
     return 0
 
 
@@ -119,6 +173,9 @@ def _print_summary(s: dict) -> None:
         subs = s.get("substitutions") or {}
         print(f"  engine {s['engine']} {s.get('engine_version', '')}: {s['steps']} steps, "
               f"{s['particle_steps']} particle-steps, {s['wall_time']:.3g} s, dt {s['dt']:.4g} s")
+        if "prepare_time" in s:
+            print(f"  time before the first step: {s['prepare_time'] + s.get('setup_time', 0.0):.3g} s "
+                  f"(demwf {s['prepare_time']:.3g} s, engine setup {s.get('setup_time', 0.0):.3g} s)")
         for k, v in subs.items():
             print(f"  SUBSTITUTION {k}: {v['requested']} -> {v['used']}")
     keys = [k for k in SHOWN if k in s] or [k for k in s if isinstance(s[k], float)]
@@ -147,18 +204,38 @@ def cmd_show(args) -> int:
     return 0
 
 
+def cmd_export(args) -> int:
+    from .vtk import export
+
+    if args.format != "vtk":
+        raise InputError(f"export format = {args.format!r}: allowed values vtk")
+    if args.every < 1:
+        raise InputError(f"--every = {args.every}: allowed range [1, inf) frames")
+    out = export(args.run_dir, args.output, every=args.every)
+    print(out)
+    return 0
+
+
+def _sizes(text: str) -> tuple[int, ...]:
+    try:
+        sizes = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise InputError(f"--sizes = {text!r}: expected a comma-separated list of particle counts") from None
+    if any(n < 8 for n in sizes):
+        raise InputError(f"--sizes = {text}: allowed range [8, inf) particles each")
+    return sizes
+
+
 def cmd_bench(args) -> int:
     from . import bench
 
-    try:
-        sizes = tuple(int(v) for v in args.sizes.split(","))
-    except ValueError:
-        raise InputError(f"--sizes = {args.sizes!r}: expected a comma-separated list of particle counts") from None
-    if any(n < 8 for n in sizes):
-        raise InputError(f"--sizes = {args.sizes}: allowed range [8, inf) particles each")
     if args.steps is not None and args.steps < 1:
         raise InputError(f"--steps = {args.steps}: allowed range [1, inf)")
-    res = bench.run(sizes, args.steps, args.repeats)
+    if args.what == "setup":
+        res = bench.setup_table(_sizes(args.sizes or "10000,50000,200000"), steps=args.steps or 200)
+        print(json.dumps(res, sort_keys=True) if args.json else bench.format_setup(res))
+        return 0
+    res = bench.run(_sizes(args.sizes or "1000,10000,50000"), args.steps, args.repeats)
     print(json.dumps(res, sort_keys=True) if args.json else bench.format_table(res))
     return 0
 
@@ -171,10 +248,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("params", help="parameters of an experiment: unit, default, allowed range")
     p.add_argument("experiment")
     p.set_defaults(func=cmd_params)
-    for name, func, hlp in (("generate", cmd_generate, "write the LIGGGHTS deck only"),
+    for name, func, hlp in (("generate", cmd_generate, "write the LIGGGHTS deck, data file and meshes only"),
                             ("run", cmd_run, "generate, run, analyse, plot")):
         p = sub.add_parser(name, help=hlp)
-        p.add_argument("experiment")
+        p.add_argument("experiment", metavar="EXPERIMENT|SCENE_FILE")
         p.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter (VALUE may be a list a,b,c)")
         p.add_argument("--substitute-restitution", type=float, metavar="E",
                        help="run LIGGGHTS with restitution E (0.05 < E <= 1) where the scene's value is out of its range")
@@ -189,13 +266,21 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
             p.add_argument("--force", action="store_true", help="run again even if a finished run exists")
             p.add_argument("--runs", default="runs", metavar="DIR", help="root of the run directories (default runs)")
-            p.add_argument("--timeout", type=float, default=3600.0, metavar="S", help="time limit of one run [s]")
-    p = sub.add_parser("bench", help="reference engine vs LIGGGHTS, particle-steps per second on a settled bed")
-    p.add_argument("--sizes", default="1000,10000,50000", help="particle counts (default 1000,10000,50000)")
+            p.add_argument("--timeout", type=float, default=None, metavar="S", help="time limit of one run [s]")
+            p.add_argument("--vtk", action="store_true", help="also write VTK files of the frames and tools (vtk/)")
+    p = sub.add_parser("bench", help="reference engine vs LIGGGHTS: speed on a settled bed, or setup time and memory")
+    p.add_argument("what", nargs="?", default="speed", choices=("speed", "setup"))
+    p.add_argument("--sizes", default=None, help="particle counts (default 1000,10000,50000; setup: 10000,50000,200000)")
     p.add_argument("--steps", type=int, default=None, help="steps per run (default 2e7 / N, at least 200)")
     p.add_argument("--repeats", type=int, default=1, help="runs per configuration; the fastest counts")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench)
+    p = sub.add_parser("export", help="write a finished run's frames and tools for ParaView")
+    p.add_argument("format", choices=("vtk",))
+    p.add_argument("run_dir")
+    p.add_argument("-o", "--output", default=None, metavar="DIR", help="output directory (default RUN_DIR/vtk)")
+    p.add_argument("--every", type=int, default=1, help="every K-th frame (default 1)")
+    p.set_defaults(func=cmd_export)
     p = sub.add_parser("show", help="print the summary of a finished run")
     p.add_argument("run_dir")
     p.add_argument("--json", action="store_true")
@@ -203,16 +288,27 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (a batch scheduler or a dask cancellation) turned into an interrupt."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return args.func(args)
     except DemwfError as exc:
         print(f"demwf: error: {exc}", file=sys.stderr)
         return exc.exit_code
-    except KeyboardInterrupt:
-        print("demwf: interrupted; the unfinished run was kept as *.interrupted-* and is not reused", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        name = "SIGTERM" if isinstance(exc, Terminated) else "interrupt"
+        print(f"demwf: {name}: the engine was stopped; the unfinished run was kept as *.interrupted-* and is not "
+              "reused", file=sys.stderr)
+        return 143 if isinstance(exc, Terminated) else 130
 
 
 if __name__ == "__main__":

@@ -1,31 +1,36 @@
-"""The result file every engine writes, and the one class that reads it.
+"""The result file every engine writes as it runs, and the one class that reads it.
 
-Schema (HDF5, ``schema_version`` 1; all SI)::
+Schema (HDF5, ``schema_version`` 2; all SI)::
 
     /                      attrs: schema="demwf-result", schema_version, complete,
-                                  engine, engine_version, scene (JSON), dt [s],
-                                  steps, particle_steps, wall_time [s],
-                                  compile_time [s], engine_options (JSON),
-                                  substitutions (JSON), created (ISO 8601)
-    /series/step           (n,)        int64, step of each output sample
-    /series/time           (n,)        time [s]
-    /series/stage          (n,)        int32, stage index of each sample
-    /probes/<name>/position  (n, 3)    [m]
-    /probes/<name>/velocity  (n, 3)    [m/s]
-    /probes/<name>/omega     (n, 3)    [rad/s]
-    /probes/<name>/force     (n, 3)    [N] total force on the particle
-    /probes/<name>/displacement (n, 3) [m] position minus its first sample
-    /particles/id, type, radius [m], mass [kg]        (N,)
-    /particles/position, velocity, omega, force       (n, N, 3), only if the
-                                                       scene keeps trajectories
-    /final/position, velocity, omega, force           (N, 3), the last sample
-    /walls/<name>/force     (n, 3)     [N] force of the particles on the wall
-    /walls/<name>/position  (n, 3)     [m] its reference point (engines that
-                                       record wall loads; may be empty)
+                                  engine, engine_version, scene (header JSON),
+                                  dt [s], steps, n_particles, particle_steps,
+                                  wall_time [s] (run to finish), setup_time [s]
+                                  (engine start to first step), compile_time [s],
+                                  engine_options (JSON), substitutions (JSON),
+                                  engine_info (JSON: rebuilds, contacts, ...),
+                                  created (ISO 8601)
+    /scene_particles/...   the scene's particle table (initial state; see
+                           demwf.particles), so the scene can be rebuilt
+    /particles/id, type, radius [m], mass [kg], group   (N,) sorted by id
+    /series/step, time [s], stage                        (n,) probe/wall samples
+    /probes/<name>/position [m], velocity [m/s], omega [rad/s],
+                  force [N] (total force on it), displacement [m]  (n, 3)
+    /walls/<name>/force [N] (force of the particles on the wall),
+                  position [m] (its reference point)            (n, 3)
+    /frames/step, time, stage                           (m,)  particle frames
+    /frames/offset                                      (m+1,) rows of frame k
+                                                        are offset[k]:offset[k+1]
+    /frames/id                                          (rows,)
+    /frames/position, velocity, omega, force            (rows, 3)
+    /final/id, position, velocity, omega, force         the state after the
+                                                        last step (attrs: step)
 
+Samples and frames are appended to chunked datasets while the engine runs
+(:class:`ResultWriter`), so memory does not grow with the number of frames.
 The file is written as ``result.h5.part`` and renamed to ``result.h5`` only
-after every dataset and the ``complete`` attribute are on disk, so an
-interrupted run never leaves a complete-looking result.
+after the ``complete`` attribute is set, so an interrupted run never leaves a
+complete-looking result.  :class:`Result` reads one frame at a time.
 """
 
 from __future__ import annotations
@@ -33,98 +38,222 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import os
-from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
 import h5py
 import numpy as np
 
-SCHEMA_VERSION = 1
-_STATE = ("position", "velocity", "omega", "force")
+SCHEMA_VERSION = 2
+STATE = ("position", "velocity", "omega", "force")
+#: samples buffered in memory before they are appended to the file
+_SAMPLE_BUFFER = 4096
 
 
-@dataclass
-class Frames:
-    """What an engine hands over: particle states at the output steps.
+class ResultWriter:
+    """Streams one run's output into ``path`` (written as ``path.part``).
 
-    Arrays are sorted by particle id; state arrays have shape (n, N, 3).
+    Parameters
+    ----------
+    path : Path
+        The final file name (``result.h5``).
+    scene : Scene
+    masses : (N,) array
+        Particle masses [kg] as the engine computes them, in id order.
     """
 
-    step: np.ndarray
-    stage: np.ndarray
-    id: np.ndarray
-    type: np.ndarray
-    radius: np.ndarray
-    mass: np.ndarray
-    position: np.ndarray
-    velocity: np.ndarray
-    omega: np.ndarray
-    force: np.ndarray
-    walls: dict = field(default_factory=dict)  # name -> {"force": (n, 3), "position": (n, 3)}
-
-
-def write_result(path: str | Path, frames: Frames, scene, meta: dict) -> Path:
-    """Write ``frames`` of ``scene`` to ``path`` atomically; return the path.
-
-    ``meta`` must hold engine, engine_version, wall_time; may hold
-    compile_time, engine_options, substitutions.
-    """
-    path = Path(path)
-    part = path.with_name(path.name + ".part")
-    n = len(frames.step)
-    if n == 0:
-        raise ValueError("no output samples to write")
-    idx = {int(i): k for k, i in enumerate(frames.id)}
-    with h5py.File(part, "w") as h5:
-        a = h5.attrs
+    def __init__(self, path, scene, masses):
+        self.path = Path(path)
+        self.part = self.path.with_name(self.path.name + ".part")
+        self.scene = scene
+        self.h5 = h5py.File(self.part, "w")
+        self.n = len(scene.particles)
+        a = self.h5.attrs
         a["schema"] = "demwf-result"
         a["schema_version"] = SCHEMA_VERSION
         a["complete"] = False
         a["scene"] = scene.to_json(indent=None)
         a["dt"] = scene.dt
-        a["steps"] = int(frames.step[-1])
-        a["particle_steps"] = int(frames.step[-1]) * len(frames.id)
+        a["n_particles"] = self.n
+        scene.particles.write_h5(self.h5.create_group("scene_particles"))
+        P = scene.particles
+        g = self.h5.create_group("particles")
+        g["id"], g["type"], g["radius"] = P.id, P.type, P.radius
+        g["mass"] = np.asarray(masses, float)
+        g["group"] = P.group
+        g.attrs["group_names"] = "|".join(P.group_names)
+        self._row = {int(i): k for k, i in enumerate(P.id)} if scene.output.probes else {}
+        self._probe_rows = {pr.name: self._row[pr.particle] for pr in scene.output.probes}
+        self._buf: list = []
+        self._last_step = None
+        self._first_probe_pos = {}
+        self._series = self._make_series()
+        self._frames = None
+        self._nframes = 0
+        self._rows = 0
+
+    # -- samples ---------------------------------------------------------------
+    def _make_series(self):
+        h5 = self.h5
+        ds = {}
+
+        def make(path, shape, dtype=float):
+            ds[path] = h5.create_dataset(path, shape=(0,) + shape, maxshape=(None,) + shape, dtype=dtype,
+                                         chunks=(_SAMPLE_BUFFER,) + shape)
+
+        make("series/step", (), np.int64)
+        make("series/time", ())
+        make("series/stage", (), np.int32)
+        for name in self._probe_rows:
+            for q in STATE + ("displacement",):
+                make(f"probes/{name}/{q}", (3,))
+        h5.require_group("probes")
+        for w in self.scene.walls:
+            for q in ("force", "position"):
+                make(f"walls/{w.name}/{q}", (3,))
+        h5.require_group("walls")
+        return ds
+
+    def sample(self, step: int, stage: int, state: dict, walls: dict) -> None:
+        """One probe/wall sample: ``state`` maps position/velocity/omega/force to (N, 3) arrays in id order
+        (only the probe rows are read); ``walls`` maps a wall name to (force (3,), position (3,))."""
+        probes = {name: {q: np.array(state[q][row]) for q in STATE} for name, row in self._probe_rows.items()}
+        self.sample_probes(step, stage, probes, walls)
+
+    def sample_probes(self, step: int, stage: int, probes: dict, walls: dict) -> None:
+        """One sample given per probe: name -> {position, velocity, omega, force}: (3,) each."""
+        if self._last_step is not None and step <= self._last_step:
+            return  # a stage boundary: the earlier stage's sample stands
+        self._last_step = step
+        self._buf.append((step, stage, probes, walls))
+        if len(self._buf) >= _SAMPLE_BUFFER:
+            self._flush()
+
+    def _flush(self) -> None:
+        if not self._buf:
+            return
+        ds = self._series
+        n0 = ds["series/step"].shape[0]
+        m = len(self._buf)
+
+        def put(path, values):
+            d = ds[path]
+            d.resize(n0 + m, axis=0)
+            d[n0:] = values
+
+        steps = np.array([b[0] for b in self._buf], np.int64)
+        put("series/step", steps)
+        put("series/time", steps * self.scene.dt)
+        put("series/stage", np.array([b[1] for b in self._buf], np.int32))
+        for name in self._probe_rows:
+            for q in STATE:
+                put(f"probes/{name}/{q}", np.array([b[2][name][q] for b in self._buf]))
+            pos = np.array([b[2][name]["position"] for b in self._buf])
+            first = self._first_probe_pos.setdefault(name, pos[0].copy())
+            put(f"probes/{name}/displacement", pos - first)
+        for w in self.scene.walls:
+            f = np.array([b[3][w.name][0] if w.name in b[3] else (np.nan,) * 3 for b in self._buf], float)
+            p = np.array([b[3][w.name][1] if w.name in b[3] else (np.nan,) * 3 for b in self._buf], float)
+            put(f"walls/{w.name}/force", f)
+            put(f"walls/{w.name}/position", p)
+        self._buf = []
+
+    # -- frames ----------------------------------------------------------------
+    def _make_frames(self, n):
+        g = self.h5.create_group("frames")
+        rows = max(1, min(n, 1 << 15))
+        self._frames = {
+            "step": g.create_dataset("step", (0,), maxshape=(None,), dtype=np.int64, chunks=(1024,)),
+            "time": g.create_dataset("time", (0,), maxshape=(None,), dtype=float, chunks=(1024,)),
+            "stage": g.create_dataset("stage", (0,), maxshape=(None,), dtype=np.int32, chunks=(1024,)),
+            "offset": g.create_dataset("offset", (1,), maxshape=(None,), dtype=np.int64, chunks=(1024,)),
+            "id": g.create_dataset("id", (0,), maxshape=(None,), dtype=np.int64, chunks=(rows,)),
+        }
+        for q in STATE:
+            self._frames[q] = g.create_dataset(q, (0, 3), maxshape=(None, 3), dtype=float, chunks=(rows, 3))
+
+    def frame(self, step: int, stage: int, ids, state: dict) -> None:
+        """Append one particle frame (``state``: position/velocity/omega/force (N, 3), rows in ``ids`` order)."""
+        ids = np.asarray(ids)
+        if self._frames is None:
+            self._make_frames(len(ids))
+        fr = self._frames
+        if self._nframes and step <= int(fr["step"][self._nframes - 1]):
+            return  # already written at this step (a stage boundary)
+        k, r0, r1 = self._nframes, self._rows, self._rows + len(ids)
+        for name, v in (("step", step), ("time", step * self.scene.dt), ("stage", stage), ("offset", r1)):
+            d = fr[name]
+            d.resize(d.shape[0] + 1, axis=0)
+            d[-1] = v
+        fr["id"].resize(r1, axis=0)
+        fr["id"][r0:r1] = ids
+        for q in STATE:
+            fr[q].resize(r1, axis=0)
+            fr[q][r0:r1] = state[q]
+        self._nframes, self._rows = k + 1, r1
+
+    def final(self, step: int, ids, state: dict) -> None:
+        """The state after the last step (rows in ``ids`` order)."""
+        g = self.h5.require_group("final")
+        g.attrs["step"] = int(step)
+        g["id"] = np.asarray(ids)
+        for q in STATE:
+            g[q] = np.asarray(state[q])
+
+    # -- closing ---------------------------------------------------------------
+    def close(self, meta: dict) -> Path:
+        """Write the metadata, set ``complete`` and move the file into place.
+
+        ``meta`` holds engine, engine_version, wall_time and may hold
+        setup_time, compile_time, engine_options, substitutions and any
+        further engine figures (kept as JSON under ``engine_info``).
+        """
+        self._flush()
+        if "final" not in self.h5:
+            raise RuntimeError("the engine wrote no final state")
+        if self.h5["series/step"].shape[0] == 0:
+            raise RuntimeError("the engine wrote no output samples")
+        a = self.h5.attrs
+        steps = int(self.h5["final"].attrs["step"])
+        a["steps"] = steps
+        a["particle_steps"] = steps * self.n
+        known = ("engine", "engine_version", "wall_time", "setup_time", "compile_time", "engine_options",
+                 "substitutions")
         a["engine"] = meta["engine"]
         a["engine_version"] = meta.get("engine_version", "")
         a["wall_time"] = float(meta["wall_time"])
+        a["setup_time"] = float(meta.get("setup_time", 0.0))
         a["compile_time"] = float(meta.get("compile_time", 0.0))
         a["engine_options"] = json.dumps(meta.get("engine_options", {}), sort_keys=True)
         a["substitutions"] = json.dumps(meta.get("substitutions", {}), sort_keys=True)
+        a["engine_info"] = json.dumps({k: v for k, v in meta.items() if k not in known}, sort_keys=True,
+                                      default=float)
         a["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-        s = h5.create_group("series")
-        s["step"] = frames.step.astype(np.int64)
-        s["time"] = frames.step * scene.dt
-        s["stage"] = frames.stage.astype(np.int32)
-        pr = h5.create_group("probes")
-        for probe in scene.output.probes:
-            g = pr.create_group(probe.name)
-            k = idx[probe.particle]
-            for name in _STATE:
-                g[name] = getattr(frames, name)[:, k, :]
-            g["displacement"] = frames.position[:, k, :] - frames.position[0, k, :]
-        p = h5.create_group("particles")
-        for name in ("id", "type", "radius", "mass"):
-            p[name] = getattr(frames, name)
-        if scene.output.particles:
-            for name in _STATE:
-                p.create_dataset(name, data=getattr(frames, name), compression="gzip", shuffle=True)
-        wg = h5.create_group("walls")
-        for name, series in frames.walls.items():
-            g = wg.create_group(name)
-            g["force"] = series["force"]
-            g["position"] = series["position"]
-        f = h5.create_group("final")
-        for name in _STATE:
-            f[name] = getattr(frames, name)[-1]
-        h5.flush()
+        self.h5.flush()
         a["complete"] = True
-    os.replace(part, path)
-    return path
+        self.h5.close()
+        os.replace(self.part, self.path)
+        return self.path
+
+    def abort(self) -> None:
+        """Close without marking complete (the ``.part`` file stays, incomplete)."""
+        if self.h5.id.valid:
+            try:
+                self._flush()
+            finally:
+                self.h5.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is not None:
+            self.abort()
+        return False
 
 
 class Result:
-    """Read-only view of a result file (see the module docstring for the schema).
+    """Read-only, lazy view of a result file (see the module docstring for the schema).
 
     Parameters
     ----------
@@ -139,25 +268,40 @@ class Result:
         if not path.exists():
             raise FileNotFoundError(f"no result file at {path}")
         self.path = path
+        #: seconds from the scene's build to the engine start (set by demwf.runs.execute)
+        self.prepare_time = None
         with h5py.File(path, "r") as h5:
             if h5.attrs.get("schema") != "demwf-result":
                 raise ValueError(f"{path} is not a demwf result file")
+            if int(h5.attrs.get("schema_version", 0)) != SCHEMA_VERSION:
+                raise ValueError(f"{path} has schema_version {h5.attrs.get('schema_version')}, this demwf reads "
+                                 f"{SCHEMA_VERSION}: run it again")
             if not bool(h5.attrs.get("complete", False)):
                 raise ValueError(f"{path} is incomplete (the run was interrupted)")
             self.attrs = {k: (v.item() if hasattr(v, "item") else v) for k, v in h5.attrs.items()}
-            self._series = {k: v[()] for k, v in h5["series"].items()}
-            self._probes = {n: {k: v[()] for k, v in g.items()} for n, g in h5["probes"].items()}
-            self._particles = {k: h5["particles"][k][()] for k in ("id", "type", "radius", "mass")}
-            self._final = {k: v[()] for k, v in h5["final"].items()}
-            self._walls = {n: {k: v[()] for k, v in g.items()} for n, g in h5.get("walls", {}).items()}
-            self.has_trajectory = "position" in h5["particles"]
+            self.n_frames = int(h5["frames/step"].shape[0]) if "frames" in h5 else 0
+
+    def _read(self, *keys):
+        with h5py.File(self.path, "r") as h5:
+            out = h5
+            for k in keys:
+                out = out[k]
+            return out[()]
+
+    @cached_property
+    def _series(self) -> dict:
+        with h5py.File(self.path, "r") as h5:
+            return {k: v[()] for k, v in h5["series"].items()}
 
     @cached_property
     def scene(self):
         """The :class:`~demwf.scene.Scene` that produced this result."""
+        from .particles import ParticleTable
         from .scene import Scene
 
-        return Scene.from_json(self.attrs["scene"])
+        with h5py.File(self.path, "r") as h5:
+            table = ParticleTable.read_h5(h5["scene_particles"])
+        return Scene.from_json(self.attrs["scene"], particles=table)
 
     @property
     def engine(self) -> str:
@@ -176,42 +320,91 @@ class Result:
     def stage(self) -> np.ndarray:
         return self._series["stage"]
 
-    @property
+    @cached_property
     def probe_names(self) -> list[str]:
-        return list(self._probes)
+        with h5py.File(self.path, "r") as h5:
+            return list(h5["probes"])
 
     def probe(self, name: str) -> dict[str, np.ndarray]:
         """Time series of probe ``name``: position, velocity, omega, force, displacement."""
-        try:
-            return self._probes[name]
-        except KeyError:
-            raise KeyError(f"no probe {name!r}; probes: {self.probe_names}") from None
+        with h5py.File(self.path, "r") as h5:
+            if name not in h5["probes"]:
+                raise KeyError(f"no probe {name!r}; probes: {list(h5['probes'])}")
+            return {k: v[()] for k, v in h5["probes"][name].items()}
+
+    @cached_property
+    def wall_names(self) -> list[str]:
+        with h5py.File(self.path, "r") as h5:
+            return [n for n in h5["walls"] if not np.isnan(h5["walls"][n]["force"][()]).all()]
 
     def wall(self, name: str) -> dict[str, np.ndarray]:
-        """Time series of wall ``name``: force [N] of the particles on it, position [m]."""
-        try:
-            return self._walls[name]
-        except KeyError:
-            raise KeyError(f"no wall series {name!r}; recorded: {list(self._walls)}") from None
+        """Time series of wall ``name``: force [N] of the particles on it, position [m] of its reference point."""
+        if name not in self.wall_names:
+            raise KeyError(f"no wall series {name!r}; recorded by this engine: {self.wall_names}")
+        with h5py.File(self.path, "r") as h5:
+            return {k: v[()] for k, v in h5["walls"][name].items()}
 
-    @property
+    @cached_property
     def particles(self) -> dict[str, np.ndarray]:
-        """Static particle data: id, type, radius [m], mass [kg]."""
-        return self._particles
+        """Static particle data: id, type, radius [m], mass [kg], group (codes), sorted by id."""
+        with h5py.File(self.path, "r") as h5:
+            return {k: v[()] for k, v in h5["particles"].items()}
 
-    @property
+    @cached_property
     def final(self) -> dict[str, np.ndarray]:
-        """Final particle state (position, velocity, omega, force), sorted by id."""
-        return self._final
+        """State after the last step: id, position, velocity, omega, force, sorted by id."""
+        with h5py.File(self.path, "r") as h5:
+            out = {k: v[()] for k, v in h5["final"].items()}
+            out["step"] = int(h5["final"].attrs["step"])
+            return out
+
+    @cached_property
+    def frame_steps(self) -> np.ndarray:
+        """Steps of the saved particle frames."""
+        return self._read("frames", "step") if self.n_frames else np.zeros(0, np.int64)
+
+    def frame(self, k: int) -> dict[str, np.ndarray]:
+        """Particle frame ``k`` (negative counts from the end): step, time, stage, id, position, velocity, omega,
+        force; only that frame is read from disk."""
+        if not self.n_frames:
+            raise KeyError("this result holds no particle frames (particles_every was 'none')")
+        if not -self.n_frames <= k < self.n_frames:
+            raise IndexError(f"frame {k}: this result holds {self.n_frames} frames")
+        k %= self.n_frames
+        with h5py.File(self.path, "r") as h5:
+            g = h5["frames"]
+            a, b = (int(v) for v in g["offset"][k:k + 2])
+            out = {q: g[q][a:b] for q in ("id",) + STATE}
+            out.update(step=int(g["step"][k]), time=float(g["time"][k]), stage=int(g["stage"][k]))
+        return out
 
     def trajectory(self, name: str) -> np.ndarray:
-        """Full (n, N, 3) array of ``name`` in position/velocity/omega/force."""
-        if name not in _STATE:
-            raise KeyError(f"trajectory name must be one of {_STATE}")
+        """All frames of ``name`` (position/velocity/omega/force) as one (m, N, 3) array (loads them all)."""
+        if name not in STATE:
+            raise KeyError(f"trajectory name must be one of {STATE}")
+        if not self.n_frames:
+            raise KeyError("this result holds no particle frames (particles_every was 'none')")
         with h5py.File(self.path, "r") as h5:
-            if name not in h5["particles"]:
-                raise KeyError("this result keeps no trajectories (output.particles was false)")
-            return h5["particles"][name][()]
+            off = h5["frames/offset"][()]
+            sizes = np.diff(off)
+            if not (sizes == sizes[0]).all():
+                raise ValueError("the particle count changes between frames; read them one by one with frame(k)")
+            return h5["frames"][name][()].reshape(self.n_frames, int(sizes[0]), 3)
+
+    def final_table(self):
+        """The final state as a :class:`~demwf.particles.ParticleTable` (ids, types, radii and groups of the scene)."""
+        from .particles import ParticleTable
+
+        f, p = self.final, self.particles
+        if not np.array_equal(f["id"], p["id"]):
+            raise ValueError("final state and particle table hold different ids")
+        names = str(self._read_attr("particles", "group_names")).split("|")
+        return ParticleTable(p["id"], p["type"], p["radius"], f["position"], f["velocity"], f["omega"], p["group"],
+                             group_names=names)
+
+    def _read_attr(self, group, name):
+        with h5py.File(self.path, "r") as h5:
+            return h5[group].attrs[name]
 
     @property
     def substitutions(self) -> dict:
@@ -221,15 +414,21 @@ class Result:
     def engine_options(self) -> dict:
         return json.loads(self.attrs.get("engine_options", "{}"))
 
+    @property
+    def engine_info(self) -> dict:
+        return json.loads(self.attrs.get("engine_info", "{}"))
+
     def metadata(self) -> dict:
-        """Engine, version, steps, particle-steps, wall time, dt, substitutions."""
+        """Engine, version, steps, particle-steps, wall, setup and compile time, dt, substitutions."""
         a = self.attrs
         return {
             "engine": a["engine"],
             "engine_version": a["engine_version"],
             "steps": int(a["steps"]),
+            "n_particles": int(a["n_particles"]),
             "particle_steps": int(a["particle_steps"]),
             "wall_time": float(a["wall_time"]),
+            "setup_time": float(a["setup_time"]),
             "compile_time": float(a["compile_time"]),
             "dt": float(a["dt"]),
             "substitutions": self.substitutions,

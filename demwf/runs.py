@@ -1,15 +1,18 @@
 """Run directories: hashed, written atomically, reused, never overwritten.
 
-``runs/<experiment>/<hash>/`` holds ``scene.json``, the deck and log (LIGGGHTS),
-``result.h5``, ``summary.json`` and PNG plots.  The hash covers the scene, the
-engine and everything else that changes the numbers (substitutions, analysis
-settings), so the same command finds the same directory and reuses it.
+``runs/<experiment>/<hash>/`` holds ``scene.json`` and ``particles.h5`` (the
+Scene), the engine's inputs and log (LIGGGHTS: ``deck.in``, ``data.txt``,
+``meshes/``, ``log.liggghts``), ``result.h5``, ``summary.json`` and PNG
+plots.  The hash covers the scene (header and particle table), the engine,
+the options that change its numbers and the analysis settings, so the same
+command finds the same directory and reuses it.
 
 A run is built in a hidden ``.<hash>.tmp-*`` directory and renamed into place
 only when the result, summary and plots exist.  A failed run is renamed to
-``<hash>.failed-<time>`` (deck and log kept), an interrupted one to
-``<hash>.interrupted-<time>``; with ``force`` an existing run is moved to
-``<hash>.old-<time>`` before the new one takes its name.
+``<hash>.failed-<time>`` (inputs, log and ``error.txt`` kept), an interrupted
+one (Ctrl-C, SIGTERM) to ``<hash>.interrupted-<time>``; with ``force`` an
+existing run is moved to ``<hash>.old-<time>`` before the new one takes its
+name.
 """
 
 from __future__ import annotations
@@ -19,10 +22,12 @@ import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 from . import __version__, engines
+from .engines import RunOptions
 from .errors import DemwfError, EngineError, InputError
-from .result import Result, write_result
+from .result import Result, ResultWriter
 
 
 @dataclass(frozen=True)
@@ -39,6 +44,8 @@ def _stamp() -> str:
 def _json_default(o):
     if hasattr(o, "item"):
         return o.item()
+    if hasattr(o, "tolist"):
+        return o.tolist()
     raise TypeError(f"not JSON-serialisable: {type(o)}")
 
 
@@ -66,41 +73,30 @@ def is_complete(path: Path) -> bool:
     return True
 
 
-def state_point(exp, params: dict, engine: str | None, substitute_restitution=None):
-    """(scene or None, hash) of one experiment run."""
-    analysis = {k: params[k] for k in exp.analysis_params}
-    if exp.compute is not None:
-        from hashlib import sha256
-
-        text = json.dumps({"experiment": exp.name, "params": params, "version": 1}, sort_keys=True)
-        return None, sha256(text.encode()).hexdigest()[:16]
-    try:
-        scene = exp.build_scene(params)
-    except DemwfError:  # already a one-line input error (InputError is a ValueError too)
-        raise
-    except ValueError as exc:
-        raise InputError(f"{exp.name}: cannot build the scene: {exc}") from None
-    extra = {"engine": engine, "analysis": analysis}
-    if substitute_restitution is not None:
-        extra["substitute_restitution"] = substitute_restitution
-    return scene, scene.digest(extra)
+def scene_digest(scene, engine, options: RunOptions, analysis: dict | None = None) -> str:
+    """The run's hash: scene, engine, the engine options that change numbers, analysis settings."""
+    extra = {"engine": engine.name, "analysis": analysis or {}}
+    extra.update(engine.hash_options(options))
+    return scene.digest(extra)
 
 
-def run_experiment(exp, params: dict, engine: str = "liggghts", root="runs", force: bool = False,
-                   np_ranks: int = 1, timeout: float | None = None, substitute_restitution: float | None = None,
-                   progress: bool = True, threads: int | None = None) -> Outcome:
-    """Generate, run and analyse one experiment; return where it lives and its summary.
+def run_scene(scene, label: str, engine: str = "liggghts", options: RunOptions = RunOptions(), root="runs",
+              force: bool = False, analyse: Callable | None = None, plot: Callable | None = None,
+              analysis: dict | None = None, summary: dict | None = None, t_start: float | None = None,
+              vtk: bool = False) -> Outcome:
+    """Run ``scene`` into ``root/label/<hash>`` and return where it lives and its summary.
 
-    ``np_ranks`` (LIGGGHTS MPI ranks) and ``threads`` (reference engine) change
-    only round-off, so they are recorded in the result but not in the hash.
+    ``analyse(result) -> dict`` and ``plot(result, values, out_dir)`` make the
+    summary values and figures (default: :func:`generic_summary`, no plots);
+    ``analysis`` (settings of the analysis) enters the hash; ``summary``
+    holds fixed entries (experiment, parameters).  Nothing is written before
+    the engine has accepted the scene.
     """
-    if exp.compute is None:
-        eng = engines.get(engine)
-    scene, digest = state_point(exp, params, engine if exp.compute is None else None, substitute_restitution)
-    if scene is not None and engine == "liggghts":
-        # fail on LIGGGHTS-specific input problems before anything is written
-        eng.deck_context(scene, substitute_restitution)
-    base = Path(root) / exp.name
+    t_start = time.perf_counter() if t_start is None else t_start
+    eng = engines.get(engine)
+    engines.check(eng, scene, options)  # refuse what the engine cannot run before anything is written
+    digest = scene_digest(scene, eng, options, analysis)
+    base = Path(root) / label
     final = base / digest
     if not force and is_complete(final):
         return Outcome(final, json.loads((final / "summary.json").read_text()), True)
@@ -108,23 +104,22 @@ def run_experiment(exp, params: dict, engine: str = "liggghts", root="runs", for
     tmp = base / f".{digest}.tmp-{_stamp()}"
     tmp.mkdir()
     try:
-        summary = {"experiment": exp.name, "parameters": params, "hash": digest, "demwf_version": __version__}
-        if exp.compute is not None:
-            values, _files = exp.compute(params, tmp)
-            summary.update(values)
-        else:
-            (tmp / "scene.json").write_text(scene.to_json() + "\n")
-            extra = {"threads": threads} if engine == "reference" and threads else {}
-            frames, meta = eng.run(scene, exp.template, tmp, np_ranks=np_ranks, timeout=timeout,
-                                   substitute_restitution=substitute_restitution, progress=progress, **extra)
-            write_result(tmp / "result.h5", frames, scene, meta)
-            result = Result(tmp)
-            values = exp.analyse(result, params)
-            summary.update(values)
-            summary.update(result.metadata())
-            summary["cohesion"] = scene.contact.cohesion
-            exp.plot(result, values, params, tmp)
-        write_json(tmp / "summary.json", summary)
+        out = dict(summary or {}, hash=digest, demwf_version=__version__)
+        scene.save(tmp)
+        result = execute(scene, eng, tmp, options, t_start=t_start)
+        prepare_time = result.prepare_time
+        values = (analyse or generic_summary)(result)
+        out.update(values)
+        out.update(result.metadata())
+        out["prepare_time"] = prepare_time
+        out["cohesion"] = scene.contact.cohesion
+        if plot is not None:
+            plot(result, values, tmp)
+        if vtk:
+            from .vtk import export
+
+            export(tmp)
+        write_json(tmp / "summary.json", out)
     except KeyboardInterrupt:
         tmp.rename(base / f"{digest}.interrupted-{_stamp()}")
         raise
@@ -137,25 +132,113 @@ def run_experiment(exp, params: dict, engine: str = "liggghts", root="runs", for
         kept = base / f"{digest}.failed-{_stamp()}"
         tmp.rename(kept)
         (kept / "error.txt").write_text(f"{type(exc).__name__}: {exc}\n")
-        raise EngineError(f"{exp.name} failed in analysis: {type(exc).__name__}: {exc} (files kept in {kept})") from exc
-    summary["run_dir"] = str(final)
-    write_json(tmp / "summary.json", summary)
+        raise EngineError(f"{label} failed after the engine run: {type(exc).__name__}: {exc} "
+                          f"(files kept in {kept})") from exc
+    out["run_dir"] = str(final)
+    write_json(tmp / "summary.json", out)
     _finish(tmp, final)
-    return Outcome(final, summary, False)
+    return Outcome(final, out, False)
 
 
-def generate(exp, params: dict, out_dir, substitute_restitution: float | None = None) -> Path:
-    """Write the LIGGGHTS deck and scene.json of one experiment into ``out_dir`` (must not hold a deck)."""
+def execute(scene, engine, out_dir, options: RunOptions = RunOptions(progress=False),
+            t_start: float | None = None) -> Result:
+    """Run ``scene`` on ``engine`` (a name or an engine) in the existing directory ``out_dir``: check, write the
+    engine's inputs, run, write ``result.h5``; no hashing, no summary.  Returns the Result, with
+    ``prepare_time`` [s] (from ``t_start``, or now, to the engine start) set on it."""
+    t_start = time.perf_counter() if t_start is None else t_start
+    eng = engines.get(engine) if isinstance(engine, str) else engine
+    engines.check(eng, scene, options)
+    out_dir = Path(out_dir)
+    eng.write_inputs(scene, out_dir, options)
+    prepare_time = time.perf_counter() - t_start
+    with ResultWriter(out_dir / "result.h5", scene, scene.masses) as writer:
+        meta = eng.run(scene, out_dir, writer, options)
+        writer.close(meta)
+    result = Result(out_dir)
+    result.prepare_time = prepare_time
+    return result
+
+
+def generic_summary(result) -> dict:
+    """Summary of any run: final kinetic energy and speed, peak force on each recorded wall."""
+    import numpy as np
+
+    f = result.final
+    m = result.particles["mass"]
+    r = result.particles["radius"]
+    v, w = f["velocity"], f["omega"]
+    out = {
+        "n_particles": int(len(m)),
+        "kinetic_energy": 0.5 * float((m * (v * v).sum(1)).sum()) + 0.5 * float((0.4 * m * r * r * (w * w).sum(1)).sum()),
+        "max_speed": float(np.sqrt((v * v).sum(1)).max()),
+    }
+    for name in result.wall_names:
+        F = result.wall(name)["force"]
+        out[f"{name}_max_force"] = float(np.linalg.norm(F, axis=1).max())
+        out[f"{name}_final_force_z"] = float(F[-1, 2])
+    return out
+
+
+def run_experiment(exp, params: dict, engine: str = "liggghts", root="runs", force: bool = False,
+                   options: RunOptions = RunOptions(), vtk: bool = False) -> Outcome:
+    """Generate, run and analyse one registered experiment; return where it lives and its summary."""
+    t0 = time.perf_counter()
+    analysis = {k: params[k] for k in exp.analysis_params}
+    base = {"experiment": exp.name, "parameters": params}
     if exp.compute is not None:
-        raise InputError(f"{exp.name} needs no engine: there is no deck to generate (use 'demwf run {exp.name}')")
+        return _run_compute(exp, params, root, force, base)
+    scene = build(exp, params)
+    options = RunOptions(**{**options.__dict__, "template": exp.template or "base.in.j2"})
+    return run_scene(scene, exp.name, engine, options, root, force,
+                     analyse=(lambda r: exp.analyse(r, params)) if exp.analyse else None,
+                     plot=(lambda r, v, d: exp.plot(r, v, params, d)) if exp.plot else None,
+                     analysis=analysis, summary=base, t_start=t0, vtk=vtk)
+
+
+def build(exp, params: dict):
+    """The experiment's Scene for ``params`` (a one-line InputError when it cannot be built)."""
+    try:
+        return exp.build_scene(params)
+    except DemwfError:
+        raise
+    except ValueError as exc:
+        raise InputError(f"{exp.name}: cannot build the scene: {exc}") from None
+
+
+def _run_compute(exp, params, root, force, base) -> Outcome:
+    from hashlib import sha256
+
+    text = json.dumps({"experiment": exp.name, "params": params, "version": 1}, sort_keys=True)
+    digest = sha256(text.encode()).hexdigest()[:16]
+    top = Path(root) / exp.name
+    final = top / digest
+    if not force and is_complete(final):
+        return Outcome(final, json.loads((final / "summary.json").read_text()), True)
+    top.mkdir(parents=True, exist_ok=True)
+    tmp = top / f".{digest}.tmp-{_stamp()}"
+    tmp.mkdir()
+    try:
+        values, _files = exp.compute(params, tmp)
+        out = dict(base, hash=digest, demwf_version=__version__, **values)
+    except BaseException:
+        tmp.rename(top / f"{digest}.failed-{_stamp()}")
+        raise
+    out["run_dir"] = str(final)
+    write_json(tmp / "summary.json", out)
+    _finish(tmp, final)
+    return Outcome(final, out, False)
+
+
+def generate(scene, out_dir, options: RunOptions = RunOptions()) -> Path:
+    """Write the LIGGGHTS inputs (deck, data file, meshes) and the scene into ``out_dir`` (must hold no deck)."""
     from .engines import liggghts
 
-    scene, digest = state_point(exp, params, "liggghts", substitute_restitution)
-    out = Path(out_dir) if out_dir is not None else Path("runs") / exp.name / f"deck-{digest}"
-    liggghts.deck_context(scene, substitute_restitution)  # input errors before anything is written
+    eng = engines.get("liggghts")
+    engines.check(eng, scene, options)  # input errors before anything is written
+    out = Path(out_dir)
     if (out / liggghts.DECK_FILE).exists():
         raise InputError(f"-o {out}: already holds {liggghts.DECK_FILE}; choose a new directory")
     out.mkdir(parents=True, exist_ok=True)
-    liggghts.write_deck(scene, exp.template, out, substitute_restitution)
-    (out / "scene.json").write_text(scene.to_json() + "\n")
+    eng.write_inputs(scene, out, options)
+    scene.save(out)
     return out

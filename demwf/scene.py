@@ -16,12 +16,15 @@ import json
 import math
 import tomllib
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+import numpy as np
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
 from . import analytic
 from .errors import InputError
+from .particles import ParticleTable
 
 Vec3 = tuple[float, float, float]
 
@@ -67,18 +70,6 @@ class Motion(_Model):
     velocity: Vec3 = (0.0, 0.0, 0.0)
 
 
-class Particle(_Model):
-    """One sphere: id (>= 1), material type (>= 1), position [m], radius [m]."""
-
-    id: int = Field(..., ge=1)
-    type: int = Field(1, ge=1)
-    position: Vec3
-    radius: float = Field(..., gt=0, description="radius [m], > 0")
-    velocity: Vec3 = (0.0, 0.0, 0.0)
-    omega: Vec3 = (0.0, 0.0, 0.0)
-    group: str = Field("free", pattern=r"^[A-Za-z][A-Za-z0-9_]*$")
-
-
 class ContactModel(_Model):
     """Contact law: LIGGGHTS ``pair_style gran`` sub-models and options."""
 
@@ -121,25 +112,53 @@ class Interactions(_Model):
         return self
 
 
+#: LIGGGHTS 3.8.0 keeps step counts and output intervals in C ints
+MAX_STEPS = 2**31 - 1
+#: default facet angle of cylinder meshes on LIGGGHTS [deg] (see docs/tools.md for the measurement)
+DEFAULT_FACET_ANGLE = 1.0
+
+Frames = int | Literal["end", "none"]
+
+
 class Wall(_Model):
-    """A plane (point, normal) or finite cylinder (point on axis, axis, radius, length) [m]."""
+    """A tool or boundary: a plane (point, normal) or a finite cylinder (point on axis, axis, radius, length) [m].
+
+    ``motion`` is its motion from the start; stages may change it
+    (``Stage.wall_motions``).  The reference engine uses the exact shape.
+    LIGGGHTS renders a wall that never moves as a primitive (infinite plane
+    or cylinder, axis-aligned only) and a moving one (or one with
+    ``as_mesh``) as a triangle mesh written by demwf: planes as the polygon
+    where the plane cuts the box, cylinders as ``360 / facet_angle`` flat
+    facets around the axis.
+    """
 
     name: str = Field(..., pattern=r"^[A-Za-z][A-Za-z0-9_]*$")
     kind: Literal["plane", "cylinder"]
     type: int = Field(..., ge=1, description="material type of the wall")
     point: Vec3
     direction: Vec3 = Field(..., description="plane normal or cylinder axis")
-    radius: float | None = Field(None, gt=0)
-    length: float | None = Field(None, gt=0)
+    radius: float | None = Field(None, gt=0, description="cylinder radius [m]")
+    length: float | None = Field(None, gt=0, description="cylinder length [m]")
     motion: Motion = Motion(kind="fixed")
+    facet_angle: float = Field(DEFAULT_FACET_ANGLE, gt=0, le=30, description="cylinder mesh facet angle [deg], (0, 30]")
+    as_mesh: bool = Field(False, description="render as a mesh on LIGGGHTS even when it never moves")
 
     @model_validator(mode="after")
     def _cyl(self):
         if self.kind == "cylinder" and (self.radius is None or self.length is None):
             raise ValueError("a cylinder wall needs radius and length (m, > 0)")
+        if not all(math.isfinite(c) for c in self.point + self.direction):
+            raise ValueError("point and direction must be finite numbers")
         if sum(c * c for c in self.direction) == 0:
             raise ValueError("direction must be a non-zero vector")
+        if self.motion.kind == "free":
+            raise ValueError("motion.kind = 'free': walls are fixed or move at constant velocity")
         return self
+
+    @property
+    def unit_direction(self) -> Vec3:
+        n = math.sqrt(sum(c * c for c in self.direction))
+        return tuple(c / n for c in self.direction)
 
 
 class Box(_Model):
@@ -151,6 +170,8 @@ class Box(_Model):
 
     @model_validator(mode="after")
     def _order(self):
+        if not all(math.isfinite(c) for c in self.lo + self.hi):
+            raise ValueError("box corners must be finite numbers")
         if any(h <= l for l, h in zip(self.lo, self.hi)):
             raise ValueError("box.hi must exceed box.lo on every axis")
         return self
@@ -170,18 +191,36 @@ class TimeStep(_Model):
         return self
 
 
+def _check_frames(v, where):
+    if isinstance(v, int) and not isinstance(v, bool) and not 1 <= v <= MAX_STEPS:
+        raise ValueError(f"{where} = {v}: allowed: an interval in [1, {MAX_STEPS}] steps, 'end' or 'none'")
+    return v
+
+
 class Stage(_Model):
-    """One phase of a run: a number of steps and the parameter changes at its start."""
+    """One phase of a run: a number of steps and the parameter changes at its start.
+
+    ``output_every`` [steps] samples the probes and wall forces;
+    ``particles_every`` the full particle state: every M steps, ``"end"`` (at
+    the stage's last step only) or ``"none"``.  Both default to the scene's
+    ``output``.
+    """
 
     name: str = Field(..., pattern=r"^[A-Za-z][A-Za-z0-9_]*$")
-    steps: int = Field(..., ge=0)
-    output_every: int | None = Field(None, ge=1, description="output interval in steps (default: output.every)")
+    steps: int = Field(..., ge=0, le=MAX_STEPS)
+    output_every: int | None = Field(None, ge=1, le=MAX_STEPS, description="probe/wall output interval [steps]")
+    particles_every: Frames | None = Field(None, description="particle frames: interval [steps], 'end' or 'none'")
     friction: float | None = Field(None, ge=0, description="new friction for every type pair")
     rolling_friction: float | None = Field(None, ge=0)
     cohesion_energy_density: float | None = Field(None, ge=0, description="new gamma [J/m^3] for every pair")
     gravity: Vec3 | None = None
     motions: dict[str, Motion] = {}
     wall_motions: dict[str, Motion] = Field({}, description="new motion of walls (by name) from this stage on")
+
+    @model_validator(mode="after")
+    def _frames(self):
+        _check_frames(self.particles_every, "particles_every")
+        return self
 
 
 class Probe(_Model):
@@ -192,20 +231,51 @@ class Probe(_Model):
 
 
 class Output(_Model):
-    """What is recorded and how often [steps]."""
+    """What is recorded and how often (defaults for every stage)."""
 
-    every: int = Field(1000, ge=1)
+    every: int = Field(1000, ge=1, le=MAX_STEPS, description="probe and wall-force interval [steps]")
     probes: list[Probe] = []
-    particles: bool = Field(True, description="keep the full particle state at each output")
+    particles_every: Frames = Field("end", description="particle frames: interval [steps], 'end' or 'none'")
+
+    @model_validator(mode="after")
+    def _frames(self):
+        _check_frames(self.particles_every, "particles_every")
+        return self
+
+
+def _particles_before(value, info):
+    """Accept a ParticleTable, inline records, or a source table: file, recipe or specimen."""
+    from . import specimens
+    from .particles import ParticleTable
+
+    if isinstance(value, ParticleTable):
+        return value
+    base = Path((info.context or {}).get("base", "."))
+    if isinstance(value, list):
+        return ParticleTable.from_records(value)
+    if isinstance(value, dict):
+        return specimens.from_source(value, base)
+    raise InputError("particles: expected a list of particles, or a table with one of file, recipe, specimen")
+
+
+ParticleField = Annotated[ParticleTable, BeforeValidator(_particles_before)]
 
 
 class Scene(_Model):
-    """A complete simulation description (see module docstring)."""
+    """A complete simulation description (see module docstring).
+
+    ``particles`` is a :class:`~demwf.particles.ParticleTable`; in files it is
+    given inline (a list of tables), as ``{file = "bed.csv"}`` (CSV or HDF5),
+    ``{recipe = "lattice", ...}`` (see :mod:`demwf.specimens`) or
+    ``{specimen = "RUN_DIR"}`` (the final state of a finished run).
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
 
     name: str
     experiment: str
     materials: list[Material] = Field(..., min_length=1)
-    particles: list[Particle] = Field(..., min_length=1)
+    particles: ParticleField
     motions: dict[str, Motion] = {}
     contact: ContactModel = ContactModel()
     interactions: Interactions
@@ -222,36 +292,54 @@ class Scene(_Model):
     @model_validator(mode="after")
     def _consistent(self):
         ntypes = len(self.materials)
+        P = self.particles
         if len(self.interactions.restitution) != ntypes:
             raise ValueError(f"interactions: matrices must be {ntypes}x{ntypes} (one row per material)")
-        ids = [p.id for p in self.particles]
-        if len(set(ids)) != len(ids):
-            raise ValueError("particles: ids must be unique")
-        for p in self.particles:
-            if p.type > ntypes:
-                raise ValueError(f"particles[id={p.id}].type = {p.type}: allowed range [1, {ntypes}]")
+        bad = P.type > ntypes
+        if bad.any():
+            k = int(np.nonzero(bad)[0][0])
+            raise ValueError(f"particles row {k} (id {P.id[k]}): type = {P.type[k]}: allowed range [1, {ntypes}] "
+                             f"(one type per material)")
+        lo, hi = np.array(self.box.lo), np.array(self.box.hi)
+        for ax in range(3):
+            if self.box.periodic[ax]:
+                continue
+            x = P.position[:, ax]
+            bad = (x < lo[ax]) | (x > hi[ax])
+            if bad.any():
+                k = int(np.nonzero(bad)[0][0])
+                raise ValueError(f"particles row {k} (id {P.id[k]}): position.{'xyz'[ax]} = {x[k]:g} m: allowed range "
+                                 f"[{lo[ax]:g}, {hi[ax]:g}] (inside the non-periodic box side)")
+        names = set()
         for w in self.walls:
             if w.type > ntypes:
                 raise ValueError(f"walls[{w.name}].type = {w.type}: allowed range [1, {ntypes}]")
-        groups = {p.group for p in self.particles}
+            if w.name in names:
+                raise ValueError(f"walls: the name {w.name!r} is used twice")
+            names.add(w.name)
+        groups = set(P.group_names)
         for where, motions in [("motions", self.motions)] + [(f"stages[{s.name}].motions", s.motions) for s in self.stages]:
             for g in motions:
                 if g not in groups:
                     raise ValueError(f"{where}: unknown particle group {g!r} (groups: {sorted(groups)})")
-        wall_names = {w.name for w in self.walls}
         for st in self.stages:
             for name, mo in st.wall_motions.items():
-                if name not in wall_names:
-                    raise ValueError(f"stages[{st.name}].wall_motions: unknown wall {name!r} (walls: {sorted(wall_names)})")
+                if name not in names:
+                    raise ValueError(f"stages[{st.name}].wall_motions: unknown wall {name!r} (walls: {sorted(names)})")
                 if mo.kind == "free":
                     raise ValueError(f"stages[{st.name}].wall_motions[{name}]: walls are fixed or move at constant velocity")
+        ids = set(P.id.tolist()) if len(self.output.probes) else set()
         for pr in self.output.probes:
             if pr.particle not in ids:
                 raise ValueError(f"output.probes[{pr.name}].particle = {pr.particle}: no such particle id")
+        if len({pr.name for pr in self.output.probes}) != len(self.output.probes):
+            raise ValueError("output.probes: probe names must be unique")
         if self.contact.cohesion != "none" and self.interactions.cohesion_energy_density is None:
             raise ValueError("interactions.cohesion_energy_density is required when contact.cohesion is set")
         if self.contact.rolling != "none" and self.interactions.rolling_friction is None:
             raise ValueError("interactions.rolling_friction is required when contact.rolling is set")
+        if sum(s.steps for s in self.stages) > MAX_STEPS:
+            raise ValueError(f"stages: {sum(s.steps for s in self.stages)} steps in all; allowed range [0, {MAX_STEPS}]")
         dt, tr = self.dt, self.rayleigh_step
         if dt > tr and not self.timestep.allow_above_rayleigh:
             raise ValueError(
@@ -263,13 +351,18 @@ class Scene(_Model):
 
     # -- derived numbers ----------------------------------------------------
     @property
+    def n_particles(self) -> int:
+        return len(self.particles)
+
+    @property
     def rayleigh_step(self) -> float:
-        """Smallest Rayleigh step [s] over all particles."""
-        return min(
-            analytic.rayleigh_timestep(p.radius, m.density, m.G, m.poisson)
-            for p in self.particles
-            for m in [self.materials[p.type - 1]]
-        )
+        """Smallest Rayleigh step [s] over all particles (the smallest radius of each type)."""
+        P = self.particles
+        steps = []
+        for t in np.unique(P.type):
+            m = self.materials[int(t) - 1]
+            steps.append(analytic.rayleigh_timestep(float(P.radius[P.type == t].min()), m.density, m.G, m.poisson))
+        return min(steps)
 
     @property
     def dt(self) -> float:
@@ -282,6 +375,11 @@ class Scene(_Model):
     def total_steps(self) -> int:
         return sum(s.steps for s in self.stages)
 
+    @property
+    def masses(self) -> np.ndarray:
+        """Particle masses [kg], in table order."""
+        return self.particles.mass([m.density for m in self.materials])
+
     def motion_of(self, group: str, stage: int) -> Motion:
         """Motion of ``group`` during stage index ``stage`` (the last one set wins)."""
         m = self.motions.get(group, Motion())
@@ -289,34 +387,125 @@ class Scene(_Model):
             m = s.motions.get(group, m)
         return m
 
+    def replace(self, **fields) -> "Scene":
+        """A new Scene with some header fields (or ``particles``) replaced, validated again."""
+        data = self.header()
+        data.update(fields)
+        data.setdefault("particles", self.particles)
+        return Scene.from_dict(data)
+
     # -- serialisation ------------------------------------------------------
+    def header(self) -> dict:
+        """Everything but the particle table, as JSON-ready data."""
+        return self.model_dump(mode="json", exclude={"particles"})
+
     def to_json(self, indent: int | None = 2) -> str:
-        return json.dumps(self.model_dump(mode="json"), indent=indent, sort_keys=True)
+        """The header as JSON (the particle table is stored apart: :meth:`save`)."""
+        return json.dumps(self.header(), indent=indent, sort_keys=True)
+
+    def save(self, directory) -> Path:
+        """Write ``scene.json`` (header) and ``particles.h5`` (table) into ``directory``; return the JSON path."""
+        directory = Path(directory)
+        directory.mkdir(parents=True, exist_ok=True)
+        self.particles.save(directory / PARTICLES_FILE)
+        path = directory / SCENE_FILE
+        path.write_text(self.to_json() + "\n")
+        return path
 
     @classmethod
-    def from_dict(cls, data: dict) -> "Scene":
+    def from_dict(cls, data: dict, base: str | Path = ".") -> "Scene":
+        """Validate ``data``; relative particle file and specimen paths are taken from ``base``."""
+        if not isinstance(data, dict):
+            raise InputError("scene: expected a table of fields (name, materials, particles, ...)")
+        if "particles" not in data:
+            raise InputError("particles: missing (inline list, or a table with file, recipe or specimen)")
         try:
-            return cls.model_validate(data)
+            return cls.model_validate(data, context={"base": str(base)})
         except ValidationError as exc:
             raise InputError(format_validation_error(exc)) from None
 
     @classmethod
-    def from_json(cls, text: str) -> "Scene":
-        return cls.from_dict(json.loads(text))
+    def from_json(cls, text: str, particles=None, base: str | Path = ".") -> "Scene":
+        data = json.loads(text)
+        if particles is not None:
+            data["particles"] = particles
+        return cls.from_dict(data, base)
 
     @classmethod
-    def load(cls, path: str | Path) -> "Scene":
-        """Read a scene from a ``.json`` or ``.toml`` file."""
+    def load(cls, path: str | Path, overrides: dict | None = None) -> "Scene":
+        """Read a scene file: ``.toml`` or ``.json``, or a directory holding ``scene.json`` and ``particles.h5``.
+
+        ``overrides`` maps dotted paths (``stages.0.steps``,
+        ``particles.n``) to values set before validation.
+        """
+        from .particles import ParticleTable
+
         path = Path(path)
-        if path.suffix == ".toml":
-            return cls.from_dict(tomllib.loads(path.read_text()))
-        return cls.from_json(path.read_text())
+        if path.is_dir():
+            if not (path / SCENE_FILE).exists():
+                raise InputError(f"scene = {str(path)!r}: directory holds no {SCENE_FILE}")
+            data = json.loads((path / SCENE_FILE).read_text())
+            if "particles" not in data and (path / PARTICLES_FILE).exists():
+                data["particles"] = ParticleTable.load(path / PARTICLES_FILE)
+            path = path / SCENE_FILE
+        elif not path.exists():
+            raise InputError(f"scene = {str(path)!r}: no such file")
+        else:
+            try:
+                text = path.read_text()
+                data = tomllib.loads(text) if path.suffix == ".toml" else json.loads(text)
+            except (tomllib.TOMLDecodeError, json.JSONDecodeError, UnicodeDecodeError) as exc:
+                raise InputError(f"scene = {str(path)!r}: not valid {'TOML' if path.suffix == '.toml' else 'JSON'} "
+                                 f"({exc})") from None
+            if "particles" not in data and (path.parent / PARTICLES_FILE).exists() and path.name == SCENE_FILE:
+                data["particles"] = ParticleTable.load(path.parent / PARTICLES_FILE)
+        for key, value in (overrides or {}).items():
+            set_path(data, key, value)
+        return cls.from_dict(data, base=path.parent)
 
     def digest(self, extra: dict | None = None) -> str:
-        """Stable 16-hex-digit hash of the scene (and of ``extra``, e.g. engine settings)."""
-        payload = {"scene": self.model_dump(mode="json"), "extra": extra or {}}
+        """Stable 16-hex-digit hash of the header, the particle table's content and ``extra``."""
+        payload = {"scene": self.header(), "particles": self.particles.digest(), "extra": extra or {}}
         text = json.dumps(payload, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+SCENE_FILE = "scene.json"
+PARTICLES_FILE = "particles.h5"
+
+
+def set_path(data: dict, dotted: str, value) -> None:
+    """Set ``data[a][b][0]...`` from ``"a.b.0"``; numbers in ``value`` strings are parsed (JSON)."""
+    if isinstance(value, str):
+        try:
+            value = json.loads(value)
+        except json.JSONDecodeError:
+            pass
+    keys = dotted.split(".")
+    obj = data
+    for i, k in enumerate(keys[:-1]):
+        nxt = keys[i + 1]
+        if isinstance(obj, list):
+            try:
+                obj = obj[int(k)]
+            except (ValueError, IndexError):
+                raise InputError(f"--set {dotted}: {k!r} is not an index of the list at {'.'.join(keys[:i]) or 'scene'}") from None
+            continue
+        if not isinstance(obj, dict):
+            raise InputError(f"--set {dotted}: {'.'.join(keys[:i]) or 'scene'} holds no fields")
+        if k not in obj:
+            obj[k] = [] if nxt.isdigit() else {}
+        obj = obj[k]
+    last = keys[-1]
+    if isinstance(obj, list):
+        try:
+            obj[int(last)] = value
+        except (ValueError, IndexError):
+            raise InputError(f"--set {dotted}: {last!r} is not an index of that list") from None
+    elif isinstance(obj, dict):
+        obj[last] = value
+    else:
+        raise InputError(f"--set {dotted}: {'.'.join(keys[:-1])} holds no fields")
 
 
 def format_validation_error(exc: ValidationError) -> str:
@@ -325,7 +514,14 @@ def format_validation_error(exc: ValidationError) -> str:
     for err in exc.errors():
         loc = ".".join(str(x) for x in err["loc"]) or "scene"
         msg = err["msg"].removeprefix("Value error, ")
+        if err.get("type") == "value_error" and isinstance(err.get("ctx", {}).get("error"), InputError):
+            msg = str(err["ctx"]["error"])
+            lines.append(msg)
+            continue
         got = err.get("input")
-        got_s = "" if isinstance(got, (dict, list)) or got is None else f" (got {got!r})"
-        lines.append(f"{loc}: {msg}{got_s}")
+        got_s = "" if isinstance(got, (dict, list)) or got is None or hasattr(got, "shape") else f" (got {got!r})"
+        if loc == "scene" or msg.startswith(("particles row", "particles:")):
+            lines.append(msg)
+        else:
+            lines.append(f"{loc}: {msg}{got_s}")
     return "; ".join(lines)

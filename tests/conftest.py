@@ -1,4 +1,4 @@
-"""Shared fixtures: default parameters of the pair experiments, a runs root per test."""
+"""Shared fixtures: a runs root per test, the CLI environment (helpers for running scenes: tests/helpers.py)."""
 
 import os
 import sys

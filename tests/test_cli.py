@@ -66,13 +66,21 @@ def test_bad_input_one_line_nothing_touched(existing, args, words):
 
 
 def test_dt_above_rayleigh_in_scene_file(existing, tmp_path):
-    cwd, summary = existing
-    exp_scene = json.loads((cwd / summary["run_dir"] / "scene.json").read_text())
-    exp_scene["timestep"] = {"rayleigh_fraction": 1.2}
-    from demwf import InputError, Scene
+    """A finished run's scene.json + particles.h5 run again as a user scene, with too large a time step."""
+    import shutil
 
-    with pytest.raises(InputError, match=r"timestep: .*above the Rayleigh step; allowed range \(0, "):
-        Scene.from_dict(exp_scene)
+    cwd, summary = existing
+    run = cwd / summary["run_dir"]
+    exp_scene = json.loads((run / "scene.json").read_text())
+    exp_scene["timestep"] = {"rayleigh_fraction": 1.2}
+    (tmp_path / "scene.json").write_text(json.dumps(exp_scene))
+    shutil.copy(run / "particles.h5", tmp_path / "particles.h5")
+    before = snapshot(cwd / "runs")
+    p = demwf(["run", str(tmp_path / "scene.json"), "--engine", "reference"], dict(os.environ), cwd)
+    assert p.returncode == 2
+    assert len(p.stderr.strip().splitlines()) == 1
+    assert "timestep: dt = " in p.stderr and "above the Rayleigh step; allowed range (0, " in p.stderr
+    assert snapshot(cwd / "runs") == before
 
 
 def test_missing_binary(existing):

@@ -6,9 +6,10 @@ import h5py
 import numpy as np
 import pytest
 
+from demwf.engines import RunOptions
 from demwf import EngineError, Result, Scene, experiments, runs
 from demwf.engines import liggghts
-from demwf.result import Frames, write_result
+from demwf.result import ResultWriter
 
 SUB = 0.06
 
@@ -29,7 +30,7 @@ def test_lost_atoms_is_detected_and_deck_kept(tmp_path):
         "output": {"every": 50},
     })
     with pytest.raises(EngineError, match="Lost atoms|lost atoms"):
-        liggghts.run(s, "base.in.j2", tmp_path, progress=False)
+        runs.execute(s, "liggghts", tmp_path)
     assert (tmp_path / "deck.in").exists() and (tmp_path / "screen.txt").exists()
 
 
@@ -42,7 +43,7 @@ def test_failed_run_renamed_with_deck_log_and_reason(tmp_path, monkeypatch):
     exp, p = _exp()
     root = tmp_path / "runs"
     with pytest.raises(EngineError, match=r"LIGGGHTS failed: ERROR: Illegal fix move command \(fake\).*kept in"):
-        runs.run_experiment(exp, p, root=root, substitute_restitution=SUB, progress=False)
+        runs.run_experiment(exp, p, root=root, options=RunOptions(substitute_restitution=SUB, progress=False))
     (failed,) = (root / "pair-tensile").glob("*.failed-*")
     assert (failed / "deck.in").exists() and (failed / "screen.txt").exists()
     assert "Illegal fix move" in (failed / "error.txt").read_text()
@@ -53,7 +54,7 @@ def test_timeout(tmp_path):
     exp, p = _exp()
     p["velocity"] = 1e-7  # 1000x more steps than the default
     with pytest.raises(EngineError, match="time limit of 0.2 s"):
-        runs.run_experiment(exp, p, root=tmp_path, substitute_restitution=SUB, timeout=0.2, progress=False)
+        runs.run_experiment(exp, p, root=tmp_path, options=RunOptions(substitute_restitution=SUB, timeout=0.2, progress=False))
     (failed,) = (tmp_path / "pair-tensile").glob("*.failed-*")
     assert (failed / "deck.in").exists()
 
@@ -64,40 +65,36 @@ def test_interrupted_run_is_set_aside_not_reused(tmp_path, monkeypatch):
     def interrupted(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(liggghts, "parse_dump", interrupted)
+    monkeypatch.setattr(liggghts._Stream, "finish", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        runs.run_experiment(exp, p, root=tmp_path, substitute_restitution=SUB, progress=False)
+        runs.run_experiment(exp, p, root=tmp_path, options=RunOptions(substitute_restitution=SUB, progress=False))
     (kept,) = (tmp_path / "pair-tensile").glob("*.interrupted-*")
     assert not (kept / "result.h5").exists()
     monkeypatch.undo()
-    out = runs.run_experiment(exp, p, root=tmp_path, substitute_restitution=SUB, progress=False)
+    out = runs.run_experiment(exp, p, root=tmp_path, options=RunOptions(substitute_restitution=SUB, progress=False))
     assert not out.reused and (out.path / "result.h5").exists()
 
 
-def _frames(n=3):
-    z = np.zeros((n, 2, 3))
-    return Frames(step=np.arange(n), stage=np.zeros(n, int), id=np.array([1, 2]), type=np.array([1, 1]),
-                  radius=np.ones(2), mass=np.ones(2), position=z + 1, velocity=z, omega=z, force=z)
-
-
-def test_result_written_atomically(tmp_path, monkeypatch):
+def test_result_written_atomically(tmp_path):
     exp, p = _exp()
     scene = exp.build_scene(p)
     meta = {"engine": "test", "wall_time": 0.0}
-
-    class Dying:  # an engine array that breaks half-way through the write
-        def __getitem__(self, key):
-            raise KeyboardInterrupt
-
-    broken = _frames()
-    broken.omega = Dying()
+    ids = scene.particles.id
+    state = {q: np.zeros((2, 3)) + 1.0 for q in ("position", "velocity", "omega", "force")}
+    probes = {"lower": {q: v[0] for q, v in state.items()}, "upper": {q: v[1] for q, v in state.items()}}
     with pytest.raises(KeyboardInterrupt):
-        write_result(tmp_path / "result.h5", broken, scene, meta)
+        with ResultWriter(tmp_path / "result.h5", scene, scene.masses) as w:
+            w.sample_probes(0, 0, probes, {})
+            raise KeyboardInterrupt  # the run dies half-way
     assert not (tmp_path / "result.h5").exists()
     assert (tmp_path / "result.h5.part").exists()
     with pytest.raises(ValueError, match="incomplete"):
         Result(tmp_path / "result.h5.part")
-    write_result(tmp_path / "result.h5", _frames(), scene, meta)
+    with ResultWriter(tmp_path / "result.h5", scene, scene.masses) as w:
+        for step in range(3):
+            w.sample_probes(step, 0, probes, {})
+        w.final(2, ids, state)
+        w.close(meta)
     r = Result(tmp_path)
     assert r.probe("upper")["position"].shape == (3, 3) and r.metadata()["steps"] == 2
     with h5py.File(tmp_path / "result.h5", "a") as h5:

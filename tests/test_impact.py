@@ -13,6 +13,7 @@ import math
 
 import pytest
 
+from demwf.engines import RunOptions
 from demwf import experiments, runs
 
 GLASS = {"youngs_modulus": "4.8e10", "poisson": "0.2", "density": "2800", "radius": "0.01"}
@@ -25,7 +26,7 @@ ENGINES = ["liggghts", "reference"]
 def _run(root, engine, **kw):
     exp = experiments.get("impact")
     p = exp.resolve({k: str(v) for k, v in kw.items()})
-    return runs.run_experiment(exp, p, engine=engine, root=root, progress=False).summary
+    return runs.run_experiment(exp, p, engine=engine, root=root, options=RunOptions(progress=False)).summary
 
 
 def _rigid(mat):

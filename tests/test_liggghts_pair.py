@@ -5,6 +5,7 @@ import json
 import numpy as np
 import pytest
 
+from demwf.engines import RunOptions
 from demwf import Result, analytic, experiments, runs
 
 SUB = 0.06  # LIGGGHTS needs e > 0.05; the source's 1e-4 is substituted
@@ -12,7 +13,7 @@ SUB = 0.06  # LIGGGHTS needs e > 0.05; the source's 1e-4 is substituted
 
 def _run(name, root, sub=SUB, **overrides):
     exp = experiments.get(name)
-    return runs.run_experiment(exp, exp.resolve(overrides), root=root, substitute_restitution=sub, progress=False)
+    return runs.run_experiment(exp, exp.resolve(overrides), root=root, options=RunOptions(substitute_restitution=sub, progress=False))
 
 
 @pytest.mark.parametrize("sub", [0.06, 0.9])
@@ -96,8 +97,7 @@ def test_rerun_reuses_and_force_keeps_old(runs_root):
     again = _run("pair-tensile", runs_root)
     assert again.reused and again.path == first.path
     exp = experiments.get("pair-tensile")
-    forced = runs.run_experiment(exp, exp.resolve(), root=runs_root, substitute_restitution=SUB, force=True,
-                                 progress=False)
+    forced = runs.run_experiment(exp, exp.resolve(), root=runs_root, force=True, options=RunOptions(substitute_restitution=SUB, progress=False))
     assert not forced.reused and forced.path == first.path
     olds = list(first.path.parent.glob(first.path.name + ".old-*"))
     assert len(olds) == 1 and (olds[0] / "result.h5").exists()

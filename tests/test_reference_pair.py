@@ -3,12 +3,13 @@
 import pytest
 
 from demwf import InputError, experiments, runs
+from demwf.engines import RunOptions
 
 
 def _run(root, engine="reference", **kw):
     exp = experiments.get("pair-tensile")
     return runs.run_experiment(exp, exp.resolve({k: str(v) for k, v in kw.items()}), engine=engine, root=root,
-                               progress=False).summary
+                               options=RunOptions(progress=False)).summary
 
 
 @pytest.mark.parametrize("gamma", [1e9, 1e10])

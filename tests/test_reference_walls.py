@@ -3,10 +3,9 @@
 import numpy as np
 import pytest
 
-from demwf import InputError, Result, Scene, analytic
-from demwf.engines import liggghts
-from demwf.result import write_result
-from engine import driver
+from demwf import Scene, analytic
+
+from helpers import run_on
 
 R, E, NU, RHO = 1e-3, 1e9, 0.3, 2500.0
 V1, V2, N1, N2 = 0.01, 0.02, 400, 400
@@ -32,9 +31,7 @@ def _scene():
 
 def test_piecewise_plate_force_is_hertz_plus_damping(tmp_path):
     scene = _scene()
-    frames, meta = driver.run(scene, progress=False)
-    write_result(tmp_path / "result.h5", frames, scene, meta)
-    res = Result(tmp_path)
+    res = run_on("reference", scene, tmp_path)
     w = res.wall("plate")
     t = res.step * scene.dt
     z_expected = np.where(res.step <= N1, R - V1 * t, R - V1 * N1 * scene.dt + V2 * (t - N1 * scene.dt))
@@ -52,7 +49,3 @@ def test_piecewise_plate_force_is_hertz_plus_damping(tmp_path):
     np.testing.assert_allclose(res.probe("ball")["force"][inside, 2], -w["force"][inside, 2], rtol=1e-12)
     assert w["force"][:, 2].max() > 0
 
-
-def test_liggghts_refuses_moving_walls_clearly():
-    with pytest.raises(InputError, match="walls"):
-        liggghts.deck_context(_scene())

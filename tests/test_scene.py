@@ -8,15 +8,28 @@ import pytest
 from demwf import InputError, Scene, experiments
 
 
-def _scene_dict():
+def _scene():
     exp = experiments.get("pair-tensile")
-    return exp.build_scene(exp.resolve()).model_dump(mode="json")
+    return exp.build_scene(exp.resolve())
 
 
-def test_json_round_trip_and_hash_stable():
+def _scene_dict():
+    """The default pair-tensile scene as plain data, its two particles inline."""
+    s = _scene()
+    d = s.header()
+    P = s.particles
+    d["particles"] = [{"id": int(P.id[k]), "position": P.position[k].tolist(), "radius": float(P.radius[k]),
+                       "velocity": P.velocity[k].tolist(), "group": P.group_names[P.group[k]]} for k in range(len(P))]
+    return d
+
+
+def test_json_round_trip_and_hash_stable(tmp_path):
     s = Scene.from_dict(_scene_dict())
-    again = Scene.from_json(s.to_json())
+    assert s == _scene() and s.digest() == _scene().digest()
+    again = Scene.from_json(s.to_json(), particles=s.particles)
     assert again == s
+    s.save(tmp_path)
+    assert Scene.load(tmp_path) == s and Scene.load(tmp_path / "scene.json") == s
     assert again.digest() == s.digest()
     code = ("from demwf import experiments; e = experiments.get('pair-tensile'); "
             "print(e.build_scene(e.resolve()).digest())")
@@ -69,13 +82,13 @@ def test_toml_user_file(tmp_path):
     path = tmp_path / "scene.toml"
     path.write_text(TOML_SCENE)
     s = Scene.load(path)
-    assert s.particles[0].radius == 1e-4 and s.materials[0].G == 9e7
-    assert Scene.from_json(s.to_json()) == s
+    assert s.particles.radius[0] == 1e-4 and s.materials[0].G == 9e7
+    assert Scene.from_json(s.to_json(), particles=s.particles) == s
 
 
 @pytest.mark.parametrize("path, value, words", [
-    (("particles", 0, "radius"), -1e-6, ["particles.0.radius", "greater than 0"]),
-    (("particles", 0, "radius"), 0.0, ["particles.0.radius", "greater than 0"]),
+    (("particles", 0, "radius"), -1e-6, ["particles row 0 (id 1)", "radius = -1e-06", "(0, inf) m"]),
+    (("particles", 0, "radius"), 0.0, ["particles row 0 (id 1)", "radius = 0", "(0, inf) m"]),
     (("materials", 0, "poisson"), 0.5, ["materials.0.poisson", "less than 0.5"]),
     (("materials", 0, "poisson"), -1.0, ["materials.0.poisson", "greater than -1"]),
     (("interactions", "cohesion_energy_density"), [[-1.0]], ["cohesion_energy_density", "[0, inf)"]),
@@ -106,5 +119,5 @@ def test_dt_above_rayleigh_allowed_only_when_asked():
 def test_unknown_field_rejected():
     d = _scene_dict()
     d["particles"][0]["radiuss"] = 1.0
-    with pytest.raises(InputError, match="radiuss"):
+    with pytest.raises(InputError, match="unknown field 'radiuss'"):
         Scene.from_dict(d)

@@ -1,22 +1,100 @@
-"""Engines: each takes a Scene and returns Frames plus metadata for the result file.
+"""Engines: one small interface, two implementations.
 
-``liggghts`` renders a template and runs the external binary; ``reference``
-is demwf's own Numba engine (package ``engine``).
+An engine is an object with
+
+``name``
+    as typed after ``--engine``;
+``capabilities``
+    a :class:`Capabilities` record of what it can run;
+``check(scene, options) -> dict``
+    raise :class:`~demwf.errors.InputError` for a scene it cannot run (called
+    before anything is written); return the substitutions it will make;
+``hash_options(options) -> dict``
+    the options that change its numbers (they enter the run's hash);
+``write_inputs(scene, run_dir, options) -> list[Path]``
+    the input files it needs (a LIGGGHTS deck, data file and meshes; none for
+    the reference engine);
+``run(scene, run_dir, writer, options) -> dict``
+    run the scene, streaming samples and frames into the
+    :class:`~demwf.result.ResultWriter`, and return the metadata.
+
+:func:`check` applies the capability checks common to both, then the
+engine's own.  ``liggghts`` writes a deck and runs the external binary;
+``reference`` is demwf's Numba engine (package ``engine``).
 """
 
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
 from ..errors import InputError
+from ..plan import moving_walls
 
 ENGINES = ("liggghts", "reference")
 
 
+@dataclass(frozen=True)
+class Capabilities:
+    """What an engine can run."""
+
+    cohesion: tuple[str, ...]
+    restitution: str  # allowed range, as text
+    moving_walls: bool
+    wall_kinds: tuple[str, ...] = ("plane", "cylinder")
+    insertion: bool = False
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """Options of one run; each engine uses those it knows.
+
+    ``np_ranks`` (LIGGGHTS MPI ranks) and ``threads`` (reference engine)
+    change only round-off; ``substitute_restitution`` (LIGGGHTS) and
+    ``reset_history_on_separation`` (reference) change the physics and enter
+    the hash.  ``template`` is the experiment's deck template (LIGGGHTS).
+    """
+
+    np_ranks: int = 1
+    threads: int | None = None
+    substitute_restitution: float | None = None
+    reset_history_on_separation: bool = False
+    timeout: float | None = None
+    progress: bool = True
+    template: str = "base.in.j2"
+
+    def __post_init__(self):
+        if self.np_ranks < 1:
+            raise InputError(f"--np = {self.np_ranks}: allowed range [1, inf)")
+        if self.threads is not None and self.threads < 1:
+            raise InputError(f"--threads = {self.threads}: allowed range [1, inf)")
+        if self.timeout is not None and not self.timeout > 0:
+            raise InputError(f"--timeout = {self.timeout}: allowed range (0, inf) s")
+
+
 def get(name: str):
-    """The engine module called ``name``."""
+    """The engine called ``name``."""
     if name == "liggghts":
-        from . import liggghts
+        from .liggghts import ENGINE
 
-        return liggghts
+        return ENGINE
     if name == "reference":
-        from engine import driver
+        from .reference import ENGINE
 
-        return driver
+        return ENGINE
     raise InputError(f"--engine = {name!r}: allowed values {', '.join(ENGINES)}")
+
+
+def check(engine, scene, options: RunOptions) -> dict:
+    """Refuse what ``engine`` cannot run (one-line InputError); return its substitutions."""
+    cap = engine.capabilities
+    if scene.contact.cohesion not in cap.cohesion + ("none",):
+        raise InputError(f"contact.cohesion = {scene.contact.cohesion!r}: the {engine.name} engine offers "
+                         f"{', '.join(cap.cohesion)} (use another engine for this variant)")
+    for w in scene.walls:
+        if w.kind not in cap.wall_kinds:
+            raise InputError(f"walls[{w.name}].kind = {w.kind!r}: the {engine.name} engine offers "
+                             f"{', '.join(cap.wall_kinds)}")
+    if not cap.moving_walls and moving_walls(scene):
+        raise InputError(f"walls {sorted(moving_walls(scene))}: the {engine.name} engine cannot move walls")
+    return engine.check(scene, options)

@@ -1,25 +1,44 @@
-"""LIGGGHTS-PUBLIC 3.8.0 engine: render a deck, run the binary, parse outputs.
+"""LIGGGHTS-PUBLIC 3.8.0 engine: write deck, data file and meshes; run the binary; stream its output.
+
+Inputs (all written by demwf into the run directory, none growing with N but
+the data file):
+
+``deck.in``
+    rendered from ``templates/*.j2`` with numbers computed here;
+``data.txt``
+    the particles for ``read_data`` (Atoms: id type diameter density x y z;
+    Velocities: id vx vy vz wx wy wz).  LIGGGHTS ids are the scene's
+    particles re-numbered by (group, id), so every group is one id range
+    (``group NAME id A:B``) and the deck holds no per-particle command;
+``meshes/<wall>.stl``
+    moving tools (and walls with ``as_mesh``), see :mod:`demwf.meshes`,
+    placed with ``fix mesh/surface/stress ... move``, moved per stage by
+    ``fix move/mesh ... linear``, their force read from the fix's vector
+    (f[1..3] force of the particles on the mesh, f[7..9] reference point).
+
+Outputs are read while the run goes: probe and tool samples from thermo
+lines (``%.17g``), particle frames from binary dumps (exact doubles, one file
+per frame, deleted once copied into ``result.h5``), the final state from a
+``write_dump`` after the last stage.
 
 The binary is ``$DEMWF_LIGGGHTS`` if set, else ``liggghts`` on ``PATH``
-(Debian package ``liggghts``).  With ``np > 1`` it runs under
-``mpirun --allow-run-as-root -np N``.  Failure is detected from a non-zero
-exit, ``ERROR`` lines, lost atoms, a time-out, or non-finite numbers in the
-dump; the deck and the log stay in the run directory either way.
+(Debian package ``liggghts``); with ``np > 1`` it runs under ``mpirun
+--allow-run-as-root -np N``.  It runs in its own process group and is
+stopped with it (SIGTERM, then SIGKILL) when demwf is interrupted.  Failure
+is detected from a non-zero exit, ``ERROR`` lines, lost atoms, a time-out,
+or non-finite numbers; the deck and the log stay in the run directory.
 
 LIGGGHTS 3.8.0 rejects a coefficient of restitution e <= 0.05 (and e > 1).
-Scenes with such values fail here with an error that says so, unless the
-caller passes ``substitute_restitution=E`` (0.05 < E <= 1): then every
-offending value is replaced by E, and the replacement is written into the
-deck, the result file and the summary.
+Scenes with such values are refused unless ``substitute_restitution=E``
+(0.05 < E <= 1) is given: then every offending value is replaced by E, and
+the replacement is written into the deck, the result file and the summary.
 """
 
 from __future__ import annotations
 
 import math
 import os
-import re
 import shutil
-import subprocess
 import threading
 import time
 from pathlib import Path
@@ -27,19 +46,26 @@ from pathlib import Path
 import jinja2
 import numpy as np
 
-from .. import __version__
+from .. import __version__, meshes
 from ..errors import EngineError, InputError
-from ..result import Frames
+from ..plan import stage_of, stage_plan
+from ..scene import MAX_STEPS
+from . import Capabilities, RunOptions, processes
+from .liggghts_output import ThermoReader, read_binary_dump
 
-NAME = "liggghts"
 TEMPLATES = Path(__file__).resolve().parents[2] / "templates"
-DUMP_FILE = "dump.state"
+DECK_FILE = "deck.in"
+DATA_FILE = "data.txt"
 LOG_FILE = "log.liggghts"
 SCREEN_FILE = "screen.txt"
-DECK_FILE = "deck.in"
+MESH_DIR = "meshes"
+FRAME_DIR = "frames"
+FINAL_FILE = "final.bin"
 #: smallest restitution LIGGGHTS 3.8.0 accepts is strictly above this
 RESTITUTION_FLOOR = 0.05
-_COLS = ("id", "type", "x", "y", "z", "vx", "vy", "vz", "fx", "fy", "fz", "omegax", "omegay", "omegaz", "radius", "mass")
+DUMP_COLUMNS = "id x y z vx vy vz fx fy fz omegax omegay omegaz"
+PROBE_QUANTITIES = (("position", ("x", "y", "z")), ("velocity", ("vx", "vy", "vz")),
+                    ("force", ("fx", "fy", "fz")), ("omega", None))
 
 
 def find_binary() -> str:
@@ -61,7 +87,7 @@ def find_binary() -> str:
     return found
 
 
-# ------------------------------------------------------------------ the deck
+# ---------------------------------------------------------------- checking
 def restitution_plan(scene, substitute: float | None) -> tuple[list[list[float]], dict]:
     """Restitution matrix LIGGGHTS will get, and the substitutions made.
 
@@ -86,18 +112,40 @@ def restitution_plan(scene, substitute: float | None) -> tuple[list[list[float]]
     return mat, {"restitution": {"requested": bad, "used": substitute}}
 
 
+def _axis(w) -> int | None:
+    """Index of the axis ``w.direction`` lies along, or None."""
+    d = [abs(c) for c in w.unit_direction]
+    k = max(range(3), key=lambda i: d[i])
+    return k if d[k] == 1.0 else None
+
+
+def mesh_walls(scene) -> list:
+    """The walls LIGGGHTS gets as meshes: every wall that moves, or has ``as_mesh``."""
+    plan = stage_plan(scene)
+    moving = {w for sp in plan for w, v in sp.wall_velocity.items() if any(v)}
+    return [w for w in scene.walls if w.name in moving or w.as_mesh]
+
+
+def wall_path(scene, wall) -> np.ndarray:
+    """The wall's reference point at the start and end of every stage (k, 3) [m]."""
+    pts = [np.array(wall.point, float)]
+    for sp in stage_plan(scene):
+        pts.append(pts[-1] + np.array(sp.wall_velocity[wall.name]) * sp.steps * scene.dt)
+    return np.array(pts)
+
+
+# ------------------------------------------------------------------- deck
 def _num(x) -> str:
     return repr(float(x))
+
+
+def _vec(v) -> str:
+    return " ".join(_num(c) for c in v)
 
 
 def _pair_model(c) -> str:
     parts = [f"model {c.normal}", f"tangential {c.tangential}"]
     if c.cohesion != "none":
-        if c.cohesion not in ("sjkr", "sjkr2"):
-            raise InputError(
-                f"contact.cohesion = {c.cohesion!r}: LIGGGHTS 3.8.0 offers sjkr and sjkr2 only "
-                "(the doubled-overlap area exists in the reference engine)"
-            )
         parts.append(f"cohesion {c.cohesion}")
     if c.rolling != "none":
         parts.append(f"rolling_friction {c.rolling}")
@@ -109,30 +157,16 @@ def _pair_model(c) -> str:
 
 
 def _flat(mat) -> list[str]:
-    return [_num(v) for row in mat for v in row]
+    return [_num(v) for row in np.asarray(mat) for v in row]
 
 
-def _motion_command(group: str, motion) -> list[str]:
-    if motion.kind == "free":
-        return [f"fix mv_{group} {group} nve/sphere"]
-    v = (0.0, 0.0, 0.0) if motion.kind == "fixed" else motion.velocity
-    return [f"fix mv_{group} {group} move linear {' '.join(_num(c) for c in v)}"]
-
-
-def _wall(w) -> dict:
-    """A fixed, axis-aligned primitive wall: plane ``{x,y,z}plane c`` or cylinder ``{x,y,z}cylinder R c1 c2``.
+def _primitive(w) -> dict:
+    """A fixed axis-aligned primitive: plane ``{x,y,z}plane c`` or cylinder ``{x,y,z}cylinder R c1 c2``.
 
     LIGGGHTS primitives are infinite: a cylinder's ``length`` only matters in
     the reference engine (keep contacts away from its ends when comparing).
     """
-    norm = math.sqrt(sum(d * d for d in w.direction))
-    axis = [abs(d) / norm for d in w.direction]
-    k = max(range(3), key=lambda i: axis[i])
-    if axis[k] != 1.0 or w.motion.kind != "fixed":
-        raise InputError(
-            f"walls[{w.name}]: the LIGGGHTS engine supports fixed axis-aligned planes and cylinders only so far "
-            "(moving walls need meshes, planned)"
-        )
+    k = _axis(w)
     a = "xyz"[k]
     if w.kind == "plane":
         return {"name": w.name, "type": w.type, "style": f"{a}plane", "coord": _num(w.point[k])}
@@ -142,60 +176,88 @@ def _wall(w) -> dict:
             "coord": f"{_num(w.radius)} {_num(w.point[c1])} {_num(w.point[c2])}"}
 
 
-def deck_context(scene, substitute_restitution: float | None = None) -> tuple[dict, dict]:
+class Layout:
+    """How the scene maps onto LIGGGHTS: ids re-numbered by group, group id ranges, probe ids."""
+
+    def __init__(self, scene):
+        P = scene.particles
+        order = np.lexsort((P.id, P.group))
+        #: scene row of LIGGGHTS id L is scene_row[L - 1] (the scene table in LIGGGHTS id order)
+        self.scene_row = order
+        lid = np.empty(len(P), np.int64)
+        lid[order] = np.arange(1, len(P) + 1)
+        self.lid = lid  # LIGGGHTS id of each scene row
+        self.groups = []
+        codes = P.group[order]
+        for k, name in enumerate(P.group_names):
+            idx = np.nonzero(codes == k)[0]
+            if len(idx):
+                self.groups.append((name, f"{idx[0] + 1}:{idx[-1] + 1}"))
+        row_of_id = {int(i): r for r, i in enumerate(P.id)}
+        self.probes = [(pr.name, int(lid[row_of_id[pr.particle]])) for pr in scene.output.probes]
+
+    def to_scene_order(self, lids, values) -> np.ndarray:
+        """Rows of ``values`` (one per LIGGGHTS id in ``lids``) in scene (id) order."""
+        out = np.empty_like(values)
+        out[self.scene_row[np.asarray(lids, np.int64) - 1]] = values
+        return out
+
+
+def deck_context(scene, options: RunOptions, layout: Layout | None = None) -> tuple[dict, dict]:
     """Everything the templates need, as strings; and the substitutions made."""
-    rest, subs = restitution_plan(scene, substitute_restitution)
+    rest, subs = restitution_plan(scene, options.substitute_restitution)
+    layout = layout or Layout(scene)
     mats = scene.materials
     ntypes = len(mats)
-    radii = [p.radius for p in scene.particles]
     it = scene.interactions
-    groups: dict[str, list[int]] = {}
-    for p in scene.particles:
-        groups.setdefault(p.group, []).append(p.id)
-    particles = []
-    for p in scene.particles:
-        particles.append(
-            {
-                "id": p.id,
-                "type": p.type,
-                "position": [_num(c) for c in p.position],
-                "diameter": _num(2 * p.radius),
-                "density": _num(mats[p.type - 1].density),
-                "velocity": [_num(c) for c in p.velocity] if any(p.velocity) else None,
-                "omega": [_num(c) for c in p.omega] if any(p.omega) else None,
-            }
-        )
+    plan = stage_plan(scene)
+    meshed = {w.name for w in mesh_walls(scene)}
+    mesh_list = [{"name": w.name, "file": f"{MESH_DIR}/{w.name}.stl", "type": w.type, "move": _vec(w.point),
+                  "ref": _vec(w.point)} for w in scene.walls if w.name in meshed]
+    probe_vars, columns = [], ["step", "atoms"]
+    for name, lid in layout.probes:
+        for q, comps in PROBE_QUANTITIES:
+            for c in range(3):
+                v = f"p_{name}_{q}{c}"
+                expr = f"{comps[c]}[{lid}]" if comps else f"c_omega[{lid}][{c + 1}]"
+                probe_vars.append(f"variable {v} equal {expr}")
+                columns.append(f"v_{v}")
+    for m in mesh_list:
+        columns += [f"f_{m['name']}[{k}]" for k in (1, 2, 3, 7, 8, 9)]
     stages = []
-    current: dict = {}
     has_gravity = any(scene.gravity)
-    for k, st in enumerate(scene.stages):
-        if st.wall_motions:
-            raise InputError(f"stages[{st.name}].wall_motions: moving walls need meshes on the LIGGGHTS engine "
-                             "(planned); the reference engine runs them")
+    for sp in plan:
         cmds = []
-        if st.friction is not None:
+        if "friction" in sp.changed:
             cmds.append(f"fix mat_mu all property/global coefficientFriction peratomtypepair {ntypes} "
-                        + " ".join([_num(st.friction)] * ntypes**2))
-        if st.rolling_friction is not None:
+                        + " ".join(_flat(sp.friction)))
+        if "rolling_friction" in sp.changed:
             cmds.append(f"fix mat_mur all property/global coefficientRollingFriction peratomtypepair {ntypes} "
-                        + " ".join([_num(st.rolling_friction)] * ntypes**2))
-        if st.cohesion_energy_density is not None:
+                        + " ".join(_flat(sp.rolling_friction)))
+        if "cohesion_energy_density" in sp.changed:
             cmds.append(f"fix mat_coh all property/global cohesionEnergyDensity peratomtypepair {ntypes} "
-                        + " ".join([_num(st.cohesion_energy_density)] * ntypes**2))
-        if st.gravity is not None:
+                        + " ".join(_flat(sp.cohesion_energy_density)))
+        if "gravity" in sp.changed:
             if has_gravity:
                 cmds.append("unfix gravity")
-            cmds.extend(_gravity_commands(st.gravity))
-            has_gravity = any(st.gravity)
-        for g in groups:
-            m = scene.motion_of(g, k)
-            if g not in current or m != current[g]:
-                if k > 0:
+            cmds.extend(_gravity_commands(sp.gravity))
+            has_gravity = any(sp.gravity)
+        for g, _range in layout.groups:
+            if f"motion:{g}" in sp.changed:
+                if sp.index > 0:
                     cmds.append(f"unfix mv_{g}")
-                cmds.extend(_motion_command(g, m))
-            current[g] = m
-        stages.append({"name": st.name, "steps": st.steps, "commands": cmds,
-                       "output_every": st.output_every or scene.output.every})
+                cmds.append(_motion_command(g, sp.motions[g]))
+        for m in mesh_list:
+            if f"wall:{m['name']}" in sp.changed:
+                if sp.index > 0 and any(plan[sp.index - 1].wall_velocity[m["name"]]):
+                    cmds.append(f"unfix mv_{m['name']}")
+                v = sp.wall_velocity[m["name"]]
+                if any(v):
+                    cmds.append(f"fix mv_{m['name']} all move/mesh mesh {m['name']} linear {_vec(v)}")
+        frames = sp.particles_every
+        stages.append({"name": sp.name, "index": sp.index, "steps": sp.steps, "commands": cmds,
+                       "thermo_every": sp.output_every, "frames_every": frames if isinstance(frames, int) else None,
+                       "frames_end": frames == "end"})
     ctx = {
         "scene_name": scene.name,
         "experiment": scene.experiment,
@@ -204,11 +266,11 @@ def deck_context(scene, substitute_restitution: float | None = None) -> tuple[di
             f"{k} {v['requested']} -> {v['used']} (LIGGGHTS 3.8.0 accepts only 0.05 < e <= 1)" for k, v in subs.items()
         ],
         "boundary": " ".join("p" if per else "f" for per in scene.box.periodic),
-        "box": [_num(v) for pair in zip(scene.box.lo, scene.box.hi) for v in pair],
-        "ntypes": ntypes,
-        "skin": _num(0.1 * max(radii)),
+        "data_file": DATA_FILE,
+        "skin": _num(0.1 * float(scene.particles.radius.max())),
         "hard_particles": max(m.E for m in mats) > 1e9,
         "material_names": [m.name for m in mats],
+        "ntypes": ntypes,
         "youngs": [_num(m.E) for m in mats],
         "poisson": [_num(m.poisson) for m in mats],
         "restitution": _flat(rest),
@@ -219,16 +281,25 @@ def deck_context(scene, substitute_restitution: float | None = None) -> tuple[di
         "rolling_friction": _flat(it.rolling_friction) if it.rolling_friction else [],
         "pair_model": _pair_model(scene.contact),
         "dt": _num(scene.dt),
-        "particles": particles,
-        "groups": groups,
-        "walls": [_wall(w) for w in scene.walls],
+        "groups": layout.groups,
+        "walls": [_primitive(w) for w in scene.walls if w.name not in meshed],
+        "meshes": mesh_list,
         "gravity_commands": _gravity_commands(scene.gravity),
+        "probe_vars": probe_vars,
+        "thermo_columns": columns,
         "stages": stages,
-        "dump_file": DUMP_FILE,
-        "dump_format": "%d %d" + " %.17g" * (len(_COLS) - 2),
-        "thermo_every": max(1, scene.total_steps // 200),
+        "frame_dir": FRAME_DIR,
+        "final_file": FINAL_FILE,
+        "dump_columns": DUMP_COLUMNS,
     }
     return ctx, subs
+
+
+def _motion_command(group: str, motion) -> str:
+    if motion.kind == "free":
+        return f"fix mv_{group} {group} nve/sphere"
+    v = (0.0, 0.0, 0.0) if motion.kind == "fixed" else motion.velocity
+    return f"fix mv_{group} {group} move linear {_vec(v)}"
 
 
 def _gravity_commands(g) -> list[str]:
@@ -255,135 +326,243 @@ def render(template: str, ctx: dict) -> str:
     return _ENV.get_template(template).render(**ctx)
 
 
-def write_deck(scene, template: str, run_dir: Path, substitute_restitution=None) -> tuple[Path, dict]:
-    """Render the deck for ``scene`` into ``run_dir/deck.in``; return its path and the substitutions."""
-    ctx, subs = deck_context(scene, substitute_restitution)
-    path = Path(run_dir) / DECK_FILE
-    path.write_text(render(template, ctx))
-    return path, subs
+def write_data(scene, layout: Layout, path: Path) -> Path:
+    """The ``read_data`` file: header, Atoms (id type diameter density x y z), Velocities (id v omega)."""
+    P = scene.particles
+    r = layout.scene_row
+    dens = np.array([m.density for m in scene.materials])[P.type[r] - 1]
+    lids = np.arange(1, len(P) + 1)
+    lo, hi = scene.box.lo, scene.box.hi
+    head = (f"LIGGGHTS data file written by demwf {__version__} for scene '{scene.name}'\n\n"
+            f"{len(P)} atoms\n{len(scene.materials)} atom types\n\n"
+            f"{_num(lo[0])} {_num(hi[0])} xlo xhi\n{_num(lo[1])} {_num(hi[1])} ylo yhi\n"
+            f"{_num(lo[2])} {_num(hi[2])} zlo zhi\n\nAtoms\n\n")
+    atoms = np.column_stack([lids, P.type[r], 2.0 * P.radius[r], dens, P.position[r]])
+    vel = np.column_stack([lids, P.velocity[r], P.omega[r]])
+    with open(path, "w") as fh:
+        fh.write(head)
+        np.savetxt(fh, atoms, fmt=["%d", "%d"] + ["%.17g"] * 5)
+        fh.write("\nVelocities\n\n")
+        np.savetxt(fh, vel, fmt=["%d"] + ["%.17g"] * 6)
+    return Path(path)
 
 
-# ------------------------------------------------------------------- running
-def run(scene, template: str, run_dir, np_ranks: int = 1, timeout: float | None = None,
-        substitute_restitution: float | None = None, progress: bool = True) -> tuple[Frames, dict]:
-    """Run ``scene`` in ``run_dir``; return the frames and metadata for the result file.
+class LiggghtsEngine:
+    """LIGGGHTS-PUBLIC 3.8.0 through deck, data file and meshes (see the module docstring)."""
 
-    Raises
-    ------
-    EngineError
-        If the binary is missing or the run fails; the message says why and
-        names the log file, which is kept.
-    """
-    from tqdm import tqdm
-
-    run_dir = Path(run_dir)
-    binary = find_binary()
-    deck, subs = write_deck(scene, template, run_dir, substitute_restitution)
-    cmd = [binary, "-in", DECK_FILE, "-log", LOG_FILE]
-    if np_ranks > 1:
-        mpirun = shutil.which("mpirun")
-        if mpirun is None:
-            raise EngineError("np > 1 needs mpirun on PATH (apt-get install openmpi-bin)")
-        cmd = [mpirun, "--allow-run-as-root", "--oversubscribe", "-np", str(np_ranks)] + cmd
-    total = scene.total_steps
-    t0 = time.perf_counter()
-    with open(run_dir / SCREEN_FILE, "w") as screen, tqdm(
-        total=total, unit="step", desc=f"liggghts {scene.experiment}", disable=not progress or None, leave=False
-    ) as bar:
-        proc = subprocess.Popen(cmd, cwd=run_dir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                text=True, encoding="utf-8", errors="replace")
-        reader = threading.Thread(target=_follow, args=(proc.stdout, screen, bar, total), daemon=True)
-        reader.start()
-        try:
-            rc = proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-            raise EngineError(f"LIGGGHTS exceeded the time limit of {timeout:g} s; deck and log kept in {run_dir}")
-        finally:
-            if proc.poll() is None:
-                proc.kill()
-            reader.join()
-            proc.stdout.close()
-    wall = time.perf_counter() - t0
-    # LIGGGHTS may abort before its screen output is flushed: read the log file too
-    log_text = "\n".join((run_dir / f).read_text(errors="replace") for f in (SCREEN_FILE, LOG_FILE)
-                         if (run_dir / f).exists())
-    version = next((ln.strip() for ln in log_text.splitlines() if ln.startswith("LIGGGHTS (Version")), "")
-    errors = [ln.strip() for ln in log_text.splitlines() if "ERROR" in ln]
-    if errors:
-        raise EngineError(f"LIGGGHTS failed: {errors[0]} (deck and log kept in {run_dir})")
-    if "Lost atoms" in log_text:
-        raise EngineError(f"LIGGGHTS lost atoms (particles left the box); deck and log kept in {run_dir}")
-    if rc != 0:
-        tail = log_text.strip().splitlines()[-1:] or [""]
-        raise EngineError(f"LIGGGHTS exited with code {rc}: {tail[0]} (deck and log kept in {run_dir})")
-    frames = parse_dump(run_dir / DUMP_FILE, scene)
-    if not all(np.isfinite(getattr(frames, k)).all() for k in ("position", "velocity", "omega", "force")):
-        raise EngineError(f"LIGGGHTS produced NaN or inf in its output (unstable run?); deck and log kept in {run_dir}")
-    meta = {
-        "engine": NAME,
-        "engine_version": version.removeprefix("LIGGGHTS (Version ").split(",")[0] or "unknown",
-        "wall_time": wall,
-        "engine_options": {"np": np_ranks, "binary": binary},
-        "substitutions": subs,
-    }
-    return frames, meta
-
-
-_STEP = re.compile(r"^\s*(\d+)\s+\d+\s+\S+\s+\S+\s*$")
-
-
-def _follow(stream, screen, bar, total) -> None:
-    """Copy LIGGGHTS' screen output to a file; move the progress bar on each thermo line."""
-    for line in stream:
-        screen.write(line)
-        m = _STEP.match(line)
-        if m:
-            bar.n = min(total, int(m.group(1)))
-            bar.refresh()
-    screen.flush()
-
-
-def parse_dump(path: Path, scene) -> Frames:
-    """Read the ``dump custom`` file; drop the repeated sample at each stage boundary."""
-    if not path.exists():
-        raise EngineError(f"LIGGGHTS wrote no dump file ({path.name}); see the log in {path.parent}")
-    n = len(scene.particles)
-    steps, blocks = [], []
-    with open(path) as fh:
-        lines = fh.read().split("\n")
-    i = 0
-    while i < len(lines):
-        if lines[i].startswith("ITEM: TIMESTEP"):
-            step = int(lines[i + 1])
-            natoms = int(lines[i + 3])
-            if natoms != n:
-                raise EngineError(f"dump at step {step} holds {natoms} particles, scene has {n} (lost particles?)")
-            rows = lines[i + 9 : i + 9 + natoms]
-            if not steps or step != steps[-1]:
-                steps.append(step)
-                blocks.append(rows)
-            i += 9 + natoms
-        else:
-            i += 1
-    if not steps:
-        raise EngineError(f"the dump file {path} holds no samples")
-    data = np.array([[row.split() for row in b] for b in blocks], dtype=float)  # (n, N, 16)
-    c = {name: k for k, name in enumerate(_COLS)}
-    ends = np.cumsum([s.steps for s in scene.stages])
-    step_arr = np.array(steps, dtype=np.int64)
-    stage = np.searchsorted(ends, step_arr, side="left").clip(0, len(ends) - 1)
-    first = data[0]
-    return Frames(
-        step=step_arr,
-        stage=stage,
-        id=first[:, c["id"]].astype(np.int64),
-        type=first[:, c["type"]].astype(np.int32),
-        radius=first[:, c["radius"]],
-        mass=first[:, c["mass"]],
-        position=data[:, :, c["x"] : c["z"] + 1],
-        velocity=data[:, :, c["vx"] : c["vz"] + 1],
-        omega=data[:, :, c["omegax"] : c["omegaz"] + 1],
-        force=data[:, :, c["fx"] : c["fz"] + 1],
+    name = "liggghts"
+    capabilities = Capabilities(
+        cohesion=("sjkr", "sjkr2"),
+        restitution=f"({RESTITUTION_FLOOR}, 1] (others with substitute_restitution)",
+        moving_walls=True,
+        notes=("moving walls as STL meshes; fixed walls as infinite axis-aligned primitives",),
     )
+
+    def check(self, scene, options: RunOptions) -> dict:
+        _, subs = restitution_plan(scene, options.substitute_restitution)
+        meshed = {w.name for w in mesh_walls(scene)}
+        lo, hi = np.array(scene.box.lo), np.array(scene.box.hi)
+        for w in scene.walls:
+            if w.name not in meshed and _axis(w) is None:
+                raise InputError(f"walls[{w.name}].direction = {w.direction}: a fixed LIGGGHTS wall is an axis-aligned "
+                                 "primitive; set as_mesh = true for other directions")
+            if w.name in meshed:
+                try:
+                    a, b = meshes.swept_extent(w, lo, hi, wall_path(scene, w))
+                except ValueError:
+                    raise InputError(f"walls[{w.name}]: the plane does not cut the box") from None
+                out = np.nonzero((a < lo - 1e-12 * (hi - lo)) | (b > hi + 1e-12 * (hi - lo)))[0]
+                if len(out):
+                    k = int(out[0])
+                    raise InputError(
+                        f"walls[{w.name}]: its mesh reaches {'xyz'[k]} = [{a[k]:.6g}, {b[k]:.6g}] m over the run; "
+                        f"allowed range [{lo[k]:.6g}, {hi[k]:.6g}] (a LIGGGHTS mesh must stay inside the box: "
+                        "enlarge the box, shorten the motion or the cylinder)")
+        for sp in stage_plan(scene):
+            if isinstance(sp.particles_every, int) and sp.particles_every > MAX_STEPS:
+                raise InputError(f"stages[{sp.name}].particles_every: allowed range [1, {MAX_STEPS}]")
+        return subs
+
+    def hash_options(self, options: RunOptions) -> dict:
+        s = options.substitute_restitution
+        return {} if s is None else {"substitute_restitution": s}
+
+    def write_inputs(self, scene, run_dir, options: RunOptions) -> list[Path]:
+        """Deck, data file and meshes into ``run_dir``; return their paths."""
+        run_dir = Path(run_dir)
+        layout = Layout(scene)
+        ctx, _ = deck_context(scene, options, layout)
+        files = [write_data(scene, layout, run_dir / DATA_FILE)]
+        if ctx["meshes"]:
+            (run_dir / MESH_DIR).mkdir(exist_ok=True)
+            lo, hi = scene.box.lo, scene.box.hi
+            for w in mesh_walls(scene):
+                files.append(meshes.write_stl(meshes.wall_triangles(w, lo, hi), run_dir / MESH_DIR / f"{w.name}.stl"))
+        deck = run_dir / DECK_FILE
+        deck.write_text(render(options.template, ctx))
+        (run_dir / FRAME_DIR).mkdir(exist_ok=True)
+        return [deck] + files
+
+    def run(self, scene, run_dir, writer, options: RunOptions) -> dict:
+        """Run the deck in ``run_dir`` (written by :meth:`write_inputs`), streaming into ``writer``."""
+        from tqdm import tqdm
+
+        run_dir = Path(run_dir)
+        binary = find_binary()
+        layout = Layout(scene)
+        ctx, subs = deck_context(scene, options, layout)
+        cmd = [binary, "-in", DECK_FILE, "-log", LOG_FILE]
+        if options.np_ranks > 1:
+            mpirun = shutil.which("mpirun")
+            if mpirun is None:
+                raise EngineError("np > 1 needs mpirun on PATH (apt-get install openmpi-bin)")
+            cmd = [mpirun, "--allow-run-as-root", "--oversubscribe", "-np", str(options.np_ranks)] + cmd
+        stream = _Stream(scene, layout, ctx, writer, run_dir)
+        t0 = time.perf_counter()
+        with open(run_dir / SCREEN_FILE, "w") as screen, tqdm(
+            total=scene.total_steps, unit="step", desc=f"liggghts {scene.experiment}",
+            disable=not options.progress or None, leave=False
+        ) as bar:
+            proc = processes.start(cmd, run_dir, processes.subprocess.PIPE)
+            reader = threading.Thread(target=stream.follow, args=(proc.stdout, screen, bar, t0), daemon=True)
+            reader.start()
+            try:
+                while proc.poll() is None:
+                    stream.ingest()
+                    if options.timeout is not None and time.perf_counter() - t0 > options.timeout:
+                        raise EngineError(f"LIGGGHTS exceeded the time limit of {options.timeout:g} s; "
+                                          f"deck and log kept in {run_dir}")
+                    time.sleep(0.05)
+            finally:
+                if proc.poll() is None:
+                    processes.stop(proc)
+                reader.join(timeout=10)
+                proc.stdout.close()
+        rc = proc.returncode
+        wall = time.perf_counter() - t0
+        log_text = "\n".join((run_dir / f).read_text(errors="replace") for f in (SCREEN_FILE, LOG_FILE)
+                             if (run_dir / f).exists())
+        version = next((ln.strip() for ln in log_text.splitlines() if ln.startswith("LIGGGHTS (Version")), "")
+        errors = [ln.strip() for ln in log_text.splitlines() if "ERROR" in ln]
+        if errors:
+            raise EngineError(f"LIGGGHTS failed: {errors[0]} (deck and log kept in {run_dir})")
+        if "Lost atoms" in log_text:
+            raise EngineError(f"LIGGGHTS lost atoms (particles left the box); deck and log kept in {run_dir}")
+        if rc != 0:
+            tail = log_text.strip().splitlines()[-1:] or [""]
+            raise EngineError(f"LIGGGHTS exited with code {rc}: {tail[0]} (deck and log kept in {run_dir})")
+        stream.ingest(done=True)
+        stream.finish()
+        return {
+            "engine": self.name,
+            "engine_version": version.removeprefix("LIGGGHTS (Version ").split(",")[0] or "unknown",
+            "wall_time": wall,
+            "setup_time": stream.setup_time if stream.setup_time is not None else wall,
+            "engine_options": {"np": options.np_ranks, "binary": binary},
+            "substitutions": subs,
+        }
+
+
+class _Stream:
+    """Copies LIGGGHTS' output into the result writer while the run goes."""
+
+    def __init__(self, scene, layout: Layout, ctx, writer, run_dir: Path):
+        self.scene, self.layout, self.writer, self.run_dir = scene, layout, writer, run_dir
+        self.plan = stage_plan(scene)
+        self.thermo = ThermoReader(len(ctx["thermo_columns"]))
+        self.meshes = [m["name"] for m in ctx["meshes"]]
+        self.setup_time = None
+        self.frames = run_dir / FRAME_DIR
+
+    def follow(self, stream, screen, bar, t0) -> None:
+        """Reader thread: copy the screen output to a file, collect thermo rows, move the progress bar."""
+        for line in stream:
+            screen.write(line)
+            step = self.thermo.feed(line)
+            if step is not None:
+                if self.setup_time is None:
+                    self.setup_time = time.perf_counter() - t0
+                bar.n = min(bar.total, step)
+                bar.refresh()
+        screen.flush()
+
+    def _samples(self) -> None:
+        a = self.thermo.drain()
+        if not len(a):
+            return
+        if not np.isfinite(a).all():
+            raise EngineError(f"LIGGGHTS produced NaN or inf in its probe or tool output (unstable run?); "
+                              f"deck and log kept in {self.run_dir}")
+        steps = a[:, 0].astype(np.int64)
+        stages = stage_of(self.plan, steps)
+        col = 2
+        probes = {}
+        for name, _lid in self.layout.probes:
+            probes[name] = {}
+            for q, _ in PROBE_QUANTITIES:
+                probes[name][q] = a[:, col:col + 3]
+                col += 3
+        walls = {}
+        for name in self.meshes:
+            walls[name] = (a[:, col:col + 3], a[:, col + 3:col + 6])
+            col += 6
+        for k in range(len(a)):
+            self.writer.sample_probes(int(steps[k]), int(stages[k]),
+                                      {n: {q: v[k] for q, v in d.items()} for n, d in probes.items()},
+                                      {n: (f[k], p[k]) for n, (f, p) in walls.items()})
+
+    def _read(self, path: Path):
+        got = read_binary_dump(path)
+        if got is None:
+            return None
+        step, data = got
+        n = len(self.scene.particles)
+        if len(data) != n:
+            raise EngineError(f"LIGGGHTS dump at step {step} holds {len(data)} particles, the scene {n} "
+                              f"(lost particles?); deck and log kept in {self.run_dir}")
+        data = self.layout.to_scene_order(data[:, 0].astype(np.int64), data)
+        state = {"position": data[:, 1:4], "velocity": data[:, 4:7], "force": data[:, 7:10], "omega": data[:, 10:13]}
+        for q, v in state.items():
+            if not np.isfinite(v).all():
+                raise EngineError(f"LIGGGHTS produced NaN or inf in {q} at step {step} (unstable run?); "
+                                  f"deck and log kept in {self.run_dir}")
+        return step, state
+
+    def _frame_files(self):
+        files = []
+        for p in self.frames.glob("*.bin"):
+            parts = p.name.split(".")  # s<k>.<step>.bin or e<k>.bin
+            try:
+                if parts[0].startswith("s") and len(parts) == 3:
+                    files.append(((int(parts[0][1:]), int(parts[1]), 0), p))
+                elif parts[0].startswith("e") and len(parts) == 2:
+                    files.append(((int(parts[0][1:]), MAX_STEPS + 1, 1), p))
+            except ValueError:
+                continue
+        return sorted(files)
+
+    def ingest(self, done: bool = False) -> None:
+        """Copy the finished samples and frame files into the result (frame files are deleted after)."""
+        self._samples()
+        ids = self.scene.particles.id
+        for (k, _step, _end), path in self._frame_files():
+            got = self._read(path)
+            if got is None:
+                if done:
+                    raise EngineError(f"LIGGGHTS left an incomplete frame file {path.name}; deck and log kept in "
+                                      f"{self.run_dir}")
+                return  # still being written; later files wait for it
+            step, state = got
+            self.writer.frame(step, k, ids, state)
+            path.unlink()
+
+    def finish(self) -> None:
+        got = self._read(self.run_dir / FINAL_FILE) if (self.run_dir / FINAL_FILE).exists() else None
+        if got is None:
+            raise EngineError(f"LIGGGHTS wrote no final state ({FINAL_FILE}); see the log in {self.run_dir}")
+        step, state = got
+        self.writer.final(step, self.scene.particles.id, state)
+        (self.run_dir / FINAL_FILE).unlink()
+
+
+ENGINE = LiggghtsEngine()

@@ -124,9 +124,9 @@ class Experiment:
 
 
 def _registry() -> dict[str, Experiment]:
-    from . import force_law, impact, pair_shear, pair_tensile
+    from . import force_law, impact, pair_shear, pair_tensile, pour
 
-    return {m.EXPERIMENT.name: m.EXPERIMENT for m in (force_law, pair_tensile, pair_shear, impact)}
+    return {m.EXPERIMENT.name: m.EXPERIMENT for m in (force_law, pair_tensile, pair_shear, impact, pour)}
 
 
 def get(name: str) -> Experiment:

@@ -110,7 +110,7 @@ def build_scene(p):
         "box": {"lo": [-travel, -travel, -travel], "hi": [travel, travel, travel]},
         "timestep": {"rayleigh_fraction": p["dt_fraction"]},
         "stages": [{"name": "impact", "steps": steps, "output_every": 1}],
-        "output": {"every": 1, "probes": probes},
+        "output": {"every": 1, "probes": probes, "particles_every": "none"},
     })
 
 

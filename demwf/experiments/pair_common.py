@@ -5,7 +5,8 @@ from __future__ import annotations
 import math
 
 from .. import analytic
-from ..scene import Box, ContactModel, Interactions, Material, Motion, Output, Particle, Probe, Scene, Stage, TimeStep
+from ..particles import ParticleTable
+from ..scene import Box, ContactModel, Interactions, Material, Motion, Output, Probe, Scene, Stage, TimeStep
 from . import Param
 
 POS = dict(lo=0.0)
@@ -70,10 +71,8 @@ def pair_scene(p, experiment: str, overlap: float, stages: list[Stage], motions:
         name=f"{experiment}-{p['cohesion']}-gamma{p['gamma']:g}",
         experiment=experiment,
         materials=[material(p)],
-        particles=[
-            Particle(id=1, position=(0.0, 0.0, 0.0), radius=r, group="lower"),
-            Particle(id=2, position=(0.0, 0.0, z2), radius=r, group="upper", velocity=upper_velocity),
-        ],
+        particles=ParticleTable([1, 2], [1, 1], [r, r], [(0.0, 0.0, 0.0), (0.0, 0.0, z2)],
+                                velocity=[(0.0, 0.0, 0.0), upper_velocity], group=["lower", "upper"]),
         motions=motions,
         contact=ContactModel(tangential="history", cohesion=p["cohesion"], rolling="none"),
         interactions=Interactions(
@@ -84,8 +83,8 @@ def pair_scene(p, experiment: str, overlap: float, stages: list[Stage], motions:
         box=Box(lo=(-L, -L, -2.0 * r), hi=(L, L, L + 2.0 * r)),
         timestep=TimeStep(rayleigh_fraction=p["dt_fraction"]),
         stages=stages,
-        output=Output(every=stages[0].output_every or 1, probes=[Probe(name="lower", particle=1),
-                                                                   Probe(name="upper", particle=2)]),
+        output=Output(every=stages[0].output_every or 1, particles_every="none",
+                      probes=[Probe(name="lower", particle=1), Probe(name="upper", particle=2)]),
         meta=meta,
     )
 

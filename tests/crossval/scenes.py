@@ -136,7 +136,8 @@ def staged_slide():
     parts = [{"id": 1, "position": [0.0, 0.0, R - 1e-8], "radius": R, "velocity": [0.5, 0.1, 0.0]}]
     base = scene("staged-slide", parts, walls=walls, e=0.5, mu=0.1, mur=0.05, rolling="cdt",
                  gravity=(0.0, 0.0, -2e4), steps=400, every=5)
-    d = base.model_dump(mode="json")
+    d = base.header()
+    d["particles"] = base.particles
     d["stages"] = [
         {"name": "slide", "steps": 400},
         {"name": "grip", "steps": 400, "friction": 0.5, "rolling_friction": 0.2},

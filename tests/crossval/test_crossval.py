@@ -8,12 +8,11 @@ quantity by its largest magnitude over the run.
 import numpy as np
 import pytest
 
+from demwf.engines import RunOptions
 from demwf import Result, experiments, runs
 from demwf.analysis.compare import compare
-from demwf.engines import liggghts
-from demwf.result import write_result
-from engine import driver
 
+from helpers import run_both, run_on
 from . import scenes
 
 CASES = {f.__name__: f for f in scenes.IMPACTS + [scenes.open_close]}
@@ -26,14 +25,7 @@ CASES["wall_sjkr_epsd2"] = lambda: scenes.wall_cohesive_rolling("epsd2", "sjkr")
 
 
 def _both(scene, tmp_path, **ref_options):
-    out = {}
-    for name, eng, kw in (("liggghts", liggghts, {}), ("reference", driver, ref_options)):
-        d = tmp_path / name
-        d.mkdir()
-        frames, meta = eng.run(scene, "base.in.j2", d, progress=False, **kw)
-        write_result(d / "result.h5", frames, scene, meta)
-        out[name] = Result(d)
-    return out["liggghts"], out["reference"]
+    return run_both(scene, tmp_path, reference=ref_options)
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
@@ -48,13 +40,13 @@ def test_sample_by_sample(case, tmp_path):
 
 def test_limit_force_and_tangential_reduce_act(tmp_path):
     """The options change the result (so the crossval cases above exercise them)."""
-    with_lf, _ = driver.run(scenes.normal_limit_force(), progress=False)
+    with_lf = run_on("reference", scenes.normal_limit_force(), tmp_path / "lf").probe("p2")
     plain = scenes.two_spheres("x", [0.0, 0.0, -2.0], e=0.1)
-    without, _ = driver.run(plain, progress=False)
-    assert (without.force[:, 1, 2] < 0).any() and not (with_lf.force[:, 1, 2] < -1e-300).any()
-    a, _ = driver.run(scenes.rolling("cdt"), progress=False)
-    b, _ = driver.run(scenes.rolling("cdt", tangential_reduce=True), progress=False)
-    assert np.abs(a.omega - b.omega).max() > 1e-3 * np.abs(a.omega).max()
+    without = run_on("reference", plain, tmp_path / "plain").probe("p2")
+    assert (without["force"][:, 2] < 0).any() and not (with_lf["force"][:, 2] < -1e-300).any()
+    a = run_on("reference", scenes.rolling("cdt"), tmp_path / "a").probe("p2")["omega"]
+    b = run_on("reference", scenes.rolling("cdt", tangential_reduce=True), tmp_path / "b").probe("p2")["omega"]
+    assert np.abs(a - b).max() > 1e-3 * np.abs(a).max()
 
 
 def test_stage_changes_take_effect(tmp_path):
@@ -71,8 +63,8 @@ def test_stage_changes_take_effect(tmp_path):
 
 def test_open_close_recontacts(tmp_path):
     """The open-close scene really opens and closes its contact several times."""
-    frames, _ = driver.run(scenes.open_close(), progress=False)
-    gap = (frames.position[:, 1, 2] - frames.position[:, 0, 2]) - 2 * scenes.R
+    res = run_on("reference", scenes.open_close(), tmp_path / "oc")
+    gap = (res.probe("p2")["position"][:, 2] - res.probe("p1")["position"][:, 2]) - 2 * scenes.R
     touching = gap < 0
     closings = int(np.sum(touching[1:] & ~touching[:-1]))
     assert closings >= 3
@@ -92,8 +84,8 @@ def test_stale_history_option_matters(tmp_path):
 def test_pair_experiments_interchangeable(name, overrides, tmp_path):
     exp = experiments.get(name)
     p = exp.resolve(overrides)
-    a = runs.run_experiment(exp, p, engine="liggghts", root=tmp_path, progress=False)
-    b = runs.run_experiment(exp, p, engine="reference", root=tmp_path, progress=False)
+    a = runs.run_experiment(exp, p, engine="liggghts", root=tmp_path, options=RunOptions(progress=False))
+    b = runs.run_experiment(exp, p, engine="reference", root=tmp_path, options=RunOptions(progress=False))
     assert a.path != b.path
     ra, rb = Result(a.path), Result(b.path)  # one reader for both
     assert ra.engine == "liggghts" and rb.engine == "reference"
@@ -101,7 +93,7 @@ def test_pair_experiments_interchangeable(name, overrides, tmp_path):
     assert c["steps_equal"] and c["max"] < 1e-6, c
     # every analysis gives the same numbers from either result
     for key, va in a.summary.items():
-        if isinstance(va, float) and key not in ("wall_time", "compile_time"):
+        if isinstance(va, float) and key not in ("wall_time", "compile_time", "setup_time", "prepare_time"):
             # error measures are round-off-sized numbers themselves: compare them absolutely
             tol = dict(abs=1e-9) if key.endswith("_rel_error") else dict(rel=1e-6, abs=1e-300)
             assert b.summary[key] == pytest.approx(va, **tol), key

@@ -1,0 +1,150 @@
+"""The stage plan: what holds during each stage, worked out once for both engines.
+
+Every stage is one LIGGGHTS ``run`` (and one setup of the reference engine):
+at its start the parameters that change are applied, then ``steps`` steps
+follow.  :func:`stage_plan` returns, per stage, the *absolute* settings in
+force (friction, rolling friction and cohesion matrices, gravity, the motion
+of every particle group, the velocity of every wall) and the set of names
+that *changed* at its start, so an engine can either take the values
+(reference) or emit commands for the changes only (LIGGGHTS).
+
+Output schedule (the same on both engines):
+
+* probe and wall samples at step 0, at every multiple of the stage's
+  ``output_every`` inside the stage, and at the stage's last step; a step that
+  ends one stage and starts the next is sampled once, with the state at the
+  end of the earlier stage;
+* particle frames at every multiple of ``particles_every`` inside the stage
+  (and at its first step if that is a multiple and no frame was written
+  there), or only at the stage's last step (``"end"``), or never (``"none"``);
+* the final state after the last stage, always.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .scene import Motion, Scene
+
+
+@dataclass(frozen=True)
+class StagePlan:
+    """Settings in force during one stage (absolute values) and what changed at its start."""
+
+    index: int
+    name: str
+    start: int
+    steps: int
+    friction: np.ndarray
+    rolling_friction: np.ndarray
+    cohesion_energy_density: np.ndarray
+    gravity: tuple[float, float, float]
+    motions: dict[str, Motion]
+    wall_velocity: dict[str, tuple[float, float, float]]
+    changed: frozenset
+    output_every: int
+    particles_every: int | str
+
+    @property
+    def end(self) -> int:
+        """Step at the end of the stage."""
+        return self.start + self.steps
+
+    def samples_after(self, step: int) -> int:
+        """The next probe/wall sample step after ``step`` inside this stage (the stage end at most)."""
+        nxt = (step // self.output_every + 1) * self.output_every
+        return min(nxt, self.end)
+
+    def frame_after(self, step: int) -> int | None:
+        """The next particle-frame step after ``step`` inside this stage, or None."""
+        if self.particles_every == "none":
+            return None
+        if self.particles_every == "end":
+            return self.end if step < self.end else None
+        nxt = (step // self.particles_every + 1) * self.particles_every
+        return nxt if nxt <= self.end else None
+
+    def frame_at_start(self) -> bool:
+        """True when a frame is due at the first step (a multiple of an integer interval)."""
+        return isinstance(self.particles_every, int) and self.start % self.particles_every == 0
+
+
+def _matrix(values, n):
+    return np.zeros((n, n)) if values is None else np.array(values, float)
+
+
+def stage_plan(scene: Scene) -> tuple[StagePlan, ...]:
+    """The plan of every stage of ``scene`` (see the module docstring)."""
+    n = len(scene.materials)
+    it = scene.interactions
+    friction = _matrix(it.friction, n)
+    rolling = _matrix(it.rolling_friction, n)
+    gamma = _matrix(it.cohesion_energy_density, n)
+    gravity = tuple(scene.gravity)
+    walls = {w.name: (w.motion.velocity if w.motion.kind == "velocity" else (0.0, 0.0, 0.0)) for w in scene.walls}
+    groups = scene.particles.group_names
+    motions = {g: scene.motions.get(g, Motion()) for g in groups}
+    out = []
+    start = 0
+    for k, st in enumerate(scene.stages):
+        changed = set()
+        if k == 0:
+            changed |= {f"motion:{g}" for g in groups} | {f"wall:{w}" for w in walls}
+        if st.friction is not None:
+            friction = np.full((n, n), st.friction)
+            changed.add("friction")
+        if st.rolling_friction is not None:
+            rolling = np.full((n, n), st.rolling_friction)
+            changed.add("rolling_friction")
+        if st.cohesion_energy_density is not None:
+            gamma = np.full((n, n), st.cohesion_energy_density)
+            changed.add("cohesion_energy_density")
+        if st.gravity is not None and tuple(st.gravity) != gravity:
+            gravity = tuple(st.gravity)
+            changed.add("gravity")
+        motions = dict(motions)
+        for g, mo in st.motions.items():
+            if mo != motions[g]:
+                motions[g] = mo
+                changed.add(f"motion:{g}")
+        walls = dict(walls)
+        for w, mo in st.wall_motions.items():
+            v = mo.velocity if mo.kind == "velocity" else (0.0, 0.0, 0.0)
+            if tuple(v) != tuple(walls[w]):
+                walls[w] = tuple(v)
+                changed.add(f"wall:{w}")
+        for a in (friction, rolling, gamma):
+            a.flags.writeable = False
+        out.append(StagePlan(
+            index=k, name=st.name, start=start, steps=st.steps, friction=friction, rolling_friction=rolling,
+            cohesion_energy_density=gamma, gravity=gravity, motions=motions, wall_velocity=walls,
+            changed=frozenset(changed), output_every=st.output_every or scene.output.every,
+            particles_every=st.particles_every if st.particles_every is not None else scene.output.particles_every,
+        ))
+        start += st.steps
+    return tuple(out)
+
+
+def moving_walls(scene: Scene) -> set[str]:
+    """Names of the walls that move during some stage."""
+    return {w for sp in stage_plan(scene) for w, v in sp.wall_velocity.items() if any(v)}
+
+
+def sample_steps(plan) -> np.ndarray:
+    """Every probe/wall sample step of the plan, in order (see the module docstring)."""
+    steps = [0]
+    for sp in plan:
+        k = sp.output_every
+        first = (sp.start // k + 1) * k
+        steps.extend(range(first, sp.end, k))
+        if sp.end > steps[-1]:
+            steps.append(sp.end)
+    return np.unique(np.array(steps, np.int64))
+
+
+def stage_of(plan, steps) -> np.ndarray:
+    """Stage index of each step; a boundary step belongs to the stage it ends."""
+    ends = np.array([sp.end for sp in plan])
+    return np.searchsorted(ends, np.asarray(steps), side="left").clip(0, len(ends) - 1).astype(np.int32)
