@@ -1,18 +1,24 @@
 """Triangle meshes of tools (planes, cylinders): geometry, STL files, swept extents.
 
-A mesh is built in *local* coordinates around the wall's ``point`` and placed
-by LIGGGHTS' ``fix mesh/surface ... move`` with the exact (double) offset:
-STL stores float32, and a plane through the local origin keeps its normal
-coordinate exactly 0, so a flat plate sits exactly where the scene puts it.
+A mesh is built in *local* coordinates around the wall's ``point`` and
+written in absolute coordinates as ASCII STL at full double precision
+(trimesh; numpy-stl stores float32, which tilts a plate by about 6e-8 rad
+and moved the force of a tilted plate by 4e-5 relative): an axis-aligned
+plate's vertices then lie exactly in the scene's plane.
 
 * plane: the convex polygon where the plane cuts the box, shrunk towards its
   centre by ``INSET`` of the box size so it lies strictly inside the box,
-  split into a fan of triangles;
+  split into a fan of triangles; a plate that moves is cut by the part of the
+  box it never leaves (the box shrunk by its displacements), so the moving
+  mesh stays inside the box;
 * cylinder: the lateral surface of a finite cylinder (no end caps) made of
-  ``ceil(360 / facet_angle)`` flat facets, each two triangles spanning the
-  length; the vertices lie on the true surface, so a facet's middle lies
-  ``R (1 - cos(dtheta / 2))`` (the sagitta) inside it.  What faceting does to
-  contact forces is measured in docs/tools.md.
+  ``ceil(360 / facet_angle)`` flat facets around the axis, split along it
+  into segments short enough that no triangle has an angle below
+  ``MIN_ANGLE`` (LIGGGHTS 3.8.0 aborts on triangles whose smallest angle is
+  below its ``curvature`` of 0.256 deg); the vertices lie on the true
+  surface, so a facet's middle lies ``R (1 - cos(dtheta / 2))`` (the
+  sagitta) inside it.  What faceting does to contact forces is measured in
+  docs/tools.md.
 """
 
 from __future__ import annotations
@@ -24,6 +30,8 @@ import numpy as np
 
 #: how far a plane's polygon is pulled inside the box, relative to the box size
 INSET = 1e-7
+#: smallest angle of a cylinder's triangles [deg]
+MIN_ANGLE = 2.0
 
 
 def _basis(d):
@@ -62,11 +70,27 @@ def plane_polygon(point, normal, lo, hi) -> np.ndarray:
     return c + (pts - c) * (1.0 - INSET * np.max(hi - lo) / max(np.max(np.linalg.norm(pts - c, axis=1)), 1e-300))
 
 
-def wall_triangles(wall, lo, hi) -> np.ndarray:
-    """Triangles (m, 3, 3) of ``wall`` in local coordinates (relative to ``wall.point``) [m]."""
+def clip_region(lo, hi, path) -> tuple[np.ndarray, np.ndarray]:
+    """The part of the box lo-hi that a body moved along ``path`` (reference points (k, 3)) never leaves."""
+    path = np.asarray(path, float)
+    d = path - path[0]
+    return np.asarray(lo, float) - np.minimum(0.0, d.min(axis=0)), np.asarray(hi, float) - np.maximum(0.0, d.max(axis=0))
+
+
+def wall_triangles(wall, lo, hi, path=None) -> np.ndarray:
+    """Triangles (m, 3, 3) of ``wall`` in local coordinates (relative to ``wall.point``) [m].
+
+    ``path`` (reference points (k, 3) over the run) shrinks a plane's polygon
+    to the region the moving plate never leaves (see :func:`clip_region`).
+    """
     d = np.array(wall.unit_direction)
     p = np.array(wall.point, float)
     if wall.kind == "plane":
+        if path is not None:
+            lo, hi = clip_region(lo, hi, path)
+            along = np.abs(d) == 1.0  # an axis-aligned plate moving along its normal keeps its full extent
+            lo = np.where(along, np.minimum(lo, p), lo)
+            hi = np.where(along, np.maximum(hi, p), hi)
         poly = plane_polygon(p, d, lo, hi) - p
         # project onto the plane through the local origin: the normal coordinate is exactly 0
         u, v = _basis(d)
@@ -84,28 +108,38 @@ def wall_triangles(wall, lo, hi) -> np.ndarray:
     th = np.linspace(0.0, 2.0 * math.pi, nf + 1)
     u, v = _basis(d)
     ring = R * (np.cos(th)[:, None] * u + np.sin(th)[:, None] * v)
-    a, b = -0.5 * L * d, 0.5 * L * d
+    width = 2.0 * R * math.sin(math.pi / nf)
+    nseg = max(1, int(math.ceil(L / (width / math.tan(math.radians(MIN_ANGLE))))))
+    zs = np.linspace(-0.5 * L, 0.5 * L, nseg + 1)
+    p0, p1 = ring[:-1], ring[1:]  # (nf, 3) facet edges
     tris = []
-    for i in range(nf):
-        p0, p1 = ring[i], ring[i + 1]
-        tris.append((p0 + a, p1 + a, p1 + b))
-        tris.append((p0 + a, p1 + b, p0 + b))
-    return np.array(tris)
+    for k in range(nseg):
+        a, b = zs[k] * d, zs[k + 1] * d
+        tris.append(np.stack([p0 + a, p1 + a, p1 + b], axis=1))
+        tris.append(np.stack([p0 + a, p1 + b, p0 + b], axis=1))
+    return np.concatenate(tris)
 
 
 def write_stl(triangles, path) -> Path:
-    """Write ``triangles`` (m, 3, 3) [m] as an ASCII STL file (numpy-stl; float32 vertices)."""
-    from stl import Mode, mesh
+    """Write ``triangles`` (m, 3, 3) [m] as an ASCII STL file (trimesh: every vertex at full double precision)."""
+    import trimesh
 
-    m = mesh.Mesh(np.zeros(len(triangles), dtype=mesh.Mesh.dtype))
-    m.vectors[:] = triangles
-    m.update_normals()
-    m.save(str(path), mode=Mode.ASCII)
+    t = np.asarray(triangles, float)
+    m = trimesh.Trimesh(vertices=t.reshape(-1, 3), faces=np.arange(3 * len(t)).reshape(-1, 3), process=False)
+    Path(path).write_text(m.export(file_type="stl_ascii"))
     return Path(path)
 
 
-def swept_extent(wall, lo, hi, positions) -> tuple[np.ndarray, np.ndarray]:
-    """Bounding box [m] of the wall's mesh over the given reference-point ``positions`` (k, 3)."""
-    t = wall_triangles(wall, lo, hi).reshape(-1, 3)
-    pos = np.asarray(positions, float)
+def swept_extent(triangles, path) -> tuple[np.ndarray, np.ndarray]:
+    """Bounding box [m] of a mesh (local ``triangles``) over its reference points ``path`` (k, 3)."""
+    t = np.asarray(triangles).reshape(-1, 3)
+    pos = np.asarray(path, float)
     return (t.min(axis=0) + pos.min(axis=0), t.max(axis=0) + pos.max(axis=0))
+
+
+def for_wall(scene, wall, plan=None) -> np.ndarray:
+    """The mesh (local triangles) of ``wall`` in ``scene``, as the LIGGGHTS engine and the VTK export use it."""
+    from .plan import stage_plan, wall_path
+
+    plan = plan or stage_plan(scene)
+    return wall_triangles(wall, scene.box.lo, scene.box.hi, wall_path(scene, plan, wall.name))

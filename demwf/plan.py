@@ -127,6 +127,21 @@ def stage_plan(scene: Scene) -> tuple[StagePlan, ...]:
     return tuple(out)
 
 
+def wall_position(scene: Scene, plan, name: str, step: int) -> np.ndarray:
+    """Reference point [m] of wall ``name`` at ``step`` (constant velocity per stage)."""
+    wall = next(w for w in scene.walls if w.name == name)
+    p = np.array(wall.point, float)
+    for sp in plan:
+        n = min(max(step - sp.start, 0), sp.steps)
+        p = p + np.array(sp.wall_velocity[name]) * n * scene.dt
+    return p
+
+
+def wall_path(scene: Scene, plan, name: str) -> np.ndarray:
+    """Reference point [m] of wall ``name`` at step 0 and at the end of every stage, (stages + 1, 3)."""
+    return np.array([wall_position(scene, plan, name, s) for s in [0] + [sp.end for sp in plan]])
+
+
 def moving_walls(scene: Scene) -> set[str]:
     """Names of the walls that move during some stage."""
     return {w for sp in stage_plan(scene) for w, v in sp.wall_velocity.items() if any(v)}

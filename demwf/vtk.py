@@ -22,23 +22,13 @@ import numpy as np
 from .errors import InputError
 
 
-def wall_position(scene, wall, step: int) -> np.ndarray:
-    """Reference point [m] of ``wall`` at ``step`` (constant velocity per stage, from the stage plan)."""
-    from .plan import stage_plan
-
-    p = np.array(wall.point, float)
-    for sp in stage_plan(scene):
-        n = min(max(step - sp.start, 0), sp.steps)
-        p = p + np.array(sp.wall_velocity[wall.name]) * n * scene.dt
-    return p
-
-
 def export(run_dir, out_dir=None, every: int = 1) -> Path:
     """Write the VTK files of a finished run (see the module docstring); return the output directory."""
     from pyevtk.hl import pointsToVTK, unstructuredGridToVTK
     from pyevtk.vtk import VtkGroup, VtkTriangle
 
-    from .meshes import wall_triangles
+    from .meshes import for_wall
+    from .plan import stage_plan, wall_position
     from .result import Result
 
     run_dir = Path(run_dir)
@@ -52,12 +42,13 @@ def export(run_dir, out_dir=None, every: int = 1) -> Path:
     out = Path(out_dir) if out_dir else run_dir / "vtk"
     out.mkdir(parents=True, exist_ok=True)
     scene = res.scene
+    plan = stage_plan(scene)
     static = res.particles
     groups = {"particles": VtkGroup(str(out / "particles"))}
     local = {}
     for w in scene.walls:
         groups[w.name] = VtkGroup(str(out / w.name))
-        local[w.name] = wall_triangles(w, scene.box.lo, scene.box.hi)
+        local[w.name] = for_wall(scene, w, plan)
     for k in range(0, res.n_frames, every):
         fr = res.frame(k)
         idx = np.searchsorted(static["id"], fr["id"])
@@ -71,7 +62,7 @@ def export(run_dir, out_dir=None, every: int = 1) -> Path:
                            data=data)
         groups["particles"].addFile(filepath=path, sim_time=fr["time"])
         for w in scene.walls:
-            tri = local[w.name] + wall_position(scene, w, fr["step"])
+            tri = local[w.name] + wall_position(scene, plan, w.name, fr["step"])
             pts = tri.reshape(-1, 3)
             conn = np.arange(len(pts), dtype=np.int64)
             offs = np.arange(3, len(pts) + 1, 3, dtype=np.int64)

@@ -5,13 +5,14 @@ in any loop.  The contact laws reproduce LIGGGHTS-PUBLIC 3.8.0 as coded in
 ``surface_model_default.h``, ``normal_model_hertz.h``, ``cohesion_model_sjkr.h``,
 ``cohesion_model_sjkr2.h``, ``tangential_model_history.h``,
 ``tangential_model_no_history.h``, ``rolling_model_cdt.h`` and
-``rolling_model_epsd2.h`` (summarised in ``shared/spec/liggghts-notes.md``),
+``rolling_model_epsd2.h`` (summarised in docs/physics.md),
 including the details that differ from textbook Hertz–Mindlin:
 
 * damping acts on the half-step velocity that the force evaluation sees;
 * the Coulomb cap sees Hertz + damping without cohesion (unless
   ``tangential_reduce``), scales the spring force with no damping and resets
-  the spring to ``-Ft/kt``;
+  the spring to ``-Ft/kt`` (only when the history updates: not in a run's
+  setup evaluation);
 * the tangential spring is projected onto the tangent plane, not rotated;
 * a pair that separates keeps its (stale) history until the next neighbour
   rebuild, where only pairs that touched at the last force evaluation keep
@@ -304,7 +305,8 @@ def _contact(geo, vel, reff, meff, par, flags, dt, h, hr):
                 Ft1 *= ratio
                 Ft2 *= ratio
                 Ft3 *= ratio
-                h0, h1, h2 = -Ft1 / kt, -Ft2 / kt, -Ft3 / kt
+                if shear_update:  # LIGGGHTS resets the spring only when it updates the history (not at setup)
+                    h0, h1, h2 = -Ft1 / kt, -Ft2 / kt, -Ft3 / kt
             else:
                 Ft1 = Ft2 = Ft3 = 0.0
         else:

@@ -12,7 +12,7 @@ the data file):
     (``group NAME id A:B``) and the deck holds no per-particle command;
 ``meshes/<wall>.stl``
     moving tools (and walls with ``as_mesh``), see :mod:`demwf.meshes`,
-    placed with ``fix mesh/surface/stress ... move``, moved per stage by
+    read by ``fix mesh/surface/stress``, moved per stage by
     ``fix move/mesh ... linear``, their force read from the fix's vector
     (f[1..3] force of the particles on the mesh, f[7..9] reference point).
 
@@ -48,7 +48,7 @@ import numpy as np
 
 from .. import __version__, meshes
 from ..errors import EngineError, InputError
-from ..plan import stage_of, stage_plan
+from ..plan import stage_of, stage_plan, wall_path
 from ..scene import MAX_STEPS
 from . import Capabilities, RunOptions, processes
 from .liggghts_output import ThermoReader, read_binary_dump
@@ -124,14 +124,6 @@ def mesh_walls(scene) -> list:
     plan = stage_plan(scene)
     moving = {w for sp in plan for w, v in sp.wall_velocity.items() if any(v)}
     return [w for w in scene.walls if w.name in moving or w.as_mesh]
-
-
-def wall_path(scene, wall) -> np.ndarray:
-    """The wall's reference point at the start and end of every stage (k, 3) [m]."""
-    pts = [np.array(wall.point, float)]
-    for sp in stage_plan(scene):
-        pts.append(pts[-1] + np.array(sp.wall_velocity[wall.name]) * sp.steps * scene.dt)
-    return np.array(pts)
 
 
 # ------------------------------------------------------------------- deck
@@ -212,8 +204,8 @@ def deck_context(scene, options: RunOptions, layout: Layout | None = None) -> tu
     it = scene.interactions
     plan = stage_plan(scene)
     meshed = {w.name for w in mesh_walls(scene)}
-    mesh_list = [{"name": w.name, "file": f"{MESH_DIR}/{w.name}.stl", "type": w.type, "move": _vec(w.point),
-                  "ref": _vec(w.point)} for w in scene.walls if w.name in meshed]
+    mesh_list = [{"name": w.name, "file": f"{MESH_DIR}/{w.name}.stl", "type": w.type, "ref": _vec(w.point)}
+                 for w in scene.walls if w.name in meshed]
     probe_vars, columns = [], ["step", "atoms"]
     for name, lid in layout.probes:
         for q, comps in PROBE_QUANTITIES:
@@ -367,10 +359,12 @@ class LiggghtsEngine:
                 raise InputError(f"walls[{w.name}].direction = {w.direction}: a fixed LIGGGHTS wall is an axis-aligned "
                                  "primitive; set as_mesh = true for other directions")
             if w.name in meshed:
+                plan = stage_plan(scene)
                 try:
-                    a, b = meshes.swept_extent(w, lo, hi, wall_path(scene, w))
+                    a, b = meshes.swept_extent(meshes.for_wall(scene, w, plan), wall_path(scene, plan, w.name))
                 except ValueError:
-                    raise InputError(f"walls[{w.name}]: the plane does not cut the box") from None
+                    raise InputError(f"walls[{w.name}]: the plane does not cut the part of the box it moves "
+                                     "through") from None
                 out = np.nonzero((a < lo - 1e-12 * (hi - lo)) | (b > hi + 1e-12 * (hi - lo)))[0]
                 if len(out):
                     k = int(out[0])
@@ -395,9 +389,9 @@ class LiggghtsEngine:
         files = [write_data(scene, layout, run_dir / DATA_FILE)]
         if ctx["meshes"]:
             (run_dir / MESH_DIR).mkdir(exist_ok=True)
-            lo, hi = scene.box.lo, scene.box.hi
             for w in mesh_walls(scene):
-                files.append(meshes.write_stl(meshes.wall_triangles(w, lo, hi), run_dir / MESH_DIR / f"{w.name}.stl"))
+                tri = meshes.for_wall(scene, w) + np.array(w.point, float)
+                files.append(meshes.write_stl(tri, run_dir / MESH_DIR / f"{w.name}.stl"))
         deck = run_dir / DECK_FILE
         deck.write_text(render(options.template, ctx))
         (run_dir / FRAME_DIR).mkdir(exist_ok=True)
@@ -412,6 +406,9 @@ class LiggghtsEngine:
         layout = Layout(scene)
         ctx, subs = deck_context(scene, options, layout)
         cmd = [binary, "-in", DECK_FILE, "-log", LOG_FILE]
+        if shutil.which("stdbuf"):
+            # line-buffered stdout: LIGGGHTS' last ERROR line survives an MPI_Abort (it is lost in a pipe buffer)
+            cmd = [shutil.which("stdbuf"), "-oL"] + cmd
         if options.np_ranks > 1:
             mpirun = shutil.which("mpirun")
             if mpirun is None:

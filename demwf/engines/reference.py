@@ -6,7 +6,10 @@ force evaluation without history update) followed by its steps; particles
 with a prescribed motion follow ``fix move linear`` (x = x0 + v (step -
 step0) dt from the stage where the motion was set), the others ``fix
 nve/sphere``.  Reduced masses come from the two particles' masses (no ``fix
-freeze``), walls use the particle's mass.  The engine stops for output at the
+freeze``), walls use the particle's mass.  A wall whose velocity changes at
+a stage start is at rest during that stage's setup force evaluation, as
+LIGGGHTS' ``fix move/mesh`` leaves a mesh there (the first half-kick of the
+stage uses those forces).  The engine stops for output at the
 planned sample and frame steps and at least every ``2e6`` particle-steps, so
 a signal (SIGINT, SIGTERM) interrupts it within about a second.
 """
@@ -173,13 +176,17 @@ class ReferenceEngine:
                 for sp in plan:
                     mats = material_table(scene, sp)
                     gravity = np.array(sp.gravity, float)
+                    # LIGGGHTS 3.8.0: a tool whose velocity changes at a stage start is at rest in the setup force
+                    # evaluation (the old fix move/mesh zeroes the mesh velocity when it is removed)
                     for k, name in enumerate(wall_names):
-                        W[3, k] = sp.wall_velocity[name]
+                        W[3, k] = 0.0 if f"wall:{name}" in sp.changed else sp.wall_velocity[name]
                     for g, mo in sp.motions.items():
                         if f"motion:{g}" in sp.changed and len(ids_by_group[g]):
                             sysm.set_motion(sysm.rows_of(ids_by_group[g]), mo.kind != "free",
                                             mo.velocity if mo.kind == "velocity" else (0.0, 0.0, 0.0))
                     sysm.setup(mats, model, reset, gravity, dt)
+                    for k, name in enumerate(wall_names):
+                        W[3, k] = sp.wall_velocity[name]
                     if setup_time is None:
                         setup_time = time.perf_counter() - t_start
                     if sp.index == 0:

@@ -144,3 +144,41 @@ def staged_slide():
         {"name": "tilt", "steps": 400, "gravity": [2e4, 0.0, -2e4], "output_every": 4},
     ]
     return Scene.from_dict(d)
+
+
+def pressed_sphere(held=True, plate_velocity=(0.0, 0.0, -0.01), later=((0.0, 0.0, 0.0), (0.0, 0.0, 0.02)),
+                   normal=(0.0, 0.0, -1.0), cohesion="none", rolling="none", offset=(3e-4, 2e-4, 0.0)):
+    """A sphere (r = 1 mm) pressed by a moving plate that then stops and moves on with ``later`` velocities.
+
+    The plate is a mesh on LIGGGHTS and an exact plane on the reference engine.
+    """
+    r = 1e-3
+    n = [c / sum(x * x for x in normal) ** 0.5 for c in normal]
+    p0 = [0.0, 0.0, r + 2e-7]
+    along = sum(offset[k] * n[k] for k in range(3))
+    # the normal points at the sphere; the offset moves it along the plate, not away from it
+    centre = [p0[k] + n[k] * (r + 2e-7) + offset[k] - along * n[k] for k in range(3)]
+    mat = {"youngs_modulus": 1e9, "poisson": 0.3, "density": 2500.0}
+    inter = {"restitution": [[0.5] * 2] * 2, "friction": [[0.3] * 2] * 2}
+    if cohesion != "none":
+        inter["cohesion_energy_density"] = [[1e5] * 2] * 2
+    if rolling != "none":
+        inter["rolling_friction"] = [[0.1] * 2] * 2
+    stages = [{"name": "press", "steps": 400}]
+    for k, v in enumerate(later):
+        stages.append({"name": f"s{k + 1}", "steps": 300, "output_every": 7,
+                       "wall_motions": {"plate": {"kind": "velocity" if any(v) else "fixed", "velocity": list(v)}}})
+    return Scene.from_dict({
+        "name": "pressed-sphere", "experiment": "crossval",
+        "materials": [mat, mat],
+        "particles": [{"id": 1, "position": centre, "radius": r, "group": "held" if held else "free"}],
+        "motions": {"held": {"kind": "fixed"}} if held else {},
+        "contact": {"cohesion": cohesion, "rolling": rolling},
+        "interactions": inter,
+        "walls": [{"name": "plate", "kind": "plane", "type": 2, "point": p0, "direction": n,
+                   "motion": {"kind": "velocity", "velocity": list(plate_velocity)}}],
+        "box": {"lo": [-0.004] * 3, "hi": [0.004] * 3},
+        "timestep": {"value": 1e-7},
+        "stages": stages,
+        "output": {"every": 10, "probes": [{"name": "ball", "particle": 1}]},
+    })
