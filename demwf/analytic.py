@@ -296,3 +296,20 @@ class PairLaw:
             "tangent_stiffness": self.tangent_stiffness(),
             "secant_stiffness": self.secant_stiffness(),
         }
+
+
+def gamma_for_overlap(r, E, nu, variant, max_ratio) -> float:
+    """Largest gamma [J/m^3] for which two equal spheres (radius r [m], E [Pa], nu) have an equilibrium overlap
+    of at most ``max_ratio`` r (bisection over 1 .. 1e16 J/m^3)."""
+    target = max_ratio * r
+    lo, hi = 1.0, 1e16
+    for _ in range(200):
+        mid = math.sqrt(lo * hi)
+        deq = PairLaw(r, r, E, nu, E, nu, mid, variant).equilibrium_overlap()
+        if deq > 0 and deq <= target:
+            lo = mid
+        else:
+            hi = mid
+        if hi / lo < 1 + 1e-12:
+            break
+    return lo

@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
-import signal
 import sys
 from pathlib import Path
 
@@ -288,17 +287,11 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM (a batch scheduler or a dask cancellation) turned into an interrupt."""
-
-
-def _on_sigterm(signum, frame):
-    raise Terminated()
-
-
 def main(argv=None) -> int:
+    from .interrupts import Terminated, install
+
     args = build_parser().parse_args(argv)
-    signal.signal(signal.SIGTERM, _on_sigterm)
+    install()
     try:
         return args.func(args)
     except DemwfError as exc:

@@ -30,8 +30,9 @@ import numpy as np
 
 #: how far a plane's polygon is pulled inside the box, relative to the box size
 INSET = 1e-7
-#: smallest angle of a cylinder's triangles [deg]
-MIN_ANGLE = 2.0
+#: smallest angle of a cylinder's triangles [deg]: above LIGGGHTS' hard limit (its curvature, 0.256 deg) and
+#: its soft limit (0.5 deg, 'will not parallelize well')
+MIN_ANGLE = 0.6
 
 
 def _basis(d):

@@ -197,10 +197,16 @@ def run_experiment(exp, params: dict, engine: str = "liggghts", root="runs", for
 
 def build(exp, params: dict):
     """The experiment's Scene for ``params`` (a one-line InputError when it cannot be built)."""
+    from pydantic import ValidationError
+
+    from .scene import format_validation_error
+
     try:
         return exp.build_scene(params)
     except DemwfError:
         raise
+    except ValidationError as exc:
+        raise InputError(f"{exp.name}: the parameters give an invalid scene: {format_validation_error(exc)}") from None
     except ValueError as exc:
         raise InputError(f"{exp.name}: cannot build the scene: {exc}") from None
 

@@ -233,8 +233,6 @@ def bed_statistics(position, radius, mass, velocity, omega, box_lo, box_hi, peri
         ``kinetic_energy`` [J], translational plus rotational (solid spheres);
         ``max_speed`` [m/s].
     """
-    from scipy.spatial import cKDTree
-
     x = np.asarray(position, float)
     r = np.asarray(radius, float)
     lo, hi = np.asarray(box_lo, float), np.asarray(box_hi, float)

@@ -1,7 +1,6 @@
 """Reference engine: a plane moving on a piecewise schedule presses a held sphere (analytic check)."""
 
 import numpy as np
-import pytest
 
 from demwf import Scene, analytic
 

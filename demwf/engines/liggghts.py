@@ -64,6 +64,8 @@ FINAL_FILE = "final.bin"
 #: smallest restitution LIGGGHTS 3.8.0 accepts is strictly above this
 RESTITUTION_FLOOR = 0.05
 DUMP_COLUMNS = "id x y z vx vy vz fx fy fz omegax omegay omegaz"
+#: neighbour-list entries per particle when meshes are present (neigh_modify one)
+MESH_NEIGH_ONE = 10000
 PROBE_QUANTITIES = (("position", ("x", "y", "z")), ("velocity", ("vx", "vy", "vz")),
                     ("force", ("fx", "fy", "fz")), ("omega", None))
 
@@ -276,6 +278,10 @@ def deck_context(scene, options: RunOptions, layout: Layout | None = None) -> tu
         "groups": layout.groups,
         "walls": [_primitive(w) for w in scene.walls if w.name not in meshed],
         "meshes": mesh_list,
+        # a sphere near a finely faceted cylinder has thousands of mesh neighbours (LIGGGHTS' default one = 2000
+        # overflows: 'mesh neighbor list overflow'); page must be at least 10 x one
+        "mesh_neigh_one": MESH_NEIGH_ONE,
+        "mesh_neigh_page": 20 * MESH_NEIGH_ONE,
         "gravity_commands": _gravity_commands(scene.gravity),
         "probe_vars": probe_vars,
         "thermo_columns": columns,

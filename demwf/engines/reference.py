@@ -29,6 +29,7 @@ from engine.system import LostParticle, System  # noqa: E402
 
 from .. import __version__, analytic  # noqa: E402
 from ..errors import EngineError, InputError  # noqa: E402
+from ..interrupts import deferred  # noqa: E402
 from ..plan import stage_plan  # noqa: E402
 from . import Capabilities, RunOptions  # noqa: E402
 
@@ -184,7 +185,8 @@ class ReferenceEngine:
                         if f"motion:{g}" in sp.changed and len(ids_by_group[g]):
                             sysm.set_motion(sysm.rows_of(ids_by_group[g]), mo.kind != "free",
                                             mo.velocity if mo.kind == "velocity" else (0.0, 0.0, 0.0))
-                    sysm.setup(mats, model, reset, gravity, dt)
+                    with deferred():
+                        sysm.setup(mats, model, reset, gravity, dt)
                     for k, name in enumerate(wall_names):
                         W[3, k] = sp.wall_velocity[name]
                     if setup_time is None:
@@ -200,7 +202,8 @@ class ReferenceEngine:
                         if fr is not None:
                             nxt = min(nxt, fr)
                         t1 = time.perf_counter()
-                        sysm.advance(nxt - sysm.step, dt, mats, model, reset, gravity)
+                        with deferred():
+                            sysm.advance(nxt - sysm.step, dt, mats, model, reset, gravity)
                         loop_time += time.perf_counter() - t1
                         bar.update(sysm.step - bar.n)
                         if sysm.step % sp.output_every == 0 or sysm.step == sp.end:

@@ -12,7 +12,6 @@ d_eq <= ``max_overlap_ratio`` r (small-strain Hertz).
 from __future__ import annotations
 
 import csv
-import math
 
 import numpy as np
 from matplotlib.colors import SymLogNorm
@@ -41,18 +40,8 @@ def _law(p, gamma, variant):
 
 def sensible_gamma_max(p, variant) -> float:
     """Largest gamma [J/m^3] whose equilibrium overlap is at most max_overlap_ratio r."""
-    target = p["max_overlap_ratio"] * p["radius"]
-    lo, hi = 1.0, 1e16
-    for _ in range(200):
-        mid = math.sqrt(lo * hi)
-        deq = _law(p, mid, variant).equilibrium_overlap()
-        if deq > 0 and deq <= target:
-            lo = mid
-        else:
-            hi = mid
-        if hi / lo < 1 + 1e-12:
-            break
-    return lo
+    E = analytic.youngs_from_shear(p["shear_modulus"], p["poisson"])
+    return analytic.gamma_for_overlap(p["radius"], E, p["poisson"], variant, p["max_overlap_ratio"])
 
 
 def compute(p, out_dir):

@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 
 from .. import analytic
+from ..errors import InputError
 from ..particles import ParticleTable
-from ..scene import Box, ContactModel, Interactions, Material, Motion, Output, Probe, Scene, Stage, TimeStep
+from ..scene import MAX_STEPS, Box, ContactModel, Interactions, Material, Motion, Output, Probe, Scene, Stage, TimeStep
 from . import Param
 
 POS = dict(lo=0.0)
@@ -49,6 +50,34 @@ def bridge_geometry(p) -> tuple[float, float]:
     l_b = p["l_bridge"] if p.get("l_bridge") is not None else r / 10.0
     a_b = p["A_bridge"] if p.get("A_bridge") is not None else math.pi * (r / 2.0) ** 2
     return l_b, a_b
+
+
+#: the pair experiments refuse equilibrium overlaps beyond this fraction of the radius (Hertz and the
+#: cohesion areas are small-overlap laws; the force-law experiment charts the sensible range)
+MAX_OVERLAP_RATIO = 0.5
+
+
+def equilibrium_overlap(p) -> float:
+    """The analytic equilibrium overlap [m]; a one-line error when there is none or it is not physical."""
+    law = pair_law(p)
+    deq = law.equilibrium_overlap()
+    if not deq > 0 or deq > MAX_OVERLAP_RATIO * p["radius"]:
+        m = material(p)
+        gmax = analytic.gamma_for_overlap(p["radius"], m.E, m.poisson, p["cohesion"], MAX_OVERLAP_RATIO)
+        raise InputError(f"gamma = {p['gamma']:g} J/m^3: the equilibrium overlap would be {deq:.3g} m, more than "
+                         f"{MAX_OVERLAP_RATIO:g} r; allowed range (0, {gmax:.4g}] J/m^3 for this material and "
+                         f"cohesion = {p['cohesion']}")
+    return deq
+
+
+def steps_for(p, distance: float, what: str) -> int:
+    """Steps to cover ``distance`` [m] at ``velocity``; a one-line error beyond LIGGGHTS' 2^31 - 1 per stage."""
+    steps = int(math.ceil(distance / (p["velocity"] * dt_of(p))))
+    if steps > MAX_STEPS:
+        vmin = distance / (MAX_STEPS * dt_of(p))
+        raise InputError(f"velocity = {p['velocity']:g} m/s: the {what} would take {steps} steps, above the "
+                         f"{MAX_STEPS} a stage may have; allowed range [{vmin:.3g}, inf) m/s at this dt_fraction")
+    return steps
 
 
 def dt_of(p) -> float:

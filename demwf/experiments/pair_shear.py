@@ -16,13 +16,12 @@ distance mu F_n / k_t, so the Coulomb plateau is reached and recorded.
 
 from __future__ import annotations
 
-import math
-
 from .. import analytic, plotting
 from ..analysis import pair as pair_analysis
 from ..scene import Motion, Stage
 from . import Experiment, Param
-from .pair_common import BRIDGE_PARAMS, FIXED, MATERIAL_PARAMS, bridge_geometry, dt_of, pair_law, pair_scene
+from .pair_common import (BRIDGE_PARAMS, FIXED, MATERIAL_PARAMS, bridge_geometry, equilibrium_overlap, pair_law,
+                          pair_scene, steps_for)
 
 PARAMS = MATERIAL_PARAMS + (
     Param("mu", 0.2, "-", "sliding friction coefficient", lo=0.0),
@@ -34,10 +33,10 @@ PARAMS = MATERIAL_PARAMS + (
 
 def build_scene(p):
     law = pair_law(p)
-    d = p["hold_factor"] * law.equilibrium_overlap()
+    d = p["hold_factor"] * equilibrium_overlap(p)
     slip = p["mu"] * float(analytic.hertz_force(d, law.Es, law.Rs)) / float(analytic.mindlin_stiffness(d, law.Gs, law.Rs))
-    v, dt = p["velocity"], dt_of(p)
-    steps = int(math.ceil(p["shear_factor"] * slip / (v * dt)))
+    v = p["velocity"]
+    steps = steps_for(p, p["shear_factor"] * slip, "shear")
     stages = [
         Stage(name="hold", steps=p["hold_steps"], output_every=max(1, p["hold_steps"] // 10)),
         Stage(name="shear", steps=steps, output_every=max(1, steps // p["output_points"]),

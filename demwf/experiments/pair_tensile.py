@@ -19,15 +19,14 @@ rotates, so a cdt torque (which needs a relative rotation) is zero.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .. import plotting
 from ..analysis import pair as pair_analysis
 from ..scene import Motion, Stage
 from . import Experiment, Param
-from .pair_common import BRIDGE_PARAMS, FIXED, MATERIAL_PARAMS, bridge_geometry, dt_of, pair_law, pair_scene
+from .pair_common import (BRIDGE_PARAMS, FIXED, MATERIAL_PARAMS, bridge_geometry, equilibrium_overlap,
+                          pair_scene, steps_for)
 
 PARAMS = MATERIAL_PARAMS + (
     Param("mu", 1e-4, "-", "sliding friction coefficient", lo=0.0, lo_open=False),
@@ -37,14 +36,11 @@ PARAMS = MATERIAL_PARAMS + (
 
 
 def build_scene(p):
-    law = pair_law(p)
-    deq = law.equilibrium_overlap()
-    if not deq > 0:
-        raise ValueError("no equilibrium overlap for these parameters")
+    deq = equilibrium_overlap(p)
     d0 = p["start_factor"] * deq
     travel = d0 + p["end_gap_factor"] * deq
     v = p["velocity"]
-    steps = int(math.ceil(travel / (v * dt_of(p))))
+    steps = steps_for(p, travel, "pull")
     every = max(1, steps // p["output_points"])
     stage = Stage(name="pull", steps=steps, output_every=every)
     return pair_scene(p, "pair-tensile", d0, [stage],

@@ -62,7 +62,7 @@ def _ratios(angle, overlap, positions, tmp_path):
 
 
 def test_fine_facets_are_exact_except_above_edges(tmp_path):
-    """0.2 deg facets (the default): edges inactive; faces within 1 % of the exact cylinder at 1 um overlap;
+    """0.2 deg facets: edges inactive; faces within 1 % of the exact cylinder at 1 um overlap;
     a sphere centred above an edge gets no force at all (LIGGGHTS 3.8.0)."""
     r = _ratios(0.2, 1e-6, (0.0, 0.1, 0.25, 0.5), tmp_path)
     assert r[0] == 0.0
@@ -70,7 +70,7 @@ def test_fine_facets_are_exact_except_above_edges(tmp_path):
 
 
 def test_coarse_facets_count_edges_twice(tmp_path):
-    """1 deg facets: edges active; near an edge a face and an edge contact both push (up to 2x)."""
+    """1 deg facets (the default): edges active; near an edge a face and an edge contact both push (up to 2x)."""
     r = _ratios(1.0, 1e-6, (0.0, 0.1, 0.5), tmp_path)
     assert abs(r[0] - 1) < 0.01  # on the vertex line: the vertices lie on the true surface
     assert r[1] > 1.5
