@@ -3,9 +3,9 @@
 Every function is vectorised over numpy arrays and takes SI units.  The
 formulas follow the LIGGGHTS-PUBLIC 3.8.0 source (``normal_model_hertz.h``,
 ``tangential_model_history.h``, ``cohesion_model_sjkr.h``,
-``cohesion_model_sjkr2.h``) as summarised in ``shared/spec/liggghts-notes.md``;
+``cohesion_model_sjkr2.h``) as summarised in docs/physics.md;
 the Rayleigh step is the one the source thesis uses (see
-``shared/spec/experiments.md``).
+docs/physics.md).
 
 Sign convention: a positive normal force pushes the particles apart
 (repulsion); cohesion makes it negative (attraction).  The overlap ``d`` is the

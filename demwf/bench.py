@@ -143,9 +143,9 @@ def format_setup(res: dict) -> str:
              f"{'RSS demwf':>10} {'RSS LIG':>9}",
              f"{'':>7} {'':>9} {'[s]':>7} {'[s]':>8} {'setup':>7} {'1st step':>7} {'[s]':>7} {'[MB]':>10} {'[MB]':>9}"]
     for r in res["rows"]:
+        lig = f"{r['rss_engine'] / 1e6:9.0f}" if r["engine"] == "liggghts" else f"{'-':>9}"
         lines.append(f"{r['n']:7d} {r['engine']:>9} {r['build']:7.2f} {r['prepare']:8.2f} {r['engine_setup']:7.2f} "
-                     f"{r['before_first_step']:7.2f} {r['run_wall']:7.2f} {r['rss_demwf'] / 1e6:10.0f} "
-                     f"{r['rss_engine'] / 1e6:9.0f}")
+                     f"{r['before_first_step']:7.2f} {r['run_wall']:7.2f} {r['rss_demwf'] / 1e6:10.0f} {lig}")
     return "\n".join(lines)
 
 

@@ -178,6 +178,7 @@ def _print_summary(s: dict) -> None:
         for k, v in subs.items():
             print(f"  SUBSTITUTION {k}: {v['requested']} -> {v['used']}")
     keys = [k for k in SHOWN if k in s] or [k for k in s if isinstance(s[k], float)]
+    keys += [k for k in sorted(s) if k.endswith(("_max_force", "_final_force_z")) and k not in keys]
     for k in keys:
         extra = ""
         if f"analytic_{k}" in s and k != "tangential_stiffness":
@@ -186,7 +187,8 @@ def _print_summary(s: dict) -> None:
             extra = f"   (rel. error {s['tangential_stiffness_rel_error']:+.2e})"
         elif k == "shear_plateau_force":
             extra = f"   (vs Coulomb limit: {s['plateau_rel_error']:+.2e})"
-        print(f"  {k:28s} {_fmt(s[k]):>14s} {UNITS.get(k, '')}{extra}")
+        unit = UNITS.get(k, "N" if k.endswith(("_max_force", "_final_force_z")) else "")
+        print(f"  {k:28s} {_fmt(s[k]):>14s} {unit}{extra}")
 
 
 def cmd_show(args) -> int:

@@ -147,18 +147,6 @@ def moving_walls(scene: Scene) -> set[str]:
     return {w for sp in stage_plan(scene) for w, v in sp.wall_velocity.items() if any(v)}
 
 
-def sample_steps(plan) -> np.ndarray:
-    """Every probe/wall sample step of the plan, in order (see the module docstring)."""
-    steps = [0]
-    for sp in plan:
-        k = sp.output_every
-        first = (sp.start // k + 1) * k
-        steps.extend(range(first, sp.end, k))
-        if sp.end > steps[-1]:
-            steps.append(sp.end)
-    return np.unique(np.array(steps, np.int64))
-
-
 def stage_of(plan, steps) -> np.ndarray:
     """Stage index of each step; a boundary step belongs to the stage it ends."""
     ends = np.array([sp.end for sp in plan])

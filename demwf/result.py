@@ -82,8 +82,7 @@ class ResultWriter:
         g["mass"] = np.asarray(masses, float)
         g["group"] = P.group
         g.attrs["group_names"] = "|".join(P.group_names)
-        self._row = {int(i): k for k, i in enumerate(P.id)} if scene.output.probes else {}
-        self._probe_rows = {pr.name: self._row[pr.particle] for pr in scene.output.probes}
+        self._probe_names = [pr.name for pr in scene.output.probes]
         self._buf: list = []
         self._last_step = None
         self._first_probe_pos = {}
@@ -104,7 +103,7 @@ class ResultWriter:
         make("series/step", (), np.int64)
         make("series/time", ())
         make("series/stage", (), np.int32)
-        for name in self._probe_rows:
+        for name in self._probe_names:
             for q in STATE + ("displacement",):
                 make(f"probes/{name}/{q}", (3,))
         h5.require_group("probes")
@@ -113,12 +112,6 @@ class ResultWriter:
                 make(f"walls/{w.name}/{q}", (3,))
         h5.require_group("walls")
         return ds
-
-    def sample(self, step: int, stage: int, state: dict, walls: dict) -> None:
-        """One probe/wall sample: ``state`` maps position/velocity/omega/force to (N, 3) arrays in id order
-        (only the probe rows are read); ``walls`` maps a wall name to (force (3,), position (3,))."""
-        probes = {name: {q: np.array(state[q][row]) for q in STATE} for name, row in self._probe_rows.items()}
-        self.sample_probes(step, stage, probes, walls)
 
     def sample_probes(self, step: int, stage: int, probes: dict, walls: dict) -> None:
         """One sample given per probe: name -> {position, velocity, omega, force}: (3,) each."""
@@ -145,7 +138,7 @@ class ResultWriter:
         put("series/step", steps)
         put("series/time", steps * self.scene.dt)
         put("series/stage", np.array([b[1] for b in self._buf], np.int32))
-        for name in self._probe_rows:
+        for name in self._probe_names:
             for q in STATE:
                 put(f"probes/{name}/{q}", np.array([b[2][name][q] for b in self._buf]))
             pos = np.array([b[2][name]["position"] for b in self._buf])

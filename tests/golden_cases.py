@@ -30,7 +30,7 @@ def scene_of(exp_name, overrides):
 
 def render(exp_name, overrides, substitute):
     from demwf import experiments
-    from demwf.engines import RunOptions, liggghts
+    from demwf.engines import RunOptions, liggghts_deck as liggghts
 
     scene = scene_of(exp_name, overrides)
     template = experiments.get(exp_name).template if exp_name != "press" else "base.in.j2"

@@ -1,6 +1,6 @@
 """E6 — two particles sheared (shear test of one cohesive bridge).
 
-Scene (``shared/spec/experiments.md``, E6): as E5 with gamma = 5e9 J/m^3;
+Scene (docs/physics.md, E6): as E5 with gamma = 5e9 J/m^3;
 the pair is held under minimum tension, then the upper particle is moved
 along +x at 1e-4 m/s with rotation suppressed, for mu in {1e-4, 0.2, 0.4, 0.6}
 (run them with ``--set mu=1e-4,0.2,0.4,0.6``).

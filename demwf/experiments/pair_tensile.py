@@ -1,6 +1,6 @@
 """E5 — two particles pulled apart (tensile test of one cohesive bridge).
 
-Scene (``shared/spec/experiments.md``, E5): two equal TiO2 spheres,
+Scene (docs/physics.md, E5): two equal TiO2 spheres,
 r = 1e-6 m, G = 2.83e11 Pa, nu = 0.28, rho = 4240 kg/m^3, Hertz normal
 contact, tangential history, linear cohesion (sjkr or sjkr2) with gamma in
 {1e9, 5e9, 1e10} J/m^3, restitution 1e-4, friction 1e-4.
