@@ -84,7 +84,7 @@ class ParticleTable:
         }
         codes, names = _groups(group, group_names, n, where)
         cols["group"] = codes
-        _validate(cols, names, where)
+        _validate(cols, where)
         order = np.argsort(ids, kind="stable")
         if not np.all(order == np.arange(n)):
             cols = {k: v[order] for k, v in cols.items()}
@@ -96,7 +96,7 @@ class ParticleTable:
         object.__setattr__(self, "_digest", None)
 
     def __setattr__(self, name, value):
-        raise AttributeError("a ParticleTable is immutable; build a new one (see ParticleTable.replace)")
+        raise AttributeError("a ParticleTable is immutable; build a new one")
 
     # -- basic protocol ------------------------------------------------------
     def __len__(self) -> int:
@@ -122,13 +122,6 @@ class ParticleTable:
             h.update("|".join(self.group_names).encode())
             object.__setattr__(self, "_digest", h.hexdigest())
         return self._digest
-
-    def replace(self, **columns) -> "ParticleTable":
-        """A new table with some columns replaced (validated again)."""
-        cols = {k: getattr(self, k) for k in COLUMNS}
-        names = columns.pop("group_names", self.group_names)
-        cols.update(columns)
-        return ParticleTable(**cols, group_names=names)
 
     def group_of(self, name: str) -> np.ndarray:
         """Boolean mask of the particles in group ``name``."""
@@ -336,7 +329,7 @@ def _first(mask) -> int:
     return int(np.nonzero(mask)[0][0])
 
 
-def _validate(c, names, where) -> None:
+def _validate(c, where) -> None:
     ids = c["id"]
 
     def fail(mask, field, value_of, rng):

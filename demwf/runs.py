@@ -73,6 +73,17 @@ def is_complete(path: Path) -> bool:
     return True
 
 
+def _start(base: Path, digest: str, force: bool) -> Outcome | Path:
+    """The finished run ``base/digest`` to reuse, or a new hidden directory to build it in."""
+    final = base / digest
+    if not force and is_complete(final):
+        return Outcome(final, json.loads((final / "summary.json").read_text()), True)
+    base.mkdir(parents=True, exist_ok=True)
+    tmp = base / f".{digest}.tmp-{_stamp()}"
+    tmp.mkdir()
+    return tmp
+
+
 def scene_digest(scene, engine, options: RunOptions, analysis: dict | None = None) -> str:
     """The run's hash: scene, engine, the engine options that change numbers, analysis settings."""
     extra = {"engine": engine.name, "analysis": analysis or {}}
@@ -98,15 +109,13 @@ def run_scene(scene, label: str, engine: str = "liggghts", options: RunOptions =
     digest = scene_digest(scene, eng, options, analysis)
     base = Path(root) / label
     final = base / digest
-    if not force and is_complete(final):
-        return Outcome(final, json.loads((final / "summary.json").read_text()), True)
-    base.mkdir(parents=True, exist_ok=True)
-    tmp = base / f".{digest}.tmp-{_stamp()}"
-    tmp.mkdir()
+    tmp = _start(base, digest, force)
+    if isinstance(tmp, Outcome):
+        return tmp
     try:
         out = dict(summary or {}, hash=digest, demwf_version=__version__)
         scene.save(tmp)
-        result = execute(scene, eng, tmp, options, t_start=t_start)
+        result = _execute(scene, eng, tmp, options, t_start)
         prepare_time = result.prepare_time
         values = (analyse or generic_summary)(result)
         out.update(values)
@@ -148,7 +157,11 @@ def execute(scene, engine, out_dir, options: RunOptions = RunOptions(progress=Fa
     t_start = time.perf_counter() if t_start is None else t_start
     eng = engines.get(engine) if isinstance(engine, str) else engine
     engines.check(eng, scene, options)
-    out_dir = Path(out_dir)
+    return _execute(scene, eng, Path(out_dir), options, t_start)
+
+
+def _execute(scene, eng, out_dir: Path, options: RunOptions, t_start: float) -> Result:
+    """:func:`execute` for a scene the engine has already accepted."""
     eng.write_inputs(scene, out_dir, options)
     prepare_time = time.perf_counter() - t_start
     with ResultWriter(out_dir / "result.h5", scene, scene.masses) as writer:
@@ -218,11 +231,9 @@ def _run_compute(exp, params, root, force, base) -> Outcome:
     digest = sha256(text.encode()).hexdigest()[:16]
     top = Path(root) / exp.name
     final = top / digest
-    if not force and is_complete(final):
-        return Outcome(final, json.loads((final / "summary.json").read_text()), True)
-    top.mkdir(parents=True, exist_ok=True)
-    tmp = top / f".{digest}.tmp-{_stamp()}"
-    tmp.mkdir()
+    tmp = _start(top, digest, force)
+    if isinstance(tmp, Outcome):
+        return tmp
     try:
         values, _files = exp.compute(params, tmp)
         out = dict(base, hash=digest, demwf_version=__version__, **values)

@@ -10,6 +10,7 @@ demwf's process (a one-time HDF5 cache: 116 MB at 1 000 frames, 119 MB at
 """
 
 import json
+import shutil
 import subprocess
 import sys
 
@@ -50,3 +51,4 @@ def test_memory_does_not_grow_with_frames(tmp_path):
         assert fr["step"] == 500 and fr["position"].shape == (res.attrs["n_particles"], 3)
         assert np.isfinite(fr["force"]).all()
         assert not list((tmp_path / f"{engine}-1000").glob("frames/*.bin"))  # dumps deleted once copied
+        shutil.rmtree(tmp_path / f"{engine}-1000")  # 1.06 GB: do not leave it to pytest's kept temporary dirs

@@ -298,6 +298,8 @@ class _Stream:
         step, state = got
         self.writer.final(step, self.scene.particles.id, state)
         (self.run_dir / FINAL_FILE).unlink()
+        if not any(self.frames.iterdir()):
+            self.frames.rmdir()
 
 
 ENGINE = LiggghtsEngine()

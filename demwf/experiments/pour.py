@@ -10,9 +10,10 @@ minutes on 2 cores.  ``n = 10000`` with ``width = 0.015`` is the source's size.
 Simplified from the source, and why: instead of insertion at a rate from
 above, the spheres start as a loose random column (``loose_column``: every
 sphere in its own cell of a grid at solid fraction ``fill``, displaced at
-random, no overlaps) that falls onto the floor as a whole.  The bed that
-forms is what later experiments use; docs/specimens.md compares its packing
-fraction and coordination across seeds, columns and engines.
+random, no overlaps) that falls onto the floor as a whole and forms for the
+source's 0.27 s at low friction.  Against the source's route (insertion at
+E2's rate from above, LIGGGHTS) the bed has the same coordination (-1.5 %)
+and height (+1.5 %) and a 1.0 % lower packing fraction (docs/specimens.md).
 
 Stages: ``form`` (t_form, low friction), ``settle`` (t_settle, 0.2 / 0.1).
 With ``specimen = RUN_DIR`` the bed of a finished pour continues instead
@@ -49,7 +50,7 @@ PARAMS = (
     Param("restitution", E2["restitution"], "-", "coefficient of restitution (source 0.01; LIGGGHTS needs > 0.05)",
           lo=0.0, hi=1.0, hi_open=False),
     Param("gamma", E2["gamma"], "J/m^3", "cohesion energy density", lo=0.0, lo_open=False),
-    Param("t_form", 0.08, "s", "forming time at low friction", lo=0.0, lo_open=False),
+    Param("t_form", 0.27, "s", "forming time at low friction (the source's 0.27 s)", lo=0.0, lo_open=False),
     Param("t_settle", 0.04, "s", "settling time at friction 0.2, rolling friction 0.1", lo=0.0, lo_open=False),
     Param("dt", E2["dt"], "s", "time step", lo=0.0),
     Param("output_every", 1000, "steps", "interval of the output samples", kind=int, lo=1, lo_open=False),
