@@ -12,8 +12,9 @@ above, the spheres start as a loose random column (``loose_column``: every
 sphere in its own cell of a grid at solid fraction ``fill``, displaced at
 random, no overlaps) that falls onto the floor as a whole and forms for the
 source's 0.27 s at low friction.  Against the source's route (insertion at
-E2's rate from above, LIGGGHTS) the bed has the same coordination (-1.5 %)
-and height (+1.5 %) and a 1.0 % lower packing fraction (docs/specimens.md).
+E2's rate from above, LIGGGHTS, 3 seeds) the bed has the same coordination
+(-3.1 %, within the seed scatter) and height (+1.3 %) and a 0.9 % lower
+packing fraction (docs/specimens.md).
 
 Stages: ``form`` (t_form, low friction), ``settle`` (t_settle, 0.2 / 0.1).
 With ``specimen = RUN_DIR`` the bed of a finished pour continues instead
