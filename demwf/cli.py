@@ -7,6 +7,7 @@
               [--threads N] [--json] [--force] [--vtk]
     demwf show RUN_DIR
     demwf export vtk RUN_DIR [-o DIR] [--every K]
+    demwf analyse indentation FILE --radius R --width W [--depth-column C --force-column C]
     demwf bench [--sizes 1000,10000,50000] [--steps N] [--json]
     demwf bench setup [--sizes 10000,50000,200000]
 
@@ -38,7 +39,10 @@ SHOWN = (
     "bridge_strength", "force_law_max_rel_error", "tangential_stiffness", "analytic_tangential_stiffness",
     "shear_plateau_force", "coulomb_limit", "bridge_shear_modulus", "shear_strength",
     "max_force", "max_overlap", "contact_time", "restitution_normal", "restitution_tangential", "rebound_angle",
-    "spin_after", "n_particles", "packing_fraction", "coordination", "bed_height", "kinetic_energy", "max_speed",
+    "spin_after", "indentation_stiffness", "elastic_limit_depth", "elastic_limit_force", "indentation_modulus",
+    "tabor_yield", "unloading_stiffness", "contact_depth", "indentation_modulus_unloading", "hardness",
+    "contact_half_width", "line_contact_modulus", "line_hardness", "max_depth", "max_force", "unloading_reason",
+    "n_particles", "packing_fraction", "coordination", "bed_height", "kinetic_energy", "max_speed",
 )
 UNITS = {
     "pull_off_force": "N", "equilibrium_overlap": "m", "tangent_stiffness": "N/m", "secant_stiffness": "N/m",
@@ -46,7 +50,10 @@ UNITS = {
     "analytic_tangential_stiffness": "N/m", "shear_plateau_force": "N", "coulomb_limit": "N",
     "bridge_shear_modulus": "Pa", "shear_strength": "Pa", "wall_time": "s", "dt": "s",
     "max_force": "N", "max_overlap": "m", "contact_time": "s", "rebound_angle": "deg", "spin_after": "rad/s",
-    "bed_height": "m", "kinetic_energy": "J", "max_speed": "m/s",
+    "bed_height": "m", "kinetic_energy": "J", "max_speed": "m/s", "indentation_stiffness": "N/m",
+    "elastic_limit_depth": "m", "elastic_limit_force": "N", "indentation_modulus": "Pa", "tabor_yield": "Pa",
+    "unloading_stiffness": "N/m", "contact_depth": "m", "indentation_modulus_unloading": "Pa", "hardness": "Pa",
+    "contact_half_width": "m", "line_contact_modulus": "Pa", "line_hardness": "Pa", "max_depth": "m",
 }
 
 
@@ -205,6 +212,53 @@ def cmd_show(args) -> int:
     return 0
 
 
+def cmd_analyse(args) -> int:
+    from .analysis import indentation as ind
+    from . import plotting
+
+    if args.kind != "indentation":
+        raise InputError(f"analyse {args.kind!r}: allowed values indentation")
+    for name in ("radius", "width"):
+        v = getattr(args, name)
+        if v is None or not v > 0:
+            raise InputError(f"--{name} = {v}: allowed range (0, inf) m (the indenter's {name})")
+    path = Path(args.file)
+    if not path.exists():
+        raise InputError(f"FILE = {str(path)!r}: no such file")
+    h, F = ind.read_table(path, args.depth_column, args.force_column)
+    h = h * args.depth_scale
+    F = F * args.force_scale
+    if len(h) < 11:
+        raise InputError(f"FILE = {str(path)!r}: {len(h)} samples; at least 11 are needed")
+    loading, unloading = ind.phases(h)
+    try:
+        s = ind.curve(h, F, args.radius, loading, unloading, min_recovery=args.resolution)
+    except ValueError as exc:
+        raise InputError(f"FILE = {str(path)!r}: {exc}") from None
+    s = {"file": str(path), "indenter_radius": args.radius, "width": args.width, **s}
+    out = Path(args.output) if args.output else path.with_name(path.stem + "-indentation")
+    out.mkdir(parents=True, exist_ok=True)
+    runs.write_json(out / "summary.json", s)
+    fig, ax = plotting.figure(f"indentation: {path.name}", "depth [um]", "force [mN]")
+    ax.plot(h * 1e6, F * 1e3, "-", lw=1, label="record")
+    S, hy, Fy = s["indentation_stiffness"], s["elastic_limit_depth"], s["elastic_limit_force"]
+    import numpy as np
+
+    x = np.linspace(0, hy, 20)
+    ax.plot(x * 1e6, (Fy - S * (hy - x)) * 1e3, "k--", lw=1, label=f"elastic fit, S = {S:.3g} N/m")
+    ax.axvspan(s["elastic_limit_depth_low"] * 1e6, s["elastic_limit_depth_high"] * 1e6, color="C3", alpha=0.15,
+               label="elastic limit (95 %)")
+    ax.legend(fontsize=8)
+    plotting.save(fig, out / "load_depth.png")
+    s["run_dir"] = str(out)
+    s["experiment"] = "analyse indentation"
+    if args.json:
+        print(json.dumps(s, sort_keys=True, default=str))
+    else:
+        _print_summary(s)
+    return 0
+
+
 def cmd_export(args) -> int:
     from .vtk import export
 
@@ -276,6 +330,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=int, default=1, help="runs per configuration; the fastest counts")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench)
+    p = sub.add_parser("analyse", help="analyse a force-depth table demwf did not produce")
+    p.add_argument("kind", choices=("indentation",))
+    p.add_argument("file", help="CSV with depth and force columns [m, N], or a LIGGGHTS fix print file")
+    p.add_argument("--radius", type=float, help="indenter radius [m]")
+    p.add_argument("--width", type=float, help="indenter length in contact [m] (the periodic width)")
+    p.add_argument("--depth-column", default=None, help="depth column (name in a CSV, 0-based index otherwise)")
+    p.add_argument("--force-column", default=None, help="force column (name in a CSV, 0-based index otherwise)")
+    p.add_argument("--depth-scale", type=float, default=1.0, help="multiply depths by this to get m (default 1)")
+    p.add_argument("--force-scale", type=float, default=1.0, help="multiply forces by this to get N (default 1)")
+    p.add_argument("--resolution", type=float, default=0.0, help="depth resolution [m]: a smaller elastic "
+                   "recovery is reported as not resolved")
+    p.add_argument("-o", "--output", default=None, metavar="DIR", help="output directory (default FILE-indentation)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_analyse)
     p = sub.add_parser("export", help="write a finished run's frames and tools for ParaView")
     p.add_argument("format", choices=("vtk",))
     p.add_argument("run_dir")

@@ -195,11 +195,20 @@ def generic_summary(result) -> dict:
 def run_experiment(exp, params: dict, engine: str = "liggghts", root="runs", force: bool = False,
                    options: RunOptions = RunOptions(), vtk: bool = False) -> Outcome:
     """Generate, run and analyse one registered experiment; return where it lives and its summary."""
-    t0 = time.perf_counter()
     analysis = {k: params[k] for k in exp.analysis_params}
     base = {"experiment": exp.name, "parameters": params}
     if exp.compute is not None:
         return _run_compute(exp, params, root, force, base)
+    if exp.prepare is not None:
+        from . import experiments
+
+        def run(name, p, eng):  # prerequisites are reused when finished, never forced
+            sub = experiments.get(name)
+            return run_experiment(sub, sub.resolve(p), engine=eng, root=root, options=options)
+
+        params = exp.prepare(dict(params), run)
+        base = {"experiment": exp.name, "parameters": params}
+    t0 = time.perf_counter()
     scene = build(exp, params)
     options = RunOptions(**{**options.__dict__, "template": exp.template or "base.in.j2"})
     return run_scene(scene, exp.name, engine, options, root, force,

@@ -198,7 +198,7 @@ def from_run(run_dir) -> ParticleTable:
 
 
 def check_compatible(specimen_scene, materials, where="specimen") -> None:
-    """Refuse a specimen made of other materials than ``materials`` (by E, nu, density)."""
+    """Refuse a specimen whose first materials differ from ``materials`` (by E, nu, density)."""
     for k, (a, b) in enumerate(zip(specimen_scene.materials, materials)):
         if (abs(a.E - b.E) > 1e-12 * b.E or a.poisson != b.poisson or a.density != b.density):
             raise InputError(f"{where}: material {k + 1} differs (E {a.E:g} Pa, nu {a.poisson:g}, rho {a.density:g}) "

@@ -250,3 +250,89 @@ def line_contact(F, a, w, R) -> dict:
         H = np.where(a > 0, F / (2.0 * a * w), np.nan)
         E = np.where(a > 0, 4.0 * (F / w) * R / (math.pi * a * a), np.nan)
     return {"line_hardness": H, "line_contact_modulus": E}
+
+
+def curve(h, F, R, loading, unloading, min_recovery: float = 0.0) -> dict:
+    """Everything that follows from a load–depth record alone (see the module docstring).
+
+    ``loading`` and ``unloading`` are boolean masks of the samples (the
+    unloading mask in time order from the start of unloading).  Returns the
+    elastic limit, stiffness, the source's modulus at the elastic limit,
+    Tabor's yield, the Mesarovic–Fleck depth and force, the peak, and the
+    Oliver–Pharr figures (with ``resolved`` and ``unloading_reason``).
+    """
+    h, F = np.asarray(h, float), np.asarray(F, float)
+    hl, Fl = h[loading], F[loading]
+    out = elastic_limit(hl, Fl)
+    S, hy = out["indentation_stiffness"], out["elastic_limit_depth"]
+    out["indentation_modulus"] = indentation_modulus(S, hy, R)
+    out["tabor_yield"] = out["elastic_limit_force"] / float(projected_area(hy, R)) / TABOR
+    hmf = mesarovic_fleck_depth(R)
+    order = np.argsort(hl)
+    out["mesarovic_fleck_depth"] = hmf
+    out["mesarovic_fleck_force"] = float(np.interp(hmf, hl[order], Fl[order])) if hl.max() >= hmf else math.nan
+    k = int(np.argmax(hl))
+    out["max_depth"], out["max_force"] = float(hl[k]), float(Fl[k])
+    out.update(oliver_pharr(h[unloading], F[unloading], R, min_recovery=min_recovery))
+    return out
+
+
+def phases(h) -> tuple[np.ndarray, np.ndarray]:
+    """Loading and unloading masks of a record in time order: loading up to the first sample at the largest
+    depth; unloading from the last sample at the largest depth on (a hold between belongs to neither)."""
+    h = np.asarray(h, float)
+    top = np.nonzero(h >= h.max() - 1e-12 * max(abs(h.max()), 1e-300))[0]
+    idx = np.arange(len(h))
+    return (idx <= top[0]) & (h >= 0), idx >= top[-1]
+
+
+def read_table(path, depth_column=None, force_column=None):
+    """(depth [m], force [N]) from a CSV (a header naming the columns) or a LIGGGHTS ``fix print`` file
+    ('#' comment lines, whitespace-separated numbers; columns by 0-based index)."""
+    import pandas as pd
+
+    from ..errors import InputError
+
+    text = open(path, errors="replace").read()
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
+        raise InputError(f"FILE = {str(path)!r}: no data lines")
+    first = lines[0].replace(",", " ").split()
+    header = not all(_is_number(v) for v in first)
+    import io
+
+    if header:
+        df = pd.read_csv(io.StringIO("\n".join(lines)), sep=None, engine="python")
+        df.columns = [c.strip() for c in df.columns]
+        dcol = depth_column or next((c for c in df.columns if c.lower().startswith("depth")), None)
+        fcol = force_column or next((c for c in df.columns if c.lower().startswith("force")), None)
+        for name, col in (("depth", dcol), ("force", fcol)):
+            if col is None or col not in df.columns:
+                raise InputError(f"FILE = {str(path)!r}: no {name} column (columns: {', '.join(df.columns)}); "
+                                 f"name it with --{name}-column")
+        out = []
+        for col in (dcol, fcol):
+            v = pd.to_numeric(df[col], errors="coerce").to_numpy(float)
+            bad = np.nonzero(~np.isfinite(v))[0]
+            if len(bad):
+                raise InputError(f"FILE = {str(path)!r}: row {bad[0] + 1} column {col}: not a number "
+                                 f"({df[col].iloc[bad[0]]!r})")
+            out.append(v)
+        return out[0], out[1]
+    try:
+        a = np.loadtxt(io.StringIO("\n".join(ln.replace(",", " ") for ln in lines)), ndmin=2)
+    except ValueError as exc:
+        raise InputError(f"FILE = {str(path)!r}: not a number table ({exc})") from None
+    di, fi = int(depth_column or 0), int(force_column or 1)
+    if max(di, fi) >= a.shape[1]:
+        raise InputError(f"FILE = {str(path)!r}: {a.shape[1]} columns; --depth-column {di}, --force-column {fi} "
+                         f"allowed range [0, {a.shape[1] - 1}]")
+    return a[:, di], a[:, fi]
+
+
+def _is_number(v) -> bool:
+    try:
+        float(v)
+        return True
+    except ValueError:
+        return False

@@ -93,7 +93,10 @@ class Experiment:
     ``build_scene(p)`` returns a Scene (None for engine-free experiments);
     ``analyse(result, p)`` returns a flat dict of SI numbers;
     ``plot(result, summary, p, out_dir)`` writes PNG files and returns their paths;
-    ``compute(p, out_dir)`` replaces all three for engine-free experiments.
+    ``compute(p, out_dir)`` replaces all three for engine-free experiments;
+    ``prepare(p, run) -> p`` makes what the scene needs first, e.g. a specimen:
+    ``run(name, params, engine)`` runs (or reuses) another experiment and
+    returns its Outcome.
     """
 
     name: str
@@ -104,6 +107,7 @@ class Experiment:
     analyse: Callable | None = None
     plot: Callable | None = None
     compute: Callable | None = None
+    prepare: Callable | None = None
     doc: str = ""
     analysis_params: tuple[str, ...] = field(default_factory=tuple)
 
@@ -124,9 +128,10 @@ class Experiment:
 
 
 def _registry() -> dict[str, Experiment]:
-    from . import force_law, impact, pair_shear, pair_tensile, pour
+    from . import flatten, force_law, impact, indent_bed, pair_shear, pair_tensile, pour
 
-    return {m.EXPERIMENT.name: m.EXPERIMENT for m in (force_law, pair_tensile, pair_shear, impact, pour)}
+    return {m.EXPERIMENT.name: m.EXPERIMENT for m in (force_law, pair_tensile, pair_shear, impact, pour, flatten,
+                                                      indent_bed)}
 
 
 def get(name: str) -> Experiment:

@@ -1,0 +1,323 @@
+"""E2/E3 — cylindrical indentation of a cohesive bed: moduli, yield and hardness, on both engines.
+
+Scenes E2 and E3 (docs/physics.md): a bed of E2's material in a box periodic
+in x and y on a floor; a cylinder (axis along y, across the periodic width,
+the bed's material) moves down at 8 mm/s, and back up.  The bed is a
+specimen, formed once and reused by every indentation run on it:
+
+1. ``pour`` — the spheres fall as a loose column and form for the source's
+   0.27 s (E3: 0.35 s) at friction 1e-4, then settle at 0.2 / 0.1 (the source
+   inserted them at a rate from above: docs/specimens.md compares the beds);
+2. ``flatten-bed`` — the source's plate (E2: 0.01 m/s for 16 ms; E3: 0.07
+   m/s for 6 ms) from the top of the bed, then away;
+3. this experiment — the indenter starts ``gap`` above the highest sphere
+   under it, moves down ``gap + depth`` at ``speed``, holds for ``hold``,
+   and moves back up at ``unload_speed`` until it is clear of the bed.
+
+``demwf run indent-bed`` makes (or reuses, by hash) steps 1 and 2 on
+``specimen_engine`` unless ``specimen`` names a flattened bed, so the two
+engines indent the same bed.  Presets: ``full`` is the source's size (E2:
+10 000 spheres in 15 x 1 mm, R = 2 mm; E3: 40 000 in 30 x 1 mm, R = 3 mm);
+``small`` (the default) keeps the material, the bed height, the depth
+direction and the indenter, and narrows the box (E2: 4 000 spheres in
+6 x 1 mm; E3: 12 000 in 9 x 1 mm) — the periodic images of the indenter come
+closer (docs/indentation.md measures what that changes).
+
+Simplified from the source, and why: the source reversed the indenter at
+once at 40 mm/s; the force then collapses within a sample and the unloading
+curve is not resolved (``source_unloading = true`` does that and the summary
+says so).  By default the indenter holds and unloads at half the loading
+speed, which Oliver–Pharr needs.  The depth is set (``depth``) instead of a
+time at constant speed from an unknown start.
+
+Analyses (demwf.analysis.indentation): depth from first contact (the first
+sample whose force exceeds ``contact_threshold`` of the peak); the elastic
+limit by segmented regression with its 95 % interval; loading stiffness;
+the source's modulus ``sqrt(pi)/(2 sqrt(A)) S`` at the elastic limit with
+``A = pi (2 R h - h^2)``; Tabor's yield ``p_m/1.07``; the Mesarovic–Fleck
+depth (a/R = 0.16); Oliver–Pharr on the unloading curve; the contact
+half-width from the particles touching the indenter in each frame, the
+line-contact hardness ``F/(2 a w)`` and the plane-strain Hertz modulus
+``E* = 4 P' R/(pi a^2)`` fitted over the elastic frames.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import plotting
+from ..analysis import indentation as ind
+from ..errors import InputError
+from ..plan import stage_plan, wall_position
+from ..result import Result
+from ..beds import E2
+from ..scene import Material, Scene
+from ..specimens import bed_statistics, check_compatible, from_run
+from . import Experiment, Param
+
+#: per scene: indenter radius [m], forming time [s], plate speed [m/s] and time [s]; per preset: spheres, width [m]
+SCENES = {"E2": {"radius": 2e-3, "t_form": 0.27, "plate_speed": 0.01, "plate_time": 16e-3,
+                 "full": (10000, 15e-3), "small": (4000, 6e-3)},
+          "E3": {"radius": 3e-3, "t_form": 0.35, "plate_speed": 0.07, "plate_time": 6e-3,
+                 "full": (40000, 30e-3), "small": (12000, 9e-3)}}
+INDENTER = "indenter"
+
+PARAMS = (
+    Param("scene", "E2", "-", "the source's scene", kind=str, choices=("E2", "E3")),
+    Param("preset", "small", "-", "small (a few minutes on 2 cores) or full (the source's size)", kind=str,
+          choices=("small", "full")),
+    Param("specimen", None, "-", "a flattened bed (RUN_DIR of flatten-bed); default: made by pour + flatten-bed",
+          kind=str),
+    Param("specimen_engine", "reference", "-", "engine that makes the specimen when none is given", kind=str,
+          choices=("reference", "liggghts")),
+    Param("seed", 1, "-", "random seed of the pour", kind=int, lo=0, lo_open=False),
+    Param("restitution", 0.01, "-", "coefficient of restitution (source 0.01; LIGGGHTS needs > 0.05)", lo=0.0,
+          hi=1.0, hi_open=False),
+    Param("radius", None, "m", "indenter radius (default: the scene's, E2 2 mm, E3 3 mm)", lo=0.0),
+    Param("depth", 3e-4, "m", "indentation depth below first contact", lo=0.0),
+    Param("speed", 8e-3, "m/s", "loading speed", lo=0.0),
+    Param("unload_speed", 4e-3, "m/s", "unloading speed", lo=0.0),
+    Param("hold", 5e-3, "s", "hold at the largest depth", lo=0.0, lo_open=False),
+    Param("source_unloading", False, "-", "the source's unloading: no hold, back up at once at 40 mm/s", kind=bool),
+    Param("gap", 2e-5, "m", "start gap between the indenter and the highest sphere under it", lo=0.0),
+    Param("facet_angle", 1.0, "deg", "indenter mesh facet angle on LIGGGHTS (docs/tools.md)", lo=0.0, hi=30.0,
+          hi_open=False),
+    Param("frames", 40, "-", "particle frames during loading (contact width)", kind=int, lo=2, lo_open=False),
+    Param("sample_travel", 1e-6, "m", "indenter travel between two samples of the force", lo=0.0),
+    Param("fine_unload", 5e-6, "m", "the first part of the unloading, sampled at every step", lo=0.0),
+    Param("contact_threshold", 0.01, "-", "first contact: force above this fraction of the peak", lo=0.0, hi=1.0),
+    Param("dt", 1e-6, "s", "time step", lo=0.0),
+)
+SOURCE_UNLOAD_SPEED = 40e-3
+
+
+def _radius(p) -> float:
+    return p["radius"] or SCENES[p["scene"]]["radius"]
+
+
+def prepare(p, run):
+    """Make (or reuse) the flattened bed: pour, then flatten-bed, on ``specimen_engine``."""
+    if p["specimen"]:
+        return p
+    sc = SCENES[p["scene"]]
+    n, width = sc[p["preset"]]
+    pour = run("pour", {"n": n, "width": width, "seed": p["seed"], "restitution": p["restitution"],
+                        "t_form": sc["t_form"], "t_settle": 0.04, "dt": p["dt"]}, p["specimen_engine"])
+    flat = run("flatten-bed", {"specimen": str(pour.path), "speed": sc["plate_speed"], "time": sc["plate_time"]},
+               p["specimen_engine"])
+    p["specimen"] = str(flat.path)
+    return p
+
+
+def build_scene(p):
+    if not p["specimen"]:
+        raise InputError("specimen: a flattened bed is needed (run through demwf, which makes one, or --set "
+                         "specimen=runs/flatten-bed/<hash>)")
+    src = Result(p["specimen"]).scene
+    table = from_run(p["specimen"])
+    R = _radius(p)
+    lo, hi = np.array(src.box.lo), np.array(src.box.hi)
+    L = hi - lo
+    if not (src.box.periodic[0] and src.box.periodic[1]):
+        raise InputError(f"specimen = {p['specimen']!r}: the bed must be periodic in x and y")
+    if 2 * R >= L[0]:
+        raise InputError(f"radius = {R:g} m: the indenter ({2 * R:g} m wide) is wider than the periodic box "
+                         f"({L[0]:g} m); allowed range (0, {0.5 * L[0]:g}) m")
+    r = float(table.radius.max())
+    xc, yc = lo[0] + 0.5 * L[0], lo[1] + 0.5 * L[1]
+    x = table.position
+    under = np.abs(x[:, 0] - xc) < math.sqrt(2 * R * p["depth"]) + r
+    top = float((x[under, 2] + table.radius[under]).max())
+    bed = float(np.percentile(x[:, 2] + table.radius, 99))
+    if p["depth"] >= 0.9 * bed:
+        raise InputError(f"depth = {p['depth']:g} m: the bed is {bed:.3g} m high; allowed range "
+                         f"(0, {0.9 * bed:.3g}) m")
+    a_max = math.sqrt(2 * R * p["depth"])
+    if 2 * a_max >= L[0]:
+        raise InputError(f"depth = {p['depth']:g} m: the contact would be {2 * a_max:.3g} m wide, the periodic box "
+                         f"{L[0]:.3g} m; allowed range (0, {(0.5 * L[0]) ** 2 / (2 * R):.3g}) m")
+    zc = top + p["gap"] + R
+    dt = p["dt"]
+    v, vu = p["speed"], (SOURCE_UNLOAD_SPEED if p["source_unloading"] else p["unload_speed"])
+    travel = p["gap"] + p["depth"]
+    load = int(math.ceil(travel / (v * dt)))
+    back = travel + 2 * r
+    unload = int(math.ceil(back / (vu * dt)))
+    hold = 0 if p["source_unloading"] else int(round(p["hold"] / dt))
+    every_load = max(1, int(round(p["sample_travel"] / (v * dt))))
+    every_unload = max(1, int(round(p["sample_travel"] / (vu * dt))))
+    stages = [{"name": "load", "steps": load, "output_every": every_load,
+               "particles_every": max(1, load // p["frames"])}]
+    if hold:
+        stages.append({"name": "hold", "steps": hold, "output_every": every_load, "particles_every": "end",
+                       "wall_motions": {INDENTER: {"kind": "fixed"}}})
+    # the elastic recovery of the bed is a fraction of a micrometre: sample the first part of the unloading every step
+    fine = min(unload, int(math.ceil(p["fine_unload"] / (vu * dt))))
+    stages.append({"name": "unload", "steps": fine, "output_every": 1, "particles_every": "none",
+                   "wall_motions": {INDENTER: {"kind": "velocity", "velocity": [0.0, 0.0, vu]}}})
+    if unload > fine:
+        stages.append({"name": "lift", "steps": unload - fine, "output_every": every_unload, "particles_every": "end"})
+    tool = {"name": INDENTER, "kind": "cylinder", "type": 2, "point": [xc, yc, zc], "direction": [0.0, 1.0, 0.0],
+            "radius": R, "length": L[1], "facet_angle": p["facet_angle"],
+            "motion": {"kind": "velocity", "velocity": [0.0, 0.0, -v]}}
+    h = src.header()
+    n = len(h["materials"])
+    h["interactions"]["restitution"] = [[p["restitution"]] * n for _ in range(n)]
+    h["timestep"] = {"value": dt}
+    h.update(name=f"indent-{p['scene']}-{p['preset']}", experiment="indent-bed", particles=table, stages=stages,
+             walls=[w for w in h["walls"] if w["name"] == "floor"] + [tool],
+             box=dict(h["box"], hi=[hi[0], hi[1], zc + R + 4 * r]),
+             output={"every": every_load, "probes": [], "particles_every": "none"},
+             meta={"bed_top": top, "indenter_radius": R, "width": float(L[1])})
+    scene = Scene.from_dict(h)
+    check_compatible(src, [Material(name="TiO2", shear_modulus=E2["shear_modulus"], poisson=E2["poisson"],
+                                    density=E2["density"])], where=f"specimen = {p['specimen']!r}")
+    return scene
+
+
+def load_depth(result, threshold: float):
+    """(depth h [m], force F [N], stage names per sample, depth origin [m]) of the indenter."""
+    w = result.wall(INDENTER)
+    sc = result.scene
+    R = sc.meta["indenter_radius"]
+    F = w["force"][:, 2]
+    zb = w["position"][:, 2] - R
+    names = np.array([s.name for s in sc.stages])[result.stage]
+    loading = names == "load"
+    peak = F.max()
+    first = np.nonzero(loading & (F > threshold * peak))[0]
+    if not len(first):
+        raise ValueError("the indenter never touched the bed")
+    z0 = zb[first[0]]
+    return z0 - zb, F, names, z0
+
+
+def analyse(result, p):
+    sc = result.scene
+    R = sc.meta["indenter_radius"]
+    w = sc.meta["width"]
+    h, F, names, z0 = load_depth(result, p["contact_threshold"])
+    load = (names == "load") & (h >= 0)
+    # the unloading curve starts where the hold ends: the last hold sample, then the unloading
+    un = np.isin(names, ("unload", "lift"))
+    first = np.nonzero(un)[0]
+    if len(first):
+        un[first[0] - 1] = True
+    vu = SOURCE_UNLOAD_SPEED if p["source_unloading"] else p["unload_speed"]
+    out = {"indenter_radius": R, "width": w, "first_contact_height": float(z0)}
+    out.update(ind.curve(h, F, R, load, un, min_recovery=2 * vu * p["dt"]))
+    hy = out["elastic_limit_depth"]
+    out.update(_contact_width(result, p, R, w, z0, hy))
+    spec = Result(p["specimen"]) if p.get("specimen") else None
+    if spec is not None:
+        f = spec.final
+        st = bed_statistics(f["position"], spec.particles["radius"], spec.particles["mass"], f["velocity"],
+                            f["omega"], spec.scene.box.lo, spec.scene.box.hi, spec.scene.box.periodic, floor=0.0)
+        out.update(packing_fraction=st["packing_fraction"], coordination=st["coordination"],
+                   bed_height=st["bed_height"])
+    out["n_particles"] = int(result.attrs["n_particles"])
+    return out
+
+
+def _contact_width(result, p, R, w, z0, hy) -> dict:
+    sc = result.scene
+    plan = stage_plan(sc)
+    r = result.particles["radius"]
+    rows = []
+    samples = result.step
+    Fz = result.wall(INDENTER)["force"][:, 2]
+    for k in range(result.n_frames):
+        fr = result.frame(k)
+        if sc.stages[fr["stage"]].name != "load":
+            continue
+        pos = wall_position(sc, plan, INDENTER, fr["step"])
+        a = ind.contact_half_width(fr["position"], r, pos[0], pos[2], R)
+        rows.append((z0 - (pos[2] - R), a, float(np.interp(fr["step"], samples, Fz))))
+    if not rows:
+        return {"contact_half_width": math.nan, "line_contact_modulus": math.nan, "line_hardness": math.nan}
+    hh, a, F = (np.array(c) for c in zip(*rows))
+    el = (hh > 0) & (hh <= hy) & (a > 0)
+    if el.sum() >= 2:
+        slope = np.polyfit(a[el] ** 2, F[el] / w, 1)[0]  # P' = (pi E* / 4 R) a^2
+        E_line = 4.0 * R * slope / math.pi
+    else:
+        E_line = math.nan
+    last = int(np.argmax(hh))
+    return {"contact_half_width": float(a[last]), "line_contact_modulus": float(E_line),
+            "line_hardness": float(ind.line_contact(F[last], a[last], w, R)["line_hardness"]),
+            "contact_width_frames": int(len(hh)), "contact_width_elastic_frames": int(el.sum()),
+            "contact_width_table": np.column_stack([hh, a, F]).tolist()}
+
+
+def plot(result, summary, p, out_dir):
+    R = summary["indenter_radius"]
+    h, F, names, _ = load_depth(result, p["contact_threshold"])
+    files = []
+    fig, ax = plotting.figure(f"indent-bed {p['scene']} {p['preset']} ({result.engine})", "depth [um]", "force [mN]")
+    for stage, style in (("load", "C0-"), ("hold", "C1-"), ("unload", "C2-"), ("lift", "C2-")):
+        sel = names == stage
+        ax.plot(h[sel] * 1e6, F[sel] * 1e3, style, lw=1, label=stage)
+    S, hy, Fy = summary["indentation_stiffness"], summary["elastic_limit_depth"], summary["elastic_limit_force"]
+    hh = np.linspace(0, hy, 20)
+    ax.plot(hh * 1e6, (Fy - S * (hy - hh)) * 1e3, "k--", lw=1, label=f"elastic fit, S = {S:.3g} N/m")
+    ax.axvspan(summary["elastic_limit_depth_low"] * 1e6, summary["elastic_limit_depth_high"] * 1e6, color="C3",
+               alpha=0.15, label="elastic limit (95 %)")
+    ax.axvline(summary["mesarovic_fleck_depth"] * 1e6, color="C4", ls=":", label="a/R = 0.16")
+    if summary.get("resolved"):
+        hf, m = summary["final_depth"], summary["unloading_exponent"]
+        hm = summary["max_depth"]
+        Pm = summary["max_force"]
+        x = np.linspace(hf, hm, 50)
+        ax.plot(x * 1e6, Pm * ((x - hf) / (hm - hf)) ** m * 1e3, "C2--", lw=1, label=f"Oliver-Pharr fit, m = {m:.2f}")
+    ax.legend(fontsize=7)
+    files.append(plotting.save(fig, out_dir / "load_depth.png"))
+    table = np.array(summary.get("contact_width_table") or [])
+    if len(table):
+        fig, ax = plotting.figure("contact half-width", "depth [um]", "a [mm]")
+        ax.plot(table[:, 0] * 1e6, table[:, 1] * 1e3, "o", ms=3, label="measured (particles touching)")
+        x = np.linspace(0, table[:, 0].max(), 50)
+        ax.plot(x * 1e6, np.sqrt(np.clip(2 * R * x - x * x, 0, None)) * 1e3, "k--", lw=1,
+                label="sqrt(2 R h - h^2) (area function)")
+        ax.legend(fontsize=8)
+        files.append(plotting.save(fig, out_dir / "contact_width.png"))
+    files.append(_cross_section(result, summary, out_dir))
+    return files
+
+
+def _cross_section(result, summary, out_dir):
+    """The specimen under the indenter at the largest depth, x-z, coloured by the force on each particle."""
+    sc = result.scene
+    R = summary["indenter_radius"]
+    plan = stage_plan(sc)
+    best, fr = -1, None
+    for k in range(result.n_frames):
+        f = result.frame(k)
+        if f["step"] > best and sc.stages[f["stage"]].name in ("load", "hold"):
+            best, fr = f["step"], f
+    fig, ax = plotting.figure(f"under the indenter at the largest depth ({result.engine})", "x [mm]", "z [mm]")
+    x = fr["position"]
+    mag = np.linalg.norm(fr["force"], axis=1)
+    s = ax.scatter(x[:, 0] * 1e3, x[:, 2] * 1e3, c=mag * 1e3, s=3, cmap="inferno", vmax=np.percentile(mag, 99) * 1e3)
+    pos = wall_position(sc, plan, INDENTER, fr["step"])
+    th = np.linspace(0, 2 * math.pi, 400)
+    ax.plot((pos[0] + R * np.cos(th)) * 1e3, (pos[2] + R * np.sin(th)) * 1e3, "c-", lw=1)
+    ax.set_aspect("equal")
+    ax.set_ylim(0, (pos[2] + 0.2 * R) * 1e3)
+    fig.colorbar(s, ax=ax, label="|force on particle| [mN]", shrink=0.7)
+    return plotting.save(fig, out_dir / "cross_section.png")
+
+
+EXPERIMENT = Experiment(
+    name="indent-bed",
+    title="E2/E3: cylindrical indentation of a cohesive bed (Oliver-Pharr, Tabor, contact width)",
+    params=PARAMS,
+    template="base.in.j2",
+    build_scene=build_scene,
+    analyse=analyse,
+    plot=plot,
+    prepare=prepare,
+    doc=__doc__,
+    analysis_params=("contact_threshold",),
+)

@@ -1,0 +1,124 @@
+"""The indentation experiment end to end on a tiny bed (both engines), its bad input, and `demwf analyse`."""
+
+import json
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from demwf import InputError, experiments, runs
+from demwf.engines import RunOptions
+
+OPTS = RunOptions(progress=False)
+
+
+@pytest.fixture(scope="module")
+def specimen(tmp_path_factory):
+    """A 400-sphere flattened bed (pour, then the source's plate), restitution 0.06 so both engines take it."""
+    root = tmp_path_factory.mktemp("runs")
+    pour = experiments.get("pour")
+    po = runs.run_experiment(pour, pour.resolve({"n": "400", "width": "1.6e-3", "depth": "1e-3", "restitution": "0.06",
+                                                 "t_form": "0.02", "t_settle": "0.01"}), engine="reference",
+                             root=root, options=OPTS)
+    fl = experiments.get("flatten-bed")
+    fo = runs.run_experiment(fl, fl.resolve({"specimen": str(po.path), "time": "4e-3", "retract_time": "4e-3",
+                                             "relax_time": "2e-3"}), engine="reference", root=root, options=OPTS)
+    return root, fo
+
+
+def _indent(root, specimen, engine, **over):
+    exp = experiments.get("indent-bed")
+    sets = {"specimen": str(specimen.path), "restitution": "0.06", "radius": "3e-4", "depth": "1.5e-4",
+            "speed": "4e-3", "unload_speed": "8e-3", "hold": "1e-3", "frames": "8", "fine_unload": "2e-6"}
+    sets.update({k: str(v) for k, v in over.items()})
+    return runs.run_experiment(exp, exp.resolve(sets), engine=engine, root=root, options=OPTS)
+
+
+KEYS = ("indentation_stiffness", "elastic_limit_depth", "elastic_limit_force", "indentation_modulus", "tabor_yield",
+        "unloading_stiffness", "contact_depth", "indentation_modulus_unloading", "hardness", "contact_half_width",
+        "line_contact_modulus", "packing_fraction", "coordination", "n_particles")
+
+
+@pytest.mark.parametrize("engine", ["reference", "liggghts"])
+def test_indentation_runs_on_both_engines(specimen, engine):
+    root, spec = specimen
+    out = _indent(root, spec, engine)
+    s = out.summary
+    for k in KEYS:
+        assert k in s, k
+    # plumbing on a bed of a few layers: the physics is checked on the small preset (docs/indentation.md)
+    assert s["n_particles"] == 400 and s["max_force"] > 0 and math.isfinite(s["indentation_stiffness"])
+    assert s["elastic_limit_depth_low"] <= s["elastic_limit_depth"] <= s["elastic_limit_depth_high"]
+    assert 0 < s["contact_half_width"] < 0.8e-3
+    assert s["resolved"] or s["unloading_reason"]  # a number, or the reason why there is none
+    for f in ("load_depth.png", "contact_width.png", "cross_section.png"):
+        assert (out.path / f).stat().st_size > 0
+    # the same specimen, reused: a second run with another speed does not pour again
+    before = len(list((root / "pour").iterdir()))
+    _indent(root, spec, engine, speed="8e-3")
+    assert len(list((root / "pour").iterdir())) == before
+
+
+def test_source_unloading_is_reported_unresolved(specimen):
+    root, spec = specimen
+    s = _indent(root, spec, "reference", source_unloading="true").summary
+    assert not s["resolved"] and math.isnan(s["unloading_stiffness"])
+    assert "too fast" in s["unloading_reason"]
+
+
+def test_bad_input_one_line(specimen, tmp_path):
+    root, spec = specimen
+    with pytest.raises(InputError, match=r"radius = 0.001 m: the indenter \(0.002 m wide\) is wider than the periodic "
+                                         r"box \(0.0016 m\); allowed range \(0, 0.0008\) m"):
+        _indent(root, spec, "reference", radius=1e-3)
+    with pytest.raises(InputError, match=r"depth = 0.01 m: the bed is .* m high; allowed range"):
+        _indent(root, spec, "reference", depth=1e-2)
+    # a specimen of another material: a pour of spheres with another density
+    pour = experiments.get("pour")
+    other = runs.run_experiment(pour, pour.resolve({"n": "50", "width": "1.6e-3", "depth": "1e-3", "t_form": "1e-3",
+                                                    "t_settle": "1e-3", "restitution": "0.06"}), engine="reference",
+                                root=tmp_path, options=OPTS)
+    import h5py
+
+    with h5py.File(other.path / "result.h5", "a") as h5:  # edit the specimen's recorded scene: density 6000
+        h5.attrs["scene"] = h5.attrs["scene"].replace('"density": 4240.0', '"density": 6000.0')
+    with pytest.raises(InputError, match=r"specimen = .*: material 1 differs \(E 2.304e\+08 Pa, nu 0.28, rho 6000\)"):
+        _indent(root, other, "reference", radius="2e-4", depth="2e-5")
+
+
+def test_analyse_indentation_cli(tmp_path):
+    R, w = 2e-3, 1e-3
+    h = np.concatenate([np.linspace(0, 3e-4, 300), np.full(20, 3e-4), np.linspace(3e-4, 2.5e-4, 100)])
+    F = np.where(h < 1e-4, 2e4 * h, 2.0 + 5e3 * (h - 1e-4))
+    F[:300] = np.where(h[:300] < 1e-4, 2e4 * h[:300], 2.0 + 5e3 * (h[:300] - 1e-4))
+    Pmax = F[299]
+    F[300:320] = Pmax
+    F[320:] = Pmax * ((h[320:] - 2.5e-4) / 5e-5) ** 1.5
+    (tmp_path / "curve.csv").write_text("depth,force\n" + "\n".join(f"{float(a)!r},{float(b)!r}" for a, b in zip(h, F)))
+    p = subprocess.run([sys.executable, "-m", "demwf.cli", "analyse", "indentation", str(tmp_path / "curve.csv"),
+                        "--radius", str(R), "--width", str(w), "--json"], capture_output=True, text=True,
+                       env=dict(os.environ))
+    assert p.returncode == 0, p.stderr
+    s = json.loads(p.stdout)
+    assert s["indentation_stiffness"] == pytest.approx(2e4, rel=0.01)
+    assert s["elastic_limit_depth"] == pytest.approx(1e-4, rel=0.01)
+    assert s["resolved"] and s["unloading_exponent"] == pytest.approx(1.5, rel=0.01)
+    assert (tmp_path / "curve-indentation" / "load_depth.png").exists()
+    # a LIGGGHTS fix print file: '#' comments, columns by index (step, depth in um, force in mN)
+    lines = ["# Fix print output for fix out"] + [f"{k} {float(a) * 1e6!r} {float(b) * 1e3!r}" for k, (a, b) in enumerate(zip(h, F))]
+    (tmp_path / "print.txt").write_text("\n".join(lines) + "\n")
+    p = subprocess.run([sys.executable, "-m", "demwf.cli", "analyse", "indentation", str(tmp_path / "print.txt"),
+                        "--radius", str(R), "--width", str(w), "--depth-column", "1", "--force-column", "2",
+                        "--depth-scale", "1e-6", "--force-scale", "1e-3", "--json"], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["indentation_stiffness"] == pytest.approx(2e4, rel=0.01)
+    p = subprocess.run([sys.executable, "-m", "demwf.cli", "analyse", "indentation", str(tmp_path / "print.txt"),
+                        "--width", str(w)], capture_output=True, text=True)
+    assert p.returncode == 2 and "--radius = None: allowed range (0, inf) m" in p.stderr
+    (tmp_path / "bad.csv").write_text("depth,force\n0,0\n1e-6,x\n")
+    p = subprocess.run([sys.executable, "-m", "demwf.cli", "analyse", "indentation", str(tmp_path / "bad.csv"),
+                        "--radius", str(R), "--width", str(w)], capture_output=True, text=True)
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "not a number" in p.stderr
