@@ -102,3 +102,31 @@ def test_contact_half_width_and_line_contact():
     lc = ind.line_contact(P, a, w, R)
     assert float(lc["line_contact_modulus"]) == pytest.approx(Es, rel=1e-12)
     assert float(lc["line_hardness"]) == pytest.approx(P / (2 * a * w))
+
+
+def test_elastic_limit_with_measured_noise():
+    """The hinge curve plus the noise of a measured loading curve (tests/data, 2.4 % of the peak rms)."""
+    from pathlib import Path
+
+    noise = np.load(Path(__file__).parent / "data" / "indentation_noise.npz")["residual"]
+    h = np.linspace(0, 4e-4, len(noise))
+    clean = hinge(h)
+    est = []
+    for shift in range(0, len(noise), 29):  # the same noise, shifted along the curve: 11 realisations
+        F = clean + np.roll(noise, shift) * clean.max()
+        est.append(ind.elastic_limit(h, F))
+    S = np.array([e["indentation_stiffness"] for e in est])
+    hy = np.array([e["elastic_limit_depth"] for e in est])
+    assert abs(np.mean(S) / 2e4 - 1) < 0.01
+    assert abs(np.mean(hy) / 1e-4 - 1) < 0.01
+    inside = [e["elastic_limit_depth_low"] <= 1e-4 <= e["elastic_limit_depth_high"] for e in est]
+    assert np.mean(inside) >= 0.8  # a 95 % interval: correlated noise makes it a little optimistic
+
+
+def test_not_a_power_law_is_not_resolved():
+    """A measured-like unloading with creep (flat, then steep, then flat) is refused, with the reason."""
+    h = np.linspace(2.75e-4, 2.74e-4, 500)
+    x = (h[0] - h) / 1e-6
+    F = 1.31e-4 - 8e-5 / (1 + np.exp(-(x - 0.15) / 0.05))  # a sigmoid drop, no power law
+    out = ind.oliver_pharr(h, F, R)
+    assert not out["resolved"] and "not a power law" in out["unloading_reason"]

@@ -27,7 +27,9 @@ What each function computes, and from which source:
   depth ``h_c = h_max - eps P_max / S_u`` (eps = 0.75, a paraboloid), and
   the modulus and hardness from ``A(h_c)``; ``resolved = False`` (and NaN
   numbers) when the unloading is not resolved: too few samples above the
-  fit's lower load, or an elastic recovery below ``min_recovery``.
+  fit's lower load, an elastic recovery below ``min_recovery``, or a curve
+  that is not a power law (the exponent at a bound of 1..4, or R^2 < 0.98 —
+  creep during the unloading does that).
 * :func:`contact_half_width` — half the width of the contact measured from
   the particles touching the indenter; with it the line-contact hardness
   ``F / (2 a w)`` and the plane-strain Hertz estimate ``E* = 4 P' R /
@@ -47,6 +49,9 @@ MESAROVIC_FLECK = 0.16
 TABOR = 1.07
 #: Oliver–Pharr geometry constant of the contact depth (paraboloid of revolution)
 EPSILON_PARABOLOID = 0.75
+#: the power-law exponent's fit bounds (Oliver & Pharr found 1.2-1.6) and the least acceptable R^2
+M_BOUNDS = (1.0, 4.0)
+MIN_R2 = 0.98
 
 
 def projected_area(h, R):
@@ -207,9 +212,16 @@ def oliver_pharr(h, F, R, upper: float = 0.5, eps: float = EPSILON_PARABOLOID, m
     hf0 = float(hs.min()) - recovery
     try:
         (alpha, hf, m), _ = curve_fit(law, hs, Fs, p0=(Pmax / max(hmax - hf0, 1e-300) ** 1.5, hf0, 1.5),
-                                      bounds=([0.0, -np.inf, 1.0], [np.inf, float(hs.min()), 4.0]), maxfev=20000)
+                                      bounds=([0.0, -np.inf, M_BOUNDS[0]], [np.inf, float(hs.min()), M_BOUNDS[1]]),
+                                      maxfev=20000)
     except (RuntimeError, ValueError) as exc:
         return dict(nan, unloading_reason=f"the power-law fit failed ({exc})", unloading_samples=n)
+    pred = law(hs, alpha, hf, m)
+    r2 = 1.0 - float(((Fs - pred) ** 2).sum() / max(((Fs - Fs.mean()) ** 2).sum(), 1e-300))
+    if m > M_BOUNDS[1] - 0.05 or m < M_BOUNDS[0] + 0.05 or r2 < MIN_R2:
+        return dict(nan, unloading_reason=f"the unloading curve is not a power law (m = {m:.3g}, R^2 = {r2:.3f}; "
+                    f"Oliver-Pharr needs {M_BOUNDS[0]} < m < {M_BOUNDS[1]} and R^2 >= {MIN_R2}): creep or a "
+                    "non-elastic recovery", unloading_samples=n, unloading_exponent=float(m))
     Su = m * alpha * (hmax - hf) ** (m - 1.0)
     hc = hmax - eps * Pmax / Su
     A = float(projected_area(hc, R))

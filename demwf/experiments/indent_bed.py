@@ -12,7 +12,9 @@ specimen, formed once and reused by every indentation run on it:
    m/s for 6 ms) from the top of the bed, then away;
 3. this experiment — the indenter starts ``gap`` above the highest sphere
    under it, moves down ``gap + depth`` at ``speed``, holds for ``hold``,
-   and moves back up at ``unload_speed`` until it is clear of the bed.
+   and moves back up at ``unload_speed`` for ``fine_unload`` (sampled every
+   step: the bed's elastic recovery is below a micrometre), then lifts off at
+   ``lift_speed`` until it is clear of the bed.
 
 ``demwf run indent-bed`` makes (or reuses, by hash) steps 1 and 2 on
 ``specimen_engine`` unless ``specimen`` names a flattened bed, so the two
@@ -77,16 +79,19 @@ PARAMS = (
           hi=1.0, hi_open=False),
     Param("radius", None, "m", "indenter radius (default: the scene's, E2 2 mm, E3 3 mm)", lo=0.0),
     Param("depth", 3e-4, "m", "indentation depth below first contact", lo=0.0),
-    Param("speed", 8e-3, "m/s", "loading speed", lo=0.0),
-    Param("unload_speed", 4e-3, "m/s", "unloading speed", lo=0.0),
-    Param("hold", 5e-3, "s", "hold at the largest depth", lo=0.0, lo_open=False),
+    Param("speed", 2e-3, "m/s", "loading speed (the source's 8e-3; the moduli depend on it: docs/indentation.md)",
+          lo=0.0),
+    Param("unload_speed", 1e-4, "m/s", "speed of the first part of the unloading (its recovery is below a micrometre)",
+          lo=0.0),
+    Param("hold", 2e-2, "s", "hold at the largest depth (the bed creeps)", lo=0.0, lo_open=False),
     Param("source_unloading", False, "-", "the source's unloading: no hold, back up at once at 40 mm/s", kind=bool),
     Param("gap", 2e-5, "m", "start gap between the indenter and the highest sphere under it", lo=0.0),
     Param("facet_angle", 1.0, "deg", "indenter mesh facet angle on LIGGGHTS (docs/tools.md)", lo=0.0, hi=30.0,
           hi_open=False),
     Param("frames", 40, "-", "particle frames during loading (contact width)", kind=int, lo=2, lo_open=False),
     Param("sample_travel", 1e-6, "m", "indenter travel between two samples of the force", lo=0.0),
-    Param("fine_unload", 5e-6, "m", "the first part of the unloading, sampled at every step", lo=0.0),
+    Param("fine_unload", 1e-6, "m", "the first part of the unloading, sampled at every step", lo=0.0),
+    Param("lift_speed", 2e-2, "m/s", "speed of the indenter's lift-off after that part", lo=0.0),
     Param("contact_threshold", 0.01, "-", "first contact: force above this fraction of the peak", lo=0.0, hi=1.0),
     Param("dt", 1e-6, "s", "time step", lo=0.0),
 )
@@ -145,9 +150,9 @@ def build_scene(p):
     load = int(math.ceil(travel / (v * dt)))
     back = travel + 2 * r
     unload = int(math.ceil(back / (vu * dt)))
+    vl = max(vu, p["lift_speed"])
     hold = 0 if p["source_unloading"] else int(round(p["hold"] / dt))
     every_load = max(1, int(round(p["sample_travel"] / (v * dt))))
-    every_unload = max(1, int(round(p["sample_travel"] / (vu * dt))))
     stages = [{"name": "load", "steps": load, "output_every": every_load,
                "particles_every": max(1, load // p["frames"])}]
     if hold:
@@ -157,8 +162,12 @@ def build_scene(p):
     fine = min(unload, int(math.ceil(p["fine_unload"] / (vu * dt))))
     stages.append({"name": "unload", "steps": fine, "output_every": 1, "particles_every": "none",
                    "wall_motions": {INDENTER: {"kind": "velocity", "velocity": [0.0, 0.0, vu]}}})
-    if unload > fine:
-        stages.append({"name": "lift", "steps": unload - fine, "output_every": every_unload, "particles_every": "end"})
+    rest = back - fine * vu * dt
+    if rest > 0:  # lift the indenter clear of the bed (not analysed) at lift_speed
+        lift = int(math.ceil(rest / (vl * dt)))
+        stages.append({"name": "lift", "steps": lift, "output_every": max(1, int(round(p["sample_travel"] / (vl * dt)))),
+                       "particles_every": "end",
+                       "wall_motions": {INDENTER: {"kind": "velocity", "velocity": [0.0, 0.0, vl]}}})
     tool = {"name": INDENTER, "kind": "cylinder", "type": 2, "point": [xc, yc, zc], "direction": [0.0, 1.0, 0.0],
             "radius": R, "length": L[1], "facet_angle": p["facet_angle"],
             "motion": {"kind": "velocity", "velocity": [0.0, 0.0, -v]}}
