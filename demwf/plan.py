@@ -3,7 +3,8 @@
 Every stage is one LIGGGHTS ``run`` (and one setup of the reference engine):
 at its start the parameters that change are applied, then ``steps`` steps
 follow.  :func:`stage_plan` returns, per stage, the *absolute* settings in
-force (friction, rolling friction and cohesion matrices, gravity, the motion
+force (friction, rolling friction and cohesion matrices, gravity, the
+viscous drag coefficient, the motion
 of every particle group, the velocity of every wall) and the set of names
 that *changed* at its start, so an engine can either take the values
 (reference) or emit commands for the changes only (LIGGGHTS).
@@ -41,6 +42,7 @@ class StagePlan:
     rolling_friction: np.ndarray
     cohesion_energy_density: np.ndarray
     gravity: tuple[float, float, float]
+    viscous_damping: float
     motions: dict[str, Motion]
     wall_velocity: dict[str, tuple[float, float, float]]
     changed: frozenset
@@ -83,6 +85,7 @@ def stage_plan(scene: Scene) -> tuple[StagePlan, ...]:
     rolling = _matrix(it.rolling_friction, n)
     gamma = _matrix(it.cohesion_energy_density, n)
     gravity = tuple(scene.gravity)
+    viscous = 0.0
     walls = {w.name: (w.motion.velocity if w.motion.kind == "velocity" else (0.0, 0.0, 0.0)) for w in scene.walls}
     groups = scene.particles.group_names
     motions = {g: scene.motions.get(g, Motion()) for g in groups}
@@ -99,11 +102,15 @@ def stage_plan(scene: Scene) -> tuple[StagePlan, ...]:
             rolling = np.full((n, n), st.rolling_friction)
             changed.add("rolling_friction")
         if st.cohesion_energy_density is not None:
-            gamma = np.full((n, n), st.cohesion_energy_density)
+            g = st.cohesion_energy_density
+            gamma = np.full((n, n), float(g)) if isinstance(g, (int, float)) else np.array(g, float)
             changed.add("cohesion_energy_density")
         if st.gravity is not None and tuple(st.gravity) != gravity:
             gravity = tuple(st.gravity)
             changed.add("gravity")
+        if st.viscous_damping is not None and st.viscous_damping != viscous:
+            viscous = float(st.viscous_damping)
+            changed.add("viscous_damping")
         motions = dict(motions)
         for g, mo in st.motions.items():
             if mo != motions[g]:
@@ -119,7 +126,7 @@ def stage_plan(scene: Scene) -> tuple[StagePlan, ...]:
             a.flags.writeable = False
         out.append(StagePlan(
             index=k, name=st.name, start=start, steps=st.steps, friction=friction, rolling_friction=rolling,
-            cohesion_energy_density=gamma, gravity=gravity, motions=motions, wall_velocity=walls,
+            cohesion_energy_density=gamma, gravity=gravity, viscous_damping=viscous, motions=motions, wall_velocity=walls,
             changed=frozenset(changed), output_every=st.output_every or scene.output.every,
             particles_every=st.particles_every if st.particles_every is not None else scene.output.particles_every,
         ))

@@ -212,8 +212,12 @@ class Stage(_Model):
     particles_every: Frames | None = Field(None, description="particle frames: interval [steps], 'end' or 'none'")
     friction: float | None = Field(None, ge=0, description="new friction for every type pair")
     rolling_friction: float | None = Field(None, ge=0)
-    cohesion_energy_density: float | None = Field(None, ge=0, description="new gamma [J/m^3] for every pair")
+    cohesion_energy_density: float | list[list[float]] | None = Field(
+        None, description="new gamma [J/m^3]: one value for every type pair, or an n_types x n_types matrix")
     gravity: Vec3 | None = None
+    viscous_damping: float | None = Field(
+        None, ge=0, description="drag coefficient [kg/s] on every particle from this stage on, F = -c v "
+        "(LIGGGHTS fix viscous); 0 = off")
     motions: dict[str, Motion] = {}
     wall_motions: dict[str, Motion] = Field({}, description="new motion of walls (by name) from this stage on")
 
@@ -334,6 +338,21 @@ class Scene(_Model):
                 raise ValueError(f"output.probes[{pr.name}].particle = {pr.particle}: no such particle id")
         if len({pr.name for pr in self.output.probes}) != len(self.output.probes):
             raise ValueError("output.probes: probe names must be unique")
+        nt = len(self.materials)
+        for st in self.stages:
+            g = st.cohesion_energy_density
+            if g is None:
+                continue
+            mat = [[g] * nt for _ in range(nt)] if isinstance(g, (int, float)) else g
+            if len(mat) != nt or any(len(row) != nt for row in mat):
+                raise ValueError(f"stages[{st.name}].cohesion_energy_density: one value or a {nt}x{nt} matrix")
+            for i, row in enumerate(mat):
+                for j, v in enumerate(row):
+                    if not (math.isfinite(v) and v >= 0):
+                        raise ValueError(f"stages[{st.name}].cohesion_energy_density[{i}][{j}] = {v}: allowed "
+                                         "range [0, inf) J/m^3")
+                    if mat[j][i] != v:
+                        raise ValueError(f"stages[{st.name}].cohesion_energy_density: matrix must be symmetric")
         if self.contact.cohesion != "none" and self.interactions.cohesion_energy_density is None:
             raise ValueError("interactions.cohesion_energy_density is required when contact.cohesion is set")
         if self.contact.rolling != "none" and self.interactions.rolling_friction is None:

@@ -645,7 +645,11 @@ def rebuild(P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell
 @njit(**FLAGS)
 def forces(P, I, first, nbr, pk, hist, rollh, touch, lo, hi, per, mats, model, reset_on_sep, gravity,
            W, wkind, wtyp, whist, wforce, wfirst, wlist, fbuf, tbuf, shear_update, dt):
-    """All forces and torques on the particles (pairs, walls, gravity), in LIGGGHTS' order."""
+    """All forces and torques on the particles (pairs, walls, body forces), in LIGGGHTS' order.
+
+    ``gravity`` holds the body forces: (g_x, g_y, g_z) [m/s^2] and the viscous drag coefficient c [kg/s]
+    (F = m g - c v, as LIGGGHTS' fix gravity and fix viscous, with the half-step velocity).
+    """
     x, v, om, f, tq = P[0], P[1], P[2], P[3], P[4]
     rad, mass = I[0], I[1]
     typ = I[2]
@@ -665,9 +669,10 @@ def forces(P, I, first, nbr, pk, hist, rollh, touch, lo, hi, per, mats, model, r
         wall_forces(x, v, om, rad, mass, typ, wkind, W[0], W[1], W[2][:, 0], W[2][:, 1], W[3], wtyp, whist,
                     mats[0], mats[1], mats[2], mats[3], mats[4], mats[5], mats[6], model, shear_update, dt, f, tq, wforce,
                     wfirst, wlist)
+    c = gravity[3]
     for i in range(x.shape[0]):
         for q in range(3):
-            f[i, q] += mass[i] * gravity[q]
+            f[i, q] += mass[i] * gravity[q] - c * v[i, q]
 
 
 @njit(**FLAGS)

@@ -107,7 +107,10 @@ class System:
         return order[np.searchsorted(self.I[5][order], ids)]
 
     def setup(self, mats, model, reset, gravity, dt) -> None:
-        """Start of a stage (as LIGGGHTS' run setup): rebuild, then forces without history update."""
+        """Start of a stage (as LIGGGHTS' run setup): rebuild, then forces without history update.
+
+        ``gravity`` is the body-force array (g_x, g_y, g_z [m/s^2], viscous drag c [kg/s]).
+        """
         (self.first, self.nbr, self.pk, self.hist, self.rollh, self.touch, self.wfirst, self.wlist,
          lost) = K.rebuild(
             self.P, self.I, self.whist, self.first, self.nbr, self.hist, self.rollh, self.touch,

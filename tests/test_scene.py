@@ -94,6 +94,9 @@ def test_toml_user_file(tmp_path):
     (("interactions", "cohesion_energy_density"), [[-1.0]], ["cohesion_energy_density", "[0, inf)"]),
     (("interactions", "restitution"), [[1.5]], ["restitution", "(0, 1]"]),
     (("timestep", "rayleigh_fraction"), 1.5, ["timestep", "Rayleigh", "allowed range"]),
+    (("stages", 0, "cohesion_energy_density"), [[1.0, 2.0]], ["stages[", "cohesion_energy_density", "1x1 matrix"]),
+    (("stages", 0, "cohesion_energy_density"), [[-1.0]], ["stages[", "[0][0] = -1.0", "[0, inf) J/m^3"]),
+    (("stages", 0, "viscous_damping"), -1.0, ["viscous_damping", "greater than or equal to 0"]),
 ])
 def test_validation_names_field_and_range(path, value, words):
     d = _scene_dict()

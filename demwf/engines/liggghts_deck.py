@@ -165,6 +165,7 @@ def deck_context(scene, options: RunOptions, layout: Layout | None = None) -> tu
         columns += [f"f_{m['name']}[{k}]" for k in (1, 2, 3, 7, 8, 9)]
     stages = []
     has_gravity = any(scene.gravity)
+    has_viscous = False
     for sp in plan:
         cmds = []
         if "friction" in sp.changed:
@@ -181,6 +182,12 @@ def deck_context(scene, options: RunOptions, layout: Layout | None = None) -> tu
                 cmds.append("unfix gravity")
             cmds.extend(_gravity_commands(sp.gravity))
             has_gravity = any(sp.gravity)
+        if "viscous_damping" in sp.changed:
+            if has_viscous:
+                cmds.append("unfix viscous")
+            if sp.viscous_damping > 0:
+                cmds.append(f"fix viscous all viscous {_num(sp.viscous_damping)}")
+            has_viscous = sp.viscous_damping > 0
         for g, _range in layout.groups:
             if f"motion:{g}" in sp.changed:
                 if sp.index > 0:

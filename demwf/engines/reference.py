@@ -61,8 +61,8 @@ def _warm_up() -> float:
     for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
         numba.set_num_threads(threads)
         s = System(P.copy(), I.copy(), W, none, none, lo, hi, per, 1e-7, threads)
-        s.setup(mats, model, False, np.zeros(3), 1e-10)
-        s.advance(2, 1e-10, mats, model, False, np.zeros(3))
+        s.setup(mats, model, False, np.zeros(4), 1e-10)
+        s.advance(2, 1e-10, mats, model, False, np.zeros(4))
     _COMPILED = True
     return time.perf_counter() - t0
 
@@ -176,7 +176,8 @@ class ReferenceEngine:
                       disable=not options.progress or None, leave=False) as bar:
                 for sp in plan:
                     mats = material_table(scene, sp)
-                    gravity = np.array(sp.gravity, float)
+                    # body forces per particle: m g + (-c v), c the viscous drag [kg/s]
+                    gravity = np.array(tuple(sp.gravity) + (sp.viscous_damping,), float)
                     # LIGGGHTS 3.8.0: a tool whose velocity changes at a stage start is at rest in the setup force
                     # evaluation (the old fix move/mesh zeroes the mesh velocity when it is removed)
                     for k, name in enumerate(wall_names):

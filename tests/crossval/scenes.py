@@ -182,3 +182,25 @@ def pressed_sphere(held=True, plate_velocity=(0.0, 0.0, -0.01), later=((0.0, 0.0
         "stages": stages,
         "output": {"every": 10, "probes": [{"name": "ball", "particle": 1}]},
     })
+
+
+def viscous_drop():
+    """A sphere falling onto a floor; viscous drag (fix viscous) switched on, changed and off between stages.
+
+    Gravity 2e5 m/s^2 and a drag time m/c of 1e-5 s, so the drag acts within the run (4 x 300 steps of
+    2.8e-7 s); the sphere lands on the floor 1 mm below while the drag acts.
+    """
+    walls = [{"name": "floor", "kind": "plane", "type": 2, "point": [0.0, 0.0, -R - 1.0e-3],
+              "direction": [0.0, 0.0, 1.0]}]
+    parts = [{"id": 1, "position": [0.0, 0.0, 0.0], "radius": R, "velocity": [0.3, 0.0, 0.0]}]
+    base = scene("viscous-drop", parts, walls=walls, e=0.5, mu=0.2, gravity=(0.0, 0.0, -2e5), steps=300, every=3)
+    m = analytic.sphere_mass(R, ALUMINA["density"])
+    d = base.header()
+    d["particles"] = base.particles
+    d["stages"] = [
+        {"name": "free", "steps": 300},
+        {"name": "drag", "steps": 300, "viscous_damping": m / 1e-5},
+        {"name": "more", "steps": 300, "viscous_damping": m / 5e-6},
+        {"name": "off", "steps": 300, "viscous_damping": 0.0},
+    ]
+    return Scene.from_dict(d)

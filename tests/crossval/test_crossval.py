@@ -22,6 +22,7 @@ CASES["staged_slide"] = scenes.staged_slide
 CASES["rolling_cdt_tangential_reduce"] = lambda: scenes.rolling("cdt", tangential_reduce=True)
 CASES["wall_sjkr2_cdt"] = lambda: scenes.wall_cohesive_rolling("cdt", "sjkr2")
 CASES["wall_sjkr_epsd2"] = lambda: scenes.wall_cohesive_rolling("epsd2", "sjkr")
+CASES["viscous_drop"] = scenes.viscous_drop
 
 
 def _both(scene, tmp_path, **ref_options):
@@ -97,3 +98,23 @@ def test_pair_experiments_interchangeable(name, overrides, tmp_path):
             # error measures are round-off-sized numbers themselves: compare them absolutely
             tol = dict(abs=1e-9) if key.endswith("_rel_error") else dict(rel=1e-6, abs=1e-300)
             assert b.summary[key] == pytest.approx(va, **tol), key
+
+
+def test_viscous_drag_is_the_analytic_decay(tmp_path):
+    """Before the sphere lands, v_x decays as exp(-t c/m) under fix viscous (to first order in dt c/m), on both
+    engines."""
+    lig, ref = _both(scenes.viscous_drop(), tmp_path)
+    sc = ref.scene
+    m = float(ref.particles["mass"][0])
+    for res in (lig, ref):
+        vx = res.probe("p1")["velocity"][:, 0]
+        t, st = res.time, res.stage
+        airborne = np.cumsum(np.abs(ref.wall("floor")["force"][:, 2]) > 0) == 0
+        drag = np.nonzero((st == 1) & airborne)[0]
+        assert len(drag) > 50
+        assert np.all(vx[st == 0] == 0.3)  # no drag before
+        c = sc.stages[1].viscous_damping
+        rate = -np.polyfit(t[drag], np.log(vx[drag]), 1)[0]
+        # velocity Verlet with the half-step velocity decays at (c/m)(1 + dt c/(2m)) (measured +1.38 %)
+        assert rate / (c / m) - 1 == pytest.approx(0.5 * sc.dt * c / m, rel=0.05)
+    assert np.abs(ref.wall("floor")["force"][:, 2]).max() > 0  # it lands: drag and contact act together
