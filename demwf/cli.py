@@ -8,6 +8,7 @@
     demwf show RUN_DIR
     demwf export vtk RUN_DIR [-o DIR] [--every K]
     demwf analyse indentation FILE --radius R --width W [--depth-column C --force-column C]
+    demwf analyse bending FILE --span L --width W --height H [--deflection-column C --force-column C]
     demwf bench [--sizes 1000,10000,50000] [--steps N] [--json]
     demwf bench setup [--sizes 10000,50000,200000]
 
@@ -41,7 +42,10 @@ SHOWN = (
     "max_force", "max_overlap", "contact_time", "restitution_normal", "restitution_tangential", "rebound_angle",
     "spin_after", "indentation_stiffness", "elastic_limit_depth", "elastic_limit_force", "indentation_modulus",
     "tabor_yield", "unloading_stiffness", "contact_depth", "indentation_modulus_unloading", "hardness",
-    "contact_half_width", "line_contact_modulus", "line_hardness", "max_depth", "max_force", "unloading_reason",
+    "contact_half_width", "line_contact_modulus", "line_hardness", "max_depth", "unloading_reason",
+    "flexural_stiffness", "flexural_modulus", "flexural_modulus_timoshenko", "elastic_limit_deflection",
+    "elastic_limit_stress", "n_load_drops", "first_drop_deflection", "first_drop_force", "flexural_yield",
+    "first_drop_reason", "failure_side", "residual_deflection", "beam_width", "beam_height", "span",
     "n_particles", "packing_fraction", "coordination", "bed_height", "kinetic_energy", "max_speed",
 )
 UNITS = {
@@ -54,6 +58,10 @@ UNITS = {
     "elastic_limit_depth": "m", "elastic_limit_force": "N", "indentation_modulus": "Pa", "tabor_yield": "Pa",
     "unloading_stiffness": "N/m", "contact_depth": "m", "indentation_modulus_unloading": "Pa", "hardness": "Pa",
     "contact_half_width": "m", "line_contact_modulus": "Pa", "line_hardness": "Pa", "max_depth": "m",
+    "flexural_stiffness": "N/m", "flexural_modulus": "Pa", "flexural_modulus_timoshenko": "Pa",
+    "elastic_limit_deflection": "m", "elastic_limit_stress": "Pa", "first_drop_deflection": "m",
+    "first_drop_force": "N", "flexural_yield": "Pa", "residual_deflection": "m", "beam_width": "m",
+    "beam_height": "m", "span": "m",
 }
 
 
@@ -213,45 +221,9 @@ def cmd_show(args) -> int:
 
 
 def cmd_analyse(args) -> int:
-    from .analysis import indentation as ind
-    from . import plotting
+    from .user_tables import analyse
 
-    if args.kind != "indentation":
-        raise InputError(f"analyse {args.kind!r}: allowed values indentation")
-    for name in ("radius", "width"):
-        v = getattr(args, name)
-        if v is None or not v > 0:
-            raise InputError(f"--{name} = {v}: allowed range (0, inf) m (the indenter's {name})")
-    path = Path(args.file)
-    if not path.exists():
-        raise InputError(f"FILE = {str(path)!r}: no such file")
-    h, F = ind.read_table(path, args.depth_column, args.force_column)
-    h = h * args.depth_scale
-    F = F * args.force_scale
-    if len(h) < 11:
-        raise InputError(f"FILE = {str(path)!r}: {len(h)} samples; at least 11 are needed")
-    loading, unloading = ind.phases(h)
-    try:
-        s = ind.curve(h, F, args.radius, loading, unloading, min_recovery=args.resolution)
-    except ValueError as exc:
-        raise InputError(f"FILE = {str(path)!r}: {exc}") from None
-    s = {"file": str(path), "indenter_radius": args.radius, "width": args.width, **s}
-    out = Path(args.output) if args.output else path.with_name(path.stem + "-indentation")
-    out.mkdir(parents=True, exist_ok=True)
-    runs.write_json(out / "summary.json", s)
-    fig, ax = plotting.figure(f"indentation: {path.name}", "depth [um]", "force [mN]")
-    ax.plot(h * 1e6, F * 1e3, "-", lw=1, label="record")
-    S, hy, Fy = s["indentation_stiffness"], s["elastic_limit_depth"], s["elastic_limit_force"]
-    import numpy as np
-
-    x = np.linspace(0, hy, 20)
-    ax.plot(x * 1e6, (Fy - S * (hy - x)) * 1e3, "k--", lw=1, label=f"elastic fit, S = {S:.3g} N/m")
-    ax.axvspan(s["elastic_limit_depth_low"] * 1e6, s["elastic_limit_depth_high"] * 1e6, color="C3", alpha=0.15,
-               label="elastic limit (95 %)")
-    ax.legend(fontsize=8)
-    plotting.save(fig, out / "load_depth.png")
-    s["run_dir"] = str(out)
-    s["experiment"] = "analyse indentation"
+    s = analyse(args.kind, args)
     if args.json:
         print(json.dumps(s, sort_keys=True, default=str))
     else:
@@ -330,18 +302,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=int, default=1, help="runs per configuration; the fastest counts")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench)
-    p = sub.add_parser("analyse", help="analyse a force-depth table demwf did not produce")
-    p.add_argument("kind", choices=("indentation",))
-    p.add_argument("file", help="CSV with depth and force columns [m, N], or a LIGGGHTS fix print file")
-    p.add_argument("--radius", type=float, help="indenter radius [m]")
-    p.add_argument("--width", type=float, help="indenter length in contact [m] (the periodic width)")
-    p.add_argument("--depth-column", default=None, help="depth column (name in a CSV, 0-based index otherwise)")
+    p = sub.add_parser("analyse", help="analyse a force-depth or force-deflection table demwf did not produce")
+    p.add_argument("kind", choices=("indentation", "bending"))
+    p.add_argument("file", help="CSV with a header naming the columns (SI units unless scaled), or a number "
+                   "table such as a LIGGGHTS fix print file (columns by 0-based index)")
+    p.add_argument("--radius", type=float, help="indentation: indenter radius [m]")
+    p.add_argument("--width", type=float, help="indentation: indenter length in contact (the periodic width) [m]; "
+                   "bending: beam width [m]")
+    p.add_argument("--span", type=float, help="bending: distance between the supports [m]")
+    p.add_argument("--height", type=float, help="bending: beam height [m]")
+    p.add_argument("--poisson", type=float, default=0.25, help="bending: the beam's Poisson ratio for the shear "
+                   "(Timoshenko) correction (default 0.25)")
+    p.add_argument("--depth-column", default=None, help="indentation: depth column (name in a CSV, index otherwise)")
+    p.add_argument("--deflection-column", default=None, help="bending: deflection column (name or index)")
     p.add_argument("--force-column", default=None, help="force column (name in a CSV, 0-based index otherwise)")
     p.add_argument("--depth-scale", type=float, default=1.0, help="multiply depths by this to get m (default 1)")
+    p.add_argument("--deflection-scale", type=float, default=1.0, help="multiply deflections by this to get m")
     p.add_argument("--force-scale", type=float, default=1.0, help="multiply forces by this to get N (default 1)")
-    p.add_argument("--resolution", type=float, default=0.0, help="depth resolution [m]: a smaller elastic "
-                   "recovery is reported as not resolved")
-    p.add_argument("-o", "--output", default=None, metavar="DIR", help="output directory (default FILE-indentation)")
+    p.add_argument("--resolution", type=float, default=0.0, help="indentation: depth resolution [m]: a smaller "
+                   "elastic recovery is reported as not resolved")
+    p.add_argument("-o", "--output", default=None, metavar="DIR", help="output directory (default FILE-KIND)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_analyse)
     p = sub.add_parser("export", help="write a finished run's frames and tools for ParaView")

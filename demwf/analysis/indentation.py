@@ -8,12 +8,10 @@ is the indenter radius, ``w`` [m] its length in contact (the periodic width).
 What each function computes, and from which source:
 
 * :func:`elastic_limit` — the end of the elastic part of the loading curve,
-  objectively: a continuous two-segment linear fit (segmented regression;
-  the breakpoint minimises the squared residuals over all samples up to
-  ``fit_to`` of the peak depth), with a 95 % confidence interval of the
-  breakpoint from the profile of the residual sum of squares (an F test for
-  the one extra parameter: Muggeo 2003; Hudson 1966).  The slope of the
-  first segment is the loading stiffness ``S``.
+  objectively: a continuous two-segment linear fit with a 95 % interval of
+  the breakpoint (:func:`.curves.segmented_fit`: segmented regression,
+  Muggeo 2003; Hudson 1966).  The slope of the first segment is the loading
+  stiffness ``S``.
 * :func:`projected_area` — the source's area function ``A = pi (2 R h - h^2)``
   (the cylinder treated as a cross-section of a spherical indentation), with
   ``indentation_modulus`` ``E = sqrt(pi) / (2 sqrt(A)) S`` (Oliver & Pharr
@@ -43,6 +41,8 @@ import math
 
 import numpy as np
 
+from .curves import read_xy_table, segmented_fit
+
 #: the Mesarovic–Fleck ratio a/R at which plasticity is fully developed
 MESAROVIC_FLECK = 0.16
 #: Tabor's constraint factor (mean pressure / yield stress) as the source used it
@@ -71,21 +71,13 @@ def mesarovic_fleck_depth(R) -> float:
     return R - math.sqrt(R * R - (MESAROVIC_FLECK * R) ** 2)
 
 
-def _hinge_sse(h, F, b):
-    """Least squares of F = c + S h + D max(h - b, 0); returns (sse, c, S, D)."""
-    X = np.column_stack([np.ones_like(h), h, np.maximum(h - b, 0.0)])
-    coef, *_ = np.linalg.lstsq(X, F, rcond=None)
-    r = F - X @ coef
-    return float(r @ r), coef
-
-
 def elastic_limit(h, F, fit_to: float = 1.0, min_points: int = 5) -> dict:
-    """The elastic limit of a loading curve by a continuous two-segment fit (see the module docstring).
+    """The elastic limit of a loading curve by a continuous two-segment fit (:func:`.curves.segmented_fit`).
 
     Parameters
     ----------
     h, F : arrays
-        Loading samples, depth [m] increasing, force [N].
+        Loading samples, depth [m], force [N].
     fit_to : float
         Fit the samples up to this fraction of the largest depth.
     min_points : int
@@ -100,56 +92,11 @@ def elastic_limit(h, F, fit_to: float = 1.0, min_points: int = 5) -> dict:
         ``indentation_stiffness_stderr`` [N/m], ``post_yield_stiffness``
         [N/m], ``elastic_samples``.
     """
-    h = np.asarray(h, float)
-    F = np.asarray(F, float)
-    keep = h <= fit_to * h.max()
-    h, F = h[keep], F[keep]
-    n = len(h)
-    if n < 2 * min_points + 1:
-        raise ValueError(f"elastic_limit: {n} loading samples, at least {2 * min_points + 1} are needed")
-    order = np.argsort(h)
-    h, F = h[order], F[order]
-    cand = h[min_points:n - min_points]
-    sse = np.array([_hinge_sse(h, F, b)[0] for b in cand])
-    k = int(np.argmin(sse))
-    # refine between the neighbouring candidates (the SSE is piecewise smooth in b)
-    lo_b, hi_b = cand[max(k - 1, 0)], cand[min(k + 1, len(cand) - 1)]
-    for _ in range(60):
-        m1, m2 = lo_b + (hi_b - lo_b) / 3, hi_b - (hi_b - lo_b) / 3
-        if _hinge_sse(h, F, m1)[0] < _hinge_sse(h, F, m2)[0]:
-            hi_b = m2
-        else:
-            lo_b = m1
-    b = 0.5 * (lo_b + hi_b)
-    sse_b, coef = _hinge_sse(h, F, b)
-    dof = n - 4
-    s2 = sse_b / max(dof, 1)
-    from scipy.stats import f as f_dist
-
-    crit = sse_b + s2 * float(f_dist.ppf(0.95, 1, max(dof, 1)))
-    inside = cand[sse <= crit]
-    low = float(min(inside.min(), b)) if len(inside) else b
-    high = float(max(inside.max(), b)) if len(inside) else b
-    elastic = h <= b
-    if elastic.sum() >= 2:
-        X = np.column_stack([np.ones(elastic.sum()), h[elastic]])
-        c, res, *_ = np.linalg.lstsq(X, F[elastic], rcond=None)
-        r = F[elastic] - X @ c
-        cov = (r @ r) / max(elastic.sum() - 2, 1) * np.linalg.inv(X.T @ X)
-        stderr = float(math.sqrt(cov[1, 1]))
-    else:
-        stderr = math.nan
-    c0, S, D = (float(v) for v in coef)
-    return {
-        "elastic_limit_depth": float(b),
-        "elastic_limit_force": c0 + S * b,
-        "elastic_limit_depth_low": low,
-        "elastic_limit_depth_high": high,
-        "indentation_stiffness": S,
-        "indentation_stiffness_stderr": stderr,
-        "post_yield_stiffness": S + D,
-        "elastic_samples": int(elastic.sum()),
-    }
+    o = segmented_fit(h, F, fit_to=fit_to, min_points=min_points)
+    return {"elastic_limit_depth": o["breakpoint"], "elastic_limit_force": o["breakpoint_force"],
+            "elastic_limit_depth_low": o["breakpoint_low"], "elastic_limit_depth_high": o["breakpoint_high"],
+            "indentation_stiffness": o["slope"], "indentation_stiffness_stderr": o["slope_stderr"],
+            "post_yield_stiffness": o["post_slope"], "elastic_samples": o["samples_before"]}
 
 
 def oliver_pharr(h, F, R, upper: float = 0.5, eps: float = EPSILON_PARABOLOID, min_points: int = 8,
@@ -289,62 +236,6 @@ def curve(h, F, R, loading, unloading, min_recovery: float = 0.0) -> dict:
     return out
 
 
-def phases(h) -> tuple[np.ndarray, np.ndarray]:
-    """Loading and unloading masks of a record in time order: loading up to the first sample at the largest
-    depth; unloading from the last sample at the largest depth on (a hold between belongs to neither)."""
-    h = np.asarray(h, float)
-    top = np.nonzero(h >= h.max() - 1e-12 * max(abs(h.max()), 1e-300))[0]
-    idx = np.arange(len(h))
-    return (idx <= top[0]) & (h >= 0), idx >= top[-1]
-
-
 def read_table(path, depth_column=None, force_column=None):
-    """(depth [m], force [N]) from a CSV (a header naming the columns) or a LIGGGHTS ``fix print`` file
-    ('#' comment lines, whitespace-separated numbers; columns by 0-based index)."""
-    import pandas as pd
-
-    from ..errors import InputError
-
-    text = open(path, errors="replace").read()
-    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
-    if not lines:
-        raise InputError(f"FILE = {str(path)!r}: no data lines")
-    first = lines[0].replace(",", " ").split()
-    header = not all(_is_number(v) for v in first)
-    import io
-
-    if header:
-        df = pd.read_csv(io.StringIO("\n".join(lines)), sep=None, engine="python")
-        df.columns = [c.strip() for c in df.columns]
-        dcol = depth_column or next((c for c in df.columns if c.lower().startswith("depth")), None)
-        fcol = force_column or next((c for c in df.columns if c.lower().startswith("force")), None)
-        for name, col in (("depth", dcol), ("force", fcol)):
-            if col is None or col not in df.columns:
-                raise InputError(f"FILE = {str(path)!r}: no {name} column (columns: {', '.join(df.columns)}); "
-                                 f"name it with --{name}-column")
-        out = []
-        for col in (dcol, fcol):
-            v = pd.to_numeric(df[col], errors="coerce").to_numpy(float)
-            bad = np.nonzero(~np.isfinite(v))[0]
-            if len(bad):
-                raise InputError(f"FILE = {str(path)!r}: row {bad[0] + 1} column {col}: not a number "
-                                 f"({df[col].iloc[bad[0]]!r})")
-            out.append(v)
-        return out[0], out[1]
-    try:
-        a = np.loadtxt(io.StringIO("\n".join(ln.replace(",", " ") for ln in lines)), ndmin=2)
-    except ValueError as exc:
-        raise InputError(f"FILE = {str(path)!r}: not a number table ({exc})") from None
-    di, fi = int(depth_column or 0), int(force_column or 1)
-    if max(di, fi) >= a.shape[1]:
-        raise InputError(f"FILE = {str(path)!r}: {a.shape[1]} columns; --depth-column {di}, --force-column {fi} "
-                         f"allowed range [0, {a.shape[1] - 1}]")
-    return a[:, di], a[:, fi]
-
-
-def _is_number(v) -> bool:
-    try:
-        float(v)
-        return True
-    except ValueError:
-        return False
+    """(depth, force) columns of a user's table as read (:func:`.curves.read_xy_table`)."""
+    return read_xy_table(path, depth_column, force_column, "depth", "force")

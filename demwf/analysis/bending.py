@@ -1,0 +1,350 @@
+"""Three-point bending of a beam: pure functions of a force–deflection record (and particle frames).
+
+Conventions: deflection ``d`` [m] is how far the indenter has moved down
+from the point of first contact (positive downward); ``F`` [N] is the
+indenter's vertical load (positive pushing the beam down); ``l`` [m] is the
+span between the supports, ``w`` [m] and ``h`` [m] the beam's width (along
+the support axes) and height.
+
+What each function computes, and from which source:
+
+* :func:`beam_geometry` — width and height from the particles of the
+  central part of the span, two ways: the outer envelope (highest sphere top
+  minus lowest sphere bottom; what calipers measure on a specimen, and the
+  source's box), and the rectangle with the same second moment of volume
+  about the centroid, ``h = sqrt(12 Var(z))`` with ``Var(z)`` the
+  volume-weighted variance of the spheres' material (centre spread plus
+  ``r^2/5`` per sphere; overlaps neglected) — the section's bending inertia.
+  A beam a few spheres deep with rough faces has its envelope well outside
+  the material that carries load; both are reported, the formulas use the
+  envelope unless told otherwise.
+* :func:`support_span` — the span as the distance between the mean contact
+  points of the particles touching each support (the contact moves over a
+  cylinder as the beam bends); the supports' axis distance when none
+  touches.
+* :func:`flexural_modulus` — Euler–Bernoulli, a simply supported beam
+  under a central load: ``E = l^3 / (4 w h^3) dF/dd`` (the source's formula;
+  Timoshenko & Gere, Mechanics of Materials, the mid-span deflection
+  ``F l^3 / (48 E I)`` with ``I = w h^3 / 12``).
+* :func:`timoshenko_modulus` — the same with the shear deflection
+  ``F l / (4 kappa G w h)`` added (Timoshenko beam; G = E / (2 (1 + nu)),
+  Cowper's 1966 shear coefficient of a rectangle ``kappa = 10 (1 + nu) /
+  (12 + 11 nu)``): ``E = E_flex (1 + 2 (1 + nu) h^2 / (kappa l^2))``.  For a
+  beam a few particles deep the correction is tens of per cent.
+* :func:`flexural_stress` — the outer-fibre stress ``3 l F / (2 w h^2)``;
+  at the first load drop it is the flexural yield stress (the source's
+  definition).
+* :func:`load_drops` — every load drop of the loading curve: a fall of the
+  force below its running maximum by more than a threshold, the larger of
+  ``min_drop`` times the peak force and ``n_sigma`` times the sample noise
+  (the median absolute deviation of the first differences, which a smooth
+  trend does not inflate); the drop ends at the lowest force before the
+  curve climbs back by the threshold.
+* :func:`opened_contacts` — the contacts of a reference frame that have
+  separated (centre distance above the sum of radii) in a later frame, with
+  the first frame that shows them open, their midpoint and the side of the
+  beam (below the mid-height: tensile; above: compressive).
+* :func:`residual_deflection` — the deflection at which the force on the
+  way back up first falls to ``threshold`` times the peak force.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .curves import toe_segmented_fit
+
+
+def shear_coefficient(poisson: float) -> float:
+    """Cowper's (1966) shear coefficient of a rectangular section, ``10 (1 + nu) / (12 + 11 nu)`` [-]."""
+    return 10.0 * (1.0 + poisson) / (12.0 + 11.0 * poisson)
+
+
+def flexural_modulus(S, l, w, h) -> float:
+    """Euler–Bernoulli flexural modulus ``l^3 S / (4 w h^3)`` [Pa] from the stiffness ``S`` [N/m]."""
+    return l**3 * S / (4.0 * w * h**3)
+
+
+def timoshenko_modulus(S, l, w, h, poisson: float = 0.25) -> float:
+    """Flexural modulus [Pa] with the shear deflection of a Timoshenko beam (see the module docstring)."""
+    k = shear_coefficient(poisson)
+    return flexural_modulus(S, l, w, h) * (1.0 + 2.0 * (1.0 + poisson) * h * h / (k * l * l))
+
+
+def flexural_stress(F, l, w, h):
+    """Outer-fibre stress ``3 l F / (2 w h^2)`` [Pa] of a central load ``F`` [N]."""
+    return 3.0 * l * np.asarray(F, float) / (2.0 * w * h * h)
+
+
+def beam_geometry(position, radius, x_mid: float, span: float, central: float = 0.5) -> dict:
+    """Width (along y) and height (along z) [m] of a beam from its particles (see the module docstring).
+
+    Parameters
+    ----------
+    position : (N, 3) array
+        Particle centres [m].
+    radius : (N,) array
+        Particle radii [m].
+    x_mid : float
+        x of mid-span [m].
+    span : float
+        Span [m]; the particles within ``central * span / 2`` of mid-span count.
+
+    Returns
+    -------
+    dict
+        ``beam_width``, ``beam_height`` (outer envelope) [m],
+        ``beam_width_second_moment``, ``beam_height_second_moment`` (the
+        rectangle with the same second moment of volume) [m],
+        ``beam_bottom``, ``beam_top`` (envelope) [m].
+    """
+    x = np.asarray(position, float)
+    r = np.asarray(radius, float)
+    keep = np.abs(x[:, 0] - x_mid) <= 0.5 * central * span
+    if keep.sum() < 2:
+        raise ValueError(f"beam_geometry: {int(keep.sum())} particles within {0.5 * central * span:.3g} m of "
+                         "mid-span; at least 2 are needed")
+    x, r = x[keep], r[keep]
+    v = r**3
+
+    def second_moment(c):
+        m = float((v * c).sum() / v.sum())
+        return math.sqrt(12.0 * float((v * ((c - m) ** 2 + 0.2 * r * r)).sum() / v.sum()))
+
+    top, bottom = float((x[:, 2] + r).max()), float((x[:, 2] - r).min())
+    return {"beam_width": float((x[:, 1] + r).max() - (x[:, 1] - r).min()), "beam_height": top - bottom,
+            "beam_width_second_moment": second_moment(x[:, 1]), "beam_height_second_moment": second_moment(x[:, 2]),
+            "beam_bottom": bottom, "beam_top": top}
+
+
+def support_span(position, radius, supports, margin: float = 0.0) -> float:
+    """Span [m]: the x distance between the mean contact points on two cylindrical supports.
+
+    ``supports`` is ``[(axis_x, axis_z, R), (axis_x, axis_z, R)]`` [m] (axes
+    along y); a particle within ``margin`` [m] of a support touches it.  A
+    support that no particle touches contributes its axis x.
+    """
+    x = np.asarray(position, float)
+    r = np.asarray(radius, float)
+    cx = []
+    for ax, az, R in supports:
+        dx, dz = x[:, 0] - ax, x[:, 2] - az
+        dist = np.sqrt(dx * dx + dz * dz)
+        touch = dist < R + r + margin
+        cx.append(float(np.mean(ax + R * dx[touch] / dist[touch])) if touch.any() else float(ax))
+    return abs(cx[1] - cx[0])
+
+
+def noise_level(F) -> float:
+    """Sample noise [N] of a curve: 1.4826 MAD of the first differences / sqrt(2) (a trend does not count)."""
+    d = np.diff(np.asarray(F, float))
+    if len(d) < 2:
+        return 0.0
+    return float(1.4826 * np.median(np.abs(d - np.median(d))) / math.sqrt(2.0))
+
+
+def _line_at(d, F, lo, hi, at) -> float:
+    """A least-squares line through samples ``lo:hi`` evaluated at sample ``at`` (the sample itself if < 3)."""
+    lo, hi = max(lo, 0), min(hi, len(F))
+    if hi - lo < 3 or np.ptp(d[lo:hi]) == 0:
+        return float(F[at])
+    c = np.polyfit(d[lo:hi], F[lo:hi], 1)
+    return float(np.polyval(c, d[at]))
+
+
+def load_drops(d, F, min_drop: float = 0.05, n_sigma: float = 8.0, window: int = 20) -> dict:
+    """Load drops of a loading curve (samples in time order; see the module docstring).
+
+    Parameters
+    ----------
+    d, F : arrays
+        Deflection [m] and force [N] in time order (loading only).
+    min_drop : float
+        The smallest drop that counts, as a fraction of the peak force.
+    n_sigma : float
+        ... and at least this many times the sample noise.
+    window : int
+        The forces before and after a drop are read from straight lines
+        fitted to this many samples before its maximum and after its lowest
+        point (a single sample there carries the noise's extremes).
+
+    Returns
+    -------
+    dict
+        ``threshold`` [N], ``noise`` [N], and ``drops``: a list of dicts
+        ``deflection`` / ``force_before`` (the last sample before the
+        force falls half-way), ``deflection_after`` / ``force_after`` (at its lowest point),
+        ``index_before`` / ``index_after`` (samples).
+    """
+    d, F = np.asarray(d, float), np.asarray(F, float)
+    noise = noise_level(F)
+    thr = max(min_drop * float(np.max(F)) if len(F) else 0.0, n_sigma * noise)
+    drops = []
+    i, n = 0, len(F)
+    ipk = 0
+    while i < n:
+        if F[i] > F[ipk]:
+            ipk = i
+        elif F[ipk] - F[i] > thr:
+            # the drop: follow it to its lowest point before the force climbs back by the threshold
+            imin = i
+            j = i + 1
+            while j < n and F[j] < F[imin] + thr:
+                if F[j] < F[imin]:
+                    imin = j
+                j += 1
+            # where it falls: the last sample above half-way between the lines before and after (the running
+            # maximum itself sits early by the noise)
+            start = drops[-1]["index_after"] if drops else 0
+            after = _line_at(d, F, imin, imin + window, imin)
+            half = 0.5 * (_line_at(d, F, max(start, ipk - window), ipk + 1, ipk) + after)
+            s = ipk + int(np.argmax(F[ipk + 1:imin + 1] < half))
+            drops.append({"deflection": float(d[s]), "force_before": _line_at(d, F, max(start, s - window), s + 1, s),
+                          "deflection_after": float(d[imin]), "force_after": after,
+                          "index_before": int(s), "index_after": int(imin)})
+            ipk = i = imin
+        i += 1
+    return {"threshold": thr, "noise": noise, "drops": drops}
+
+
+def residual_deflection(d, F, threshold: float = 0.01) -> float:
+    """Deflection [m] where the force on the way back (samples in time order from the largest deflection)
+    first falls to ``threshold`` of the peak force, interpolated; NaN when it never does."""
+    d, F = np.asarray(d, float), np.asarray(F, float)
+    if not len(F):
+        return math.nan
+    lim = threshold * float(np.max(np.abs(F)))
+    below = np.nonzero(F <= lim)[0]
+    if not len(below):
+        return math.nan
+    k = int(below[0])
+    if k == 0:
+        return float(d[0])
+    f0, f1 = F[k - 1], F[k]
+    t = (f0 - lim) / (f0 - f1) if f0 != f1 else 1.0
+    return float(d[k - 1] + t * (d[k] - d[k - 1]))
+
+
+def contacts(position, radius, margin: float = 0.0) -> np.ndarray:
+    """(M, 2) index pairs i < j of spheres whose centre distance is below ``r_i + r_j + margin`` [m]."""
+    from scipy.spatial import cKDTree
+
+    x = np.asarray(position, float)
+    r = np.asarray(radius, float)
+    pairs = cKDTree(x).query_pairs(2.0 * float(r.max()) + margin, output_type="ndarray")
+    if not len(pairs):
+        return np.zeros((0, 2), np.int64)
+    dist = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1)
+    return pairs[dist < r[pairs[:, 0]] + r[pairs[:, 1]] + margin]
+
+
+def opened_contacts(reference, frames, radius, z_mid: float) -> dict:
+    """The contacts of ``reference`` that open in later ``frames`` (see the module docstring).
+
+    Parameters
+    ----------
+    reference : (N, 3) array
+        Particle centres [m] of the reference frame (rows in a fixed particle order).
+    frames : iterable of (time [s], (N, 3) array)
+        Later frames, rows in the same order.
+    radius : (N,) array
+        Radii [m].
+    z_mid : float
+        The beam's mid-height [m]: contacts below it are on the tensile side.
+
+    Returns
+    -------
+    dict
+        ``pairs`` (K, 2) row indices, ``time`` (K,) [s] of the first frame
+        showing each open, ``position`` (K, 3) [m] midpoint then, ``side``
+        (K,) "tensile" | "compressive", ``reference_contacts`` (count).
+    """
+    r = np.asarray(radius, float)
+    pairs = contacts(reference, r)
+    t_open = np.full(len(pairs), np.nan)
+    where = np.full((len(pairs), 3), np.nan)
+    for t, x in frames:
+        x = np.asarray(x, float)
+        xi, xj = x[pairs[:, 0]], x[pairs[:, 1]]
+        sep = np.linalg.norm(xi - xj, axis=1) > r[pairs[:, 0]] + r[pairs[:, 1]]
+        new = sep & np.isnan(t_open)
+        t_open[new] = t
+        where[new] = 0.5 * (xi[new] + xj[new])
+    opened = ~np.isnan(t_open)
+    order = np.argsort(t_open[opened], kind="stable")
+    pos = where[opened][order]
+    return {"pairs": pairs[opened][order], "time": t_open[opened][order], "position": pos,
+            "side": np.where(pos[:, 2] < z_mid, "tensile", "compressive") if len(pos) else np.array([], str),
+            "reference_contacts": int(len(pairs))}
+
+
+def failure_start(opened: dict, x_mid: float, majority: float = 0.6) -> dict:
+    """Where failure starts: the side holding at least ``majority`` of the contacts that opened in the first
+    frame with any opening ("tensile", "compressive", or "both"), and their mean distance from mid-span [m]."""
+    t = opened["time"]
+    if not len(t):
+        return {"failure_side": "none", "failure_time": math.nan, "failure_x": math.nan, "first_opened": 0}
+    first = t == t[0]
+    side = opened["side"][first]
+    tens = float(np.mean(side == "tensile"))
+    label = "tensile" if tens >= majority else "compressive" if tens <= 1.0 - majority else "both"
+    return {"failure_side": label, "failure_time": float(t[0]),
+            "failure_x": float(np.mean(opened["position"][first, 0]) - x_mid), "first_opened": int(first.sum())}
+
+
+def curve(d, F, l, w, h, loading, unloading, poisson: float = 0.25, min_drop: float = 0.05,
+          n_sigma: float = 8.0) -> dict:
+    """Everything that follows from a force–deflection record alone (see the module docstring).
+
+    ``loading`` and ``unloading`` are boolean masks of the samples (time
+    order).  The loading curve is fitted with a toe, an elastic part and the
+    part beyond the elastic limit (:func:`.curves.toe_segmented_fit`; no toe
+    unless it is significant); deflections are then counted from the
+    corrected zero (the elastic line at zero force, ``toe_deflection`` from
+    the first contact), as flexural tests do (ASTM D790).  Returns the
+    stiffness and the elastic limit, the Euler–Bernoulli and Timoshenko
+    moduli, the stress at the elastic limit, the load drops after the toe,
+    the first drop and the flexural yield stress there (NaN with
+    ``first_drop_reason`` when no drop is found), the peak force and the
+    residual deflection.
+    """
+    d, F = np.asarray(d, float), np.asarray(F, float)
+    dl, Fl = d[loading], F[loading]
+    fit = toe_segmented_fit(dl, Fl)
+    # the elastic part ends at the first load drop at the latest: fit again up to it
+    dr = load_drops(dl[dl >= fit["toe_end"]], Fl[dl >= fit["toe_end"]], min_drop=min_drop, n_sigma=n_sigma)
+    if dr["drops"]:
+        upto = dl <= dr["drops"][0]["deflection"]
+        try:
+            fit = toe_segmented_fit(dl[upto], Fl[upto])
+        except ValueError:
+            pass  # too few samples before the first drop: keep the fit of the whole curve
+    S, x0 = fit["slope"], fit["zero_offset"]
+    out = {"flexural_stiffness": S, "flexural_stiffness_stderr": fit["slope_stderr"], "toe": fit["toe"],
+           "toe_deflection": x0, "toe_end": fit["toe_end"] - x0,
+           "elastic_limit_deflection": fit["breakpoint"] - x0,
+           "elastic_limit_deflection_low": fit["breakpoint_low"] - x0,
+           "elastic_limit_deflection_high": fit["breakpoint_high"] - x0, "elastic_limit_force": fit["breakpoint_force"],
+           "post_yield_stiffness": fit["post_slope"],
+           "flexural_modulus": flexural_modulus(S, l, w, h),
+           "flexural_modulus_timoshenko": timoshenko_modulus(S, l, w, h, poisson),
+           "elastic_limit_stress": float(flexural_stress(fit["breakpoint_force"], l, w, h))}
+    after = dl >= fit["toe_end"]
+    dr = load_drops(dl[after] - x0, Fl[after], min_drop=min_drop, n_sigma=n_sigma)
+    drops = [{k: v for k, v in x.items() if not k.startswith("index")} for x in dr["drops"]]
+    out["load_drops"] = drops
+    out["n_load_drops"] = len(drops)
+    out["drop_threshold"] = dr["threshold"]
+    if drops:
+        out.update(first_drop_deflection=drops[0]["deflection"], first_drop_force=drops[0]["force_before"],
+                   flexural_yield=float(flexural_stress(drops[0]["force_before"], l, w, h)), first_drop_reason="")
+    else:
+        out.update(first_drop_deflection=math.nan, first_drop_force=math.nan, flexural_yield=math.nan,
+                   first_drop_reason=f"no load drop above {dr['threshold']:.3g} N in the loading curve")
+    k = int(np.argmax(Fl))
+    out["max_force"], out["max_force_deflection"] = float(Fl[k]), float(dl[k] - x0)
+    out["max_deflection"] = float(dl.max() - x0)
+    out["residual_deflection"] = residual_deflection(d[unloading], F[unloading]) - x0
+    return out

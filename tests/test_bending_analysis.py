@@ -1,0 +1,217 @@
+"""Bending analyses recover known inputs from synthetic curves and particle sets (within 1 %, most exactly)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from demwf.analysis import bending as bd
+from demwf.specimens import lattice
+
+L, W, H = 34e-6, 10e-6, 10e-6
+E = 20e9
+
+
+def euler_stiffness(E=E, l=L, w=W, h=H):
+    return 4.0 * w * h**3 * E / l**3
+
+
+def loading_curve(d, S, dy, S2):
+    return np.where(d < dy, S * d, S * dy + S2 * (d - dy))
+
+
+@pytest.mark.parametrize("noise", [0.0, 0.01])
+def test_flexural_modulus_and_elastic_limit_recovered(noise):
+    rng = np.random.default_rng(3)
+    S = euler_stiffness()
+    d = np.linspace(0, 2e-7, 400)
+    F = loading_curve(d, S, 8e-8, 0.3 * S)
+    F = F + noise * F.max() * rng.standard_normal(len(d))
+    loading = np.ones(len(d), bool)
+    out = bd.curve(d, F, L, W, H, loading, ~loading)
+    assert out["flexural_modulus"] == pytest.approx(E, rel=0.01)
+    assert out["elastic_limit_deflection"] == pytest.approx(8e-8, rel=0.01)
+    assert out["elastic_limit_deflection_low"] <= 8e-8 * (1 + 1e-9) <= out["elastic_limit_deflection_high"] * (1 + 2e-9)
+    assert out["elastic_limit_stress"] == pytest.approx(3 * L * S * 8e-8 / (2 * W * H * H), rel=0.01)
+    assert out["n_load_drops"] == 0 and math.isnan(out["flexural_yield"]) and "no load drop" in out["first_drop_reason"]
+
+
+def test_timoshenko_inverts_the_shear_deflection():
+    nu = 0.3
+    G = E / (2 * (1 + nu))
+    k = bd.shear_coefficient(nu)
+    compliance = L**3 / (48 * E * W * H**3 / 12) + L / (4 * k * G * W * H)
+    S = 1.0 / compliance
+    assert bd.timoshenko_modulus(S, L, W, H, nu) == pytest.approx(E, rel=1e-12)
+    assert bd.flexural_modulus(S, L, W, H) < 0.85 * E  # this beam is short: shear matters
+    # slender beam: the two agree
+    assert bd.timoshenko_modulus(S, 100 * L, W, H, nu) / bd.flexural_modulus(S, 100 * L, W, H) == pytest.approx(1.0, abs=1e-4)
+    assert k == pytest.approx(10 * 1.3 / (12 + 3.3))
+
+
+def planted(rng, noise, drops, n=3000, corr=0.0):
+    """A loading curve with drops (deflection, fraction) planted, and (optionally correlated) noise."""
+    S = euler_stiffness()
+    d = np.linspace(0, 3e-7, n)
+    F = S * d
+    for dd, frac in drops:
+        k = np.searchsorted(d, dd)
+        F[k:] -= frac * F[k]
+    e = rng.standard_normal(n)
+    if corr:
+        for i in range(1, n):
+            e[i] = corr * e[i - 1] + math.sqrt(1 - corr * corr) * e[i]
+    return d, F + noise * (S * d.max()) * e
+
+
+@pytest.mark.parametrize("seed", range(5))
+@pytest.mark.parametrize("corr", [0.0, 0.5])
+def test_drop_detector_finds_planted_drops_without_false_ones(seed, corr):
+    rng = np.random.default_rng(seed)
+    plant = [(1.0e-7, 0.10), (1.6e-7, 0.15), (2.4e-7, 0.20)]
+    d, F = planted(rng, 0.005, plant, corr=corr)
+    found = bd.load_drops(d, F)["drops"]
+    assert len(found) == 3
+    for (dd, frac), f in zip(plant, found):
+        assert f["deflection"] == pytest.approx(dd, rel=0.01)  # the last maximum: noise may put it a few samples early
+        assert (f["force_before"] - f["force_after"]) / f["force_before"] == pytest.approx(frac, abs=0.03)
+    # the same noise without drops: nothing found
+    d, F = planted(np.random.default_rng(seed + 100), 0.005, [], corr=corr)
+    assert bd.load_drops(d, F)["drops"] == []
+
+
+def test_flexural_yield_at_first_drop():
+    d, F = planted(np.random.default_rng(7), 0.002, [(1.2e-7, 0.3)])
+    loading = np.ones(len(d), bool)
+    out = bd.curve(d, F, L, W, H, loading, ~loading)
+    assert out["n_load_drops"] == 1
+    F1 = out["first_drop_force"]
+    assert F1 == pytest.approx(euler_stiffness() * 1.2e-7, rel=0.01)
+    assert out["flexural_yield"] == pytest.approx(3 * L * F1 / (2 * W * H * H), rel=1e-12)
+    assert out["first_drop_deflection"] == pytest.approx(1.2e-7, rel=0.01)
+
+
+def test_residual_deflection_interpolated():
+    d = np.linspace(3e-7, 0.0, 301)
+    F = np.clip(2.0 * (d - 1.0e-7) / 2e-7, 0, None) * 1e-3
+    assert bd.residual_deflection(d, F, threshold=0.01) == pytest.approx(1.0e-7 + 0.01 * 2e-7, rel=1e-9)
+    assert math.isnan(bd.residual_deflection(d, F + 1e-3))
+
+
+def beam(nx=25, ny=5, nz=5, r=1e-6):
+    return lattice(nx, ny, nz, r, spacing=2 * r, origin=(r - 25e-6, r, r))
+
+
+def test_geometry_of_a_lattice_beam():
+    t = beam()
+    g = bd.beam_geometry(t.position, t.radius, 0.0, L)
+    assert g["beam_height"] == pytest.approx(10e-6, rel=1e-12)
+    assert g["beam_width"] == pytest.approx(10e-6, rel=1e-12)
+    assert g["beam_bottom"] == pytest.approx(0.0, abs=1e-18) and g["beam_top"] == pytest.approx(10e-6, rel=1e-12)
+    # 5 layers 2 um apart: Var = 8 um^2 of the centres + r^2/5
+    assert g["beam_height_second_moment"] == pytest.approx(math.sqrt(12 * 8.2) * 1e-6, rel=1e-12)
+    assert g["beam_width_second_moment"] == pytest.approx(math.sqrt(12 * 8.2) * 1e-6, rel=1e-12)
+    # a uniform solid slab: the second-moment height is its height
+    rng = np.random.default_rng(0)
+    z = rng.uniform(0, 10e-6, 200000)
+    x = np.column_stack([rng.uniform(-5e-6, 5e-6, len(z)), rng.uniform(0, 4e-6, len(z)), z])
+    g = bd.beam_geometry(x, np.full(len(z), 1e-12), 0.0, L)
+    assert g["beam_height_second_moment"] == pytest.approx(10e-6, rel=0.01)
+    # a rough top (every other column one layer higher): the envelope is the highest
+    rough = beam(nz=6)
+    x = rough.position
+    drop = (x[:, 2] > 10e-6) & (np.floor((x[:, 0] + 25e-6) / 2e-6) % 2 == 0)
+    g = bd.beam_geometry(x[~drop], rough.radius[~drop], 0.0, L)
+    assert g["beam_height"] == pytest.approx(12e-6, rel=1e-12)
+    assert 10e-6 < g["beam_height_second_moment"] < 12e-6
+
+
+def test_span_from_contacts_on_supports():
+    r, Rs = 1e-6, 5e-6
+    # two spheres resting on the tops of the supports, and one touching the left one off its top
+    sup = [(-17e-6, -Rs, Rs), (17e-6, -Rs, Rs)]
+    x = np.array([[-17e-6, 0.0, r - 1e-12], [17e-6, 0.0, r - 1e-12]])
+    assert bd.support_span(x, np.full(2, r), sup) == pytest.approx(34e-6, rel=1e-12)
+    ang = 0.2
+    off = [-17e-6 + (Rs + r) * math.sin(ang), 0.0, -Rs + (Rs + r) * math.cos(ang) - 1e-12]
+    x3 = np.vstack([x, off])
+    expect = 17e-6 - 0.5 * (-17e-6 + (-17e-6 + Rs * math.sin(ang)))
+    assert bd.support_span(x3, np.full(3, r), sup) == pytest.approx(expect, rel=1e-9)
+
+
+def test_opened_contacts_side_and_position():
+    t = beam()
+    x0 = t.position.copy()
+    x0[:, 0] *= 1 - 1e-9  # all lattice neighbours overlap slightly
+    x0[:, 1] *= 1 - 1e-9
+    x0[:, 2] *= 1 - 1e-9
+    mid = np.abs(x0[:, 0]) < 0.5e-6
+    x1 = x0.copy()
+    x1[mid & (x0[:, 2] < 2e-6)] -= [0, 0, 5e-8]  # the bottom spheres at mid-span come away
+    x2 = x1.copy()
+    x2[mid & (x0[:, 2] > 8e-6)] += [0, 0, 5e-8]  # later the top ones
+    op = bd.opened_contacts(x0, [(1e-3, x0), (2e-3, x1), (3e-3, x2)], t.radius, 5e-6)
+    assert op["reference_contacts"] == 24 * 5 * 5 + 2 * 25 * 4 * 5
+    first = op["time"] == 2e-3
+    assert first.sum() == 15 and set(op["side"][first]) == {"tensile"}  # each: the sphere above, two along x
+    assert abs(op["position"][first, 0].mean()) < 1e-12
+    later = op["time"] == 3e-3
+    assert later.sum() == 15 and set(op["side"][later]) == {"compressive"}
+    fs = bd.failure_start(op, 0.0)
+    assert fs["failure_side"] == "tensile" and abs(fs["failure_x"]) < 1e-12 and fs["first_opened"] == 15
+    assert fs["failure_time"] == 2e-3
+
+
+def test_analyse_bending_cli(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    S = euler_stiffness()
+    d_up = np.linspace(0, 2e-7, 400)
+    F_up = S * d_up
+    F_up[d_up >= 1.5e-7] -= 0.25 * S * 1.5e-7  # one drop at 0.15 um
+    d_dn = np.linspace(2e-7, 0, 200)
+    F_dn = np.clip(F_up[-1] * (d_dn - 1.2e-7) / 0.8e-7, 0, None)  # back to zero force at 0.12 um
+    d, F = np.r_[d_up, d_dn], np.r_[F_up, F_dn]
+    rows = "\n".join(f"{k} {float(a) * 1e6!r} {float(b) * 1e3!r}" for k, (a, b) in enumerate(zip(d, F)))
+    (tmp_path / "print.txt").write_text("# step deflection[um] force[mN]\n" + rows + "\n")
+    args = ["--span", str(L), "--width", str(W), "--height", str(H), "--deflection-column", "1",
+            "--force-column", "2", "--deflection-scale", "1e-6", "--force-scale", "1e-3"]
+    p = subprocess.run([sys.executable, "-m", "demwf.cli", "analyse", "bending", str(tmp_path / "print.txt"), *args,
+                        "--json"], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    s = json.loads(p.stdout)
+    assert s["flexural_modulus"] == pytest.approx(E, rel=0.01)
+    assert s["n_load_drops"] == 1 and s["first_drop_deflection"] == pytest.approx(1.5e-7, rel=0.01)
+    assert s["flexural_yield"] == pytest.approx(3 * L * S * 1.5e-7 / (2 * W * H * H), rel=0.01)
+    assert s["residual_deflection"] == pytest.approx(1.2e-7 + 0.01 * 0.8e-7 * (F_up.max() / F_up[-1]), rel=0.01)
+    assert (tmp_path / "print-bending" / "force_deflection.png").exists()
+    p = subprocess.run([sys.executable, "-m", "demwf.cli", "analyse", "bending", str(tmp_path / "print.txt"),
+                        *args[:4]], capture_output=True, text=True)
+    assert p.returncode == 2 and p.stderr.strip() == "demwf: error: --height = None: allowed range (0, inf) m (the beam's height)"
+
+
+@pytest.mark.parametrize("noise", [0.0, 0.01])
+def test_toe_compensation(noise):
+    """A toe (a soft start while the beam seats), the elastic part, yield: the elastic slope, the limit and the
+    corrected zero are recovered within 1 % (of the toe length for the zero)."""
+    from demwf.analysis.curves import toe_segmented_fit
+
+    rng = np.random.default_rng(5)
+    S = euler_stiffness()
+    d = np.linspace(0, 4e-7, 500)
+    toe_end, dy = 1.5e-7, 2.8e-7
+    F = np.where(d < toe_end, 0.05 * S * d, 0.05 * S * toe_end + S * (d - toe_end))
+    F = np.where(d > dy, F[np.searchsorted(d, dy)] + 0.2 * S * (d - dy), F)
+    F = F + noise * F.max() * rng.standard_normal(len(d))
+    o = toe_segmented_fit(d, F)
+    assert o["toe"]
+    assert o["slope"] == pytest.approx(S, rel=0.01)
+    assert o["breakpoint"] == pytest.approx(dy, rel=0.01)
+    assert o["toe_end"] == pytest.approx(toe_end, rel=0.02)
+    assert abs(o["zero_offset"] - (toe_end - 0.05 * toe_end)) < 0.01 * toe_end
+    # without a toe: no toe reported, the same elastic slope
+    F2 = np.where(d < dy, S * d, S * dy + 0.2 * S * (d - dy))
+    o2 = toe_segmented_fit(d, F2)
+    assert not o2["toe"] and o2["slope"] == pytest.approx(S, rel=0.01) and abs(o2["zero_offset"]) < 1e-9
