@@ -22,7 +22,7 @@ if [ ! -x .venv/bin/python ]; then
 fi
 .venv/bin/python -m pip install -q --disable-pip-version-check -e . 2>&1 | grep -v -i "warning" || true
 .venv/bin/python -c "import demwf, numba, h5py" || { echo "install.sh: demwf did not install" >&2; exit 1; }
-echo "install.sh: demwf installed in .venv ($(liggghts -h 2>/dev/null | head -1 | cut -c1-60))"
+echo "install.sh: demwf installed in .venv ($(liggghts -log none -h 2>/dev/null | head -1 | cut -c1-60))"
 if [ "${1:-}" != "--no-run" ]; then
   # E5 at the source's parameters; LIGGGHTS needs restitution > 0.05 (see README)
   .venv/bin/demwf run pair-tensile --substitute-restitution 0.06

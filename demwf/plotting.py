@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -20,8 +22,22 @@ def figure(title: str, xlabel: str, ylabel: str):
     return fig, ax
 
 
+def subplots(n: int, title: str, height: float = 2.6):
+    """A figure of ``n`` axes stacked vertically, with a title; returns (fig, axes)."""
+    fig, axes = plt.subplots(n, 1, figsize=(7.0, height * n), dpi=120)
+    fig.suptitle(title, fontsize=10)
+    return fig, list(np.atleast_1d(axes))
+
+
 def save(fig, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
     return Path(path)
+
+
+def circle(centre, radius, **kw):
+    """A matplotlib circle patch (add it with ``ax.add_patch``)."""
+    from matplotlib.patches import Circle
+
+    return Circle(centre, radius, **kw)

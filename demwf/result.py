@@ -356,6 +356,11 @@ class Result:
         """Steps of the saved particle frames."""
         return self._read("frames", "step") if self.n_frames else np.zeros(0, np.int64)
 
+    @cached_property
+    def frame_stages(self) -> np.ndarray:
+        """Stage index of each saved particle frame."""
+        return self._read("frames", "stage") if self.n_frames else np.zeros(0, np.int64)
+
     def frame(self, k: int) -> dict[str, np.ndarray]:
         """Particle frame ``k`` (negative counts from the end): step, time, stage, id, position, velocity, omega,
         force; only that frame is read from disk."""

@@ -46,6 +46,10 @@ import numpy as np
 
 from .. import meshes
 from ..errors import EngineError, InputError
+
+#: LIGGGHTS 3.8.0 refuses a mesh whose node coordinates (all components together) span less than this [m]
+#: (MultiNodeMeshParallel::initalSetup, "Mesh error: dimensions too small - use different unit system")
+MIN_MESH_SPAN = 1e-4
 from ..plan import stage_of, stage_plan, wall_path
 from ..scene import MAX_STEPS
 from . import Capabilities, RunOptions, processes
@@ -98,8 +102,15 @@ class LiggghtsEngine:
                                  "primitive; set as_mesh = true for other directions")
             if w.name in meshed:
                 plan = stage_plan(scene)
+                tri = meshes.for_wall(scene, w, plan)
+                span = float(np.ptp(np.asarray(tri, float)))
+                if span < MIN_MESH_SPAN:
+                    raise InputError(
+                        f"walls[{w.name}]: its mesh's coordinates span {span:.3g} m; LIGGGHTS 3.8.0 refuses meshes "
+                        f"whose node coordinates span less than {MIN_MESH_SPAN:g} m ('Mesh error: dimensions too "
+                        "small'); allowed: the reference engine, or a larger scene")
                 try:
-                    a, b = meshes.swept_extent(meshes.for_wall(scene, w, plan), wall_path(scene, plan, w.name))
+                    a, b = meshes.swept_extent(tri, wall_path(scene, plan, w.name))
                 except ValueError:
                     raise InputError(f"walls[{w.name}]: the plane does not cut the part of the box it moves "
                                      "through") from None

@@ -128,10 +128,10 @@ class Experiment:
 
 
 def _registry() -> dict[str, Experiment]:
-    from . import flatten, force_law, impact, indent_bed, pair_shear, pair_tensile, pour
+    from . import bend_3pt, flatten, force_law, form_beam, impact, indent_bed, pair_shear, pair_tensile, pour
 
     return {m.EXPERIMENT.name: m.EXPERIMENT for m in (force_law, pair_tensile, pair_shear, impact, pour, flatten,
-                                                      indent_bed)}
+                                                      indent_bed, form_beam, bend_3pt)}
 
 
 def get(name: str) -> Experiment:

@@ -1,0 +1,335 @@
+"""E4 — three-point bending of a cohesive beam: flexural modulus, flexural yield and where failure starts.
+
+Scene E4 (docs/physics.md, demwf/beams.py): the beam of ``form-beam`` (E4's
+material, sjkr2 cohesion 1e10 J/m^3 between particles) lies on two
+cylinders (r = 5 um, axes along y, ``span`` apart, the very stiff tool
+material, no cohesion with the tools); a third cylinder above mid-span moves
+down at ``speed`` (the source's 1 mm/s) by ``gap + depth`` and back up at
+``unload_speed`` until it is clear.  Gravity is -9.81 m/s^2 along z.
+
+The beam is a specimen, formed once and reused by every test on it
+(``specimen = RUN_DIR`` of form-beam; by default made by form-beam with
+``seed`` on ``specimen_engine``).  It is moved so that its centre is at
+mid-span, turned about y and lowered until it touches both supports, then
+``settle`` lets it come to rest with a viscous drag ``m/damping_time``
+that quenches its vibration (off from the loading on), before the indenter
+starts ``gap`` above the highest sphere under it.  Gravity is E4's 9.81
+m/s^2: it does not hold a micrometre beam on its supports (the weight is
+1e-9 of the test's forces), the indenter's first touch does.  (A larger
+gravity, 1e5 m/s^2, made beams of 100 and 250 spheres bounce on the
+supports and slide down between them: docs/bending.md.)
+
+Simplified from the source, and why: the depth is set (``depth``) instead of
+a time at constant speed; the supports are fixed exact cylinders on both
+engines (LIGGGHTS: infinite ``ycylinder`` primitives, longer than the beam
+is wide); the moving indenter is a faceted mesh on LIGGGHTS
+(``facet_angle``, docs/tools.md) and the exact cylinder on the reference
+engine.  Because the indenter's contact compliance (and its faceting) is in
+series with the beam, the deflection is measured two ways: the indenter's
+travel from first contact (the source's) and the beam's own mid-span
+deflection (probes on the lowest spheres at mid-span, less the mean motion
+of the lowest spheres over the supports), with a modulus from each.
+
+Presets: ``full`` (the default for now) is the source's beam (730 spheres
+in a 10 x 10 um section); ``small`` the same length and height at half the
+width (365 spheres in 5 x 10 um).  Work in progress (docs/bending.md): beams
+of 100 and 250 spheres lose their supports at the indenter's first touch,
+so ``small`` is not the default until that is understood.
+
+Analyses (demwf.analysis.bending): beam width and height from the
+particles within a quarter span of mid-span (envelope, and the
+second-moment rectangle), the span from the contacts on the supports, the
+elastic limit by segmented regression, ``E_flex = l^3/(4 w h^3) dF/dd`` and
+the Timoshenko estimate, every load drop and the flexural yield stress
+``3 l F_1/(2 w h^2)`` at the first, the contacts that open (time, place,
+tensile or compressive side), the residual deflection after unloading.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import plotting
+from ..analysis import bending as bd
+from ..beams import E4, PARTICLE, TOOL, beam_scene
+from ..errors import InputError
+from ..particles import ParticleTable
+from ..plan import stage_plan, wall_position
+from ..result import Result
+from ..scene import Material
+from ..specimens import check_compatible, from_run
+from . import Experiment, Param
+
+INDENTER = "indenter"
+SUPPORTS = ("support_left", "support_right")
+PRESETS = {"full": {"n": 730, "width": 10e-6}, "small": {"n": 365, "width": 5e-6}}
+MID_PROBES, SUPPORT_PROBES = 3, 2
+
+PARAMS = (
+    Param("preset", "full", "-", "full (the source's 730 spheres) or small (half the width, 365: docs/bending.md)",
+          kind=str, choices=("small", "full")),
+    Param("specimen", None, "-", "a formed beam (RUN_DIR of form-beam); default: made by form-beam", kind=str),
+    Param("specimen_engine", "reference", "-", "engine that makes the beam when none is given", kind=str,
+          choices=("reference", "liggghts")),
+    Param("seed", 1, "-", "random seed of the beam", kind=int, lo=0, lo_open=False),
+    Param("span", E4["span"], "m", "distance between the support axes (the source's 34 um)", lo=0.0),
+    Param("tool_radius", E4["tool_radius"], "m", "radius of the supports and the indenter", lo=0.0),
+    Param("speed", E4["speed"], "m/s", "indenter speed down (the source's 1 mm/s)", lo=0.0),
+    Param("unload_speed", None, "m/s", "indenter speed back up (default: speed)", lo=0.0),
+    Param("depth", 0.4e-6, "m", "indenter travel below first contact", lo=0.0),
+    Param("gap", 5e-9, "m", "start gap between the indenter and the highest sphere under it", lo=0.0),
+    Param("settle", 1e-6, "s", "rest on the supports before the indenter moves", lo=0.0, lo_open=False),
+    Param("gravity", 9.81, "m/s^2", "gravity along -z (E4's 9.81)", lo=0.0, lo_open=False),
+    Param("damping_time", 1e-8, "s", "m/c of the viscous drag while the beam settles (0: none; off when loading)",
+          lo=0.0, lo_open=False),
+    Param("facet_angle", 1.0, "deg", "indenter mesh facet angle on LIGGGHTS (docs/tools.md)", lo=0.0, hi=30.0,
+          hi_open=False),
+    Param("frames", 40, "-", "particle frames during loading (opened contacts)", kind=int, lo=2, lo_open=False),
+    Param("sample_travel", 1e-9, "m", "indenter travel between two force samples", lo=0.0),
+    Param("restitution", E4["restitution"], "-", "coefficient of restitution", lo=0.0, hi=1.0, hi_open=False),
+    Param("dt", E4["dt"], "s", "time step", lo=0.0),
+    Param("beam_poisson", 0.25, "-", "the beam's Poisson ratio in the Timoshenko correction", lo=-1.0, hi=0.5),
+    Param("contact_threshold", 0.01, "-", "first contact: force above this fraction of the peak", lo=0.0, hi=1.0),
+)
+
+
+def prepare(p, run):
+    """Make (or reuse) the beam with form-beam on ``specimen_engine``."""
+    if p["specimen"]:
+        return p
+    pre = PRESETS[p["preset"]]
+    beam = run("form-beam", {"n": pre["n"], "width": pre["width"], "seed": p["seed"],
+                             "restitution": p["restitution"], "dt": p["dt"]}, p["specimen_engine"])
+    p["specimen"] = str(beam.path)
+    return p
+
+
+def _lift(x, r, support):
+    """The vertical shift [m] that brings the beam's nearest sphere into touch with one support."""
+    sx, sz, R = support
+    u = x[:, 0] - sx
+    near = np.abs(u) < R + r
+    if not near.any():
+        raise InputError("specimen: no sphere of the beam lies over a support; the beam is shorter than the span")
+    return float(np.max(sz + np.sqrt((R + r[near]) ** 2 - u[near] ** 2) - x[near, 2]))
+
+
+def _seat(x, r, supports):
+    """The beam turned about y (through x = z = 0) and lowered until it touches both supports."""
+    (xl, _, _), (xr, _, _) = supports
+    for _ in range(100):
+        dl, dr = _lift(x, r, supports[0]), _lift(x, r, supports[1])
+        if abs(dr - dl) < 1e-16:
+            break
+        th = math.atan2(dr - dl, xr - xl)  # raise the side that needs more lift
+        c, s = math.cos(th), math.sin(th)
+        x = np.column_stack([c * x[:, 0] - s * x[:, 2], x[:, 1], s * x[:, 0] + c * x[:, 2]])
+    x[:, 2] += max(_lift(x, r, supports[0]), _lift(x, r, supports[1]))
+    return x
+
+
+def build_scene(p):
+    if not p["specimen"]:
+        raise InputError("specimen: a formed beam is needed (run through demwf, which makes one, or --set "
+                         "specimen=runs/form-beam/<hash>)")
+    src = Result(p["specimen"]).scene
+    check_compatible(src, [Material(name="TiO2", shear_modulus=E4["shear_modulus"], poisson=E4["poisson"],
+                                    density=E4["density"])], where=f"specimen = {p['specimen']!r}")
+    table = from_run(p["specimen"])
+    x = table.position.copy()
+    r = table.radius
+    R, l = p["tool_radius"], p["span"]
+    length = float((x[:, 0] + r).max() - (x[:, 0] - r).min())
+    if l + 2 * float(r.max()) >= length:
+        raise InputError(f"span = {l:g} m: the beam is {length:.3g} m long; allowed range (0, "
+                         f"{length - 2 * float(r.max()):.3g}) m (the beam must overhang both supports)")
+    x[:, 0] -= 0.5 * float((x[:, 0] + r).max() + (x[:, 0] - r).min())  # mid-span at x = 0
+    yc = 0.5 * float((x[:, 1] + r).max() + (x[:, 1] - r).min())
+    supports = [(-0.5 * l, -R, R), (0.5 * l, -R, R)]
+    x = _seat(x, r, supports)
+    height = float((x[:, 2] + r).max() - (x[:, 2] - r).min())
+    if p["depth"] >= 0.5 * height:
+        raise InputError(f"depth = {p['depth']:g} m: the beam is {height:.3g} m high; allowed range "
+                         f"(0, {0.5 * height:.3g}) m")
+    u = np.abs(x[:, 0])
+    under = u < R + r
+    axis = float(np.max(x[under, 2] + np.sqrt((R + r[under]) ** 2 - u[under] ** 2)))  # indenter axis touching
+    zc = axis + p["gap"]
+    top = axis - R
+    width = float((x[:, 1] + r).max() - (x[:, 1] - r).min())
+    cyl_len = width + 4 * float(r.max())
+    dt = p["dt"]
+    v = p["speed"]
+    vu = p["unload_speed"] or v
+    travel = p["gap"] + p["depth"]
+    load = int(math.ceil(travel / (v * dt)))
+    unload = int(math.ceil((travel + p["gap"]) / (vu * dt)))
+    every = max(1, int(round(p["sample_travel"] / (v * dt))))
+    every_u = max(1, int(round(p["sample_travel"] / (vu * dt))))
+    settle = int(round(p["settle"] / dt))
+    stages = []
+    if settle:
+        m_p = 4.0 / 3.0 * math.pi * float(r.mean()) ** 3 * E4["density"]
+        stages.append({"name": "settle", "steps": settle, "output_every": max(1, settle // 20),
+                       "particles_every": "end", "wall_motions": {INDENTER: {"kind": "fixed"}},
+                       "viscous_damping": m_p / p["damping_time"] if p["damping_time"] > 0 else 0.0})
+    stages += [{"name": "load", "steps": load, "output_every": every, "particles_every": max(1, load // p["frames"]),
+                "viscous_damping": 0.0,
+                "wall_motions": {INDENTER: {"kind": "velocity", "velocity": [0.0, 0.0, -v]}}},
+               {"name": "unload", "steps": unload, "output_every": every_u,
+                "particles_every": max(1, unload // max(2, p["frames"] // 4)),
+                "wall_motions": {INDENTER: {"kind": "velocity", "velocity": [0.0, 0.0, vu]}}}]
+    walls = [{"name": name, "kind": "cylinder", "type": TOOL, "point": [sx, yc, sz], "direction": [0.0, 1.0, 0.0],
+              "radius": R, "length": cyl_len} for name, (sx, sz, _) in zip(SUPPORTS, supports)]
+    walls.append({"name": INDENTER, "kind": "cylinder", "type": TOOL, "point": [0.0, yc, zc],
+                  "direction": [0.0, 1.0, 0.0], "radius": R, "length": cyl_len, "facet_angle": p["facet_angle"],
+                  "motion": {"kind": "fixed" if settle else "velocity", "velocity": [0.0, 0.0, 0.0 if settle else -v]}})
+    ids = table.id
+    bottom = x[:, 2] - r
+    mid = np.nonzero(u < 1.5 * float(r.max()))[0]
+    probes = [{"name": f"mid{k}", "particle": int(ids[i])} for k, i in enumerate(mid[np.argsort(bottom[mid])][:MID_PROBES])]
+    for side, (sx, _, _) in zip(("left", "right"), supports):
+        near = np.nonzero(np.abs(x[:, 0] - sx) < 1.5 * float(r.max()))[0]
+        probes += [{"name": f"{side}{k}", "particle": int(ids[i])}
+                   for k, i in enumerate(near[np.argsort(bottom[near])][:SUPPORT_PROBES])]
+    moved = ParticleTable(id=ids, type=np.full(len(ids), PARTICLE), radius=r, position=x)
+    m = 4 * float(r.max())
+    lo = (float(x[:, 0].min()) - m - R, float(x[:, 1].min()) - m - cyl_len, -2 * R - m)
+    hi = (float(x[:, 0].max()) + m + R, float(x[:, 1].max()) + m + cyl_len, zc + R + m + vu * unload * dt)
+    return beam_scene(f"bend-3pt-{len(ids)}", moved, lo, hi, stages, experiment="bend-3pt", walls=walls,
+                      gravity=(0.0, 0.0, -p["gravity"]),
+                      restitution=p["restitution"], every=every, particles_every="none", probes=probes, dt=dt,
+                      meta={"span": l, "tool_radius": R, "beam_top": top, "mid_x": 0.0})
+
+
+def curves(result, threshold: float):
+    """Indenter travel from first contact [m], beam mid-span deflection [m], force [N], stage names per sample."""
+    sc = result.scene
+    R = sc.meta["tool_radius"]
+    w = result.wall(INDENTER)
+    F = w["force"][:, 2]
+    zb = w["position"][:, 2] - R
+    names = np.array([s.name for s in sc.stages])[result.stage]
+    loading = names == "load"
+    peak = F.max()
+    first = np.nonzero(loading & (F > threshold * peak))[0]
+    if not len(first):
+        raise ValueError("the indenter never touched the beam")
+    d = zb[first[0]] - zb
+    dz = {k: result.probe(k)["position"][:, 2] for k in result.probe_names}
+    mid = np.mean([dz[k] for k in dz if k.startswith("mid")], axis=0)
+    sup = np.mean([dz[k] for k in dz if k.startswith(("left", "right"))], axis=0)
+    beam = (sup - mid) - (sup - mid)[first[0]]
+    return d, beam, F, names
+
+
+def analyse(result, p):
+    sc = result.scene
+    l = sc.meta["span"]
+    d, beam, F, names = curves(result, p["contact_threshold"])
+    load = (names == "load") & (d >= 0)
+    un = names == "unload"
+    k0 = int(np.nonzero(load)[0][0])
+    # geometry and span from the frame nearest first contact
+    r = result.particles["radius"]
+    steps = result.frame_steps
+    fr = result.frame(int(np.argmin(np.abs(steps - result.step[k0]))))
+    geo = bd.beam_geometry(fr["position"], r, 0.0, l)
+    w, h = geo["beam_width"], geo["beam_height"]
+    R = sc.meta["tool_radius"]
+    sup = [(wl.point[0], wl.point[2], wl.radius) for wl in sc.walls if wl.name in SUPPORTS]
+    big = int(np.argmax(np.where(load, F, -np.inf)))
+    fr_peak = result.frame(int(np.argmin(np.abs(steps - result.step[big]))))
+    out = {"span": l, "span_measured": bd.support_span(fr_peak["position"], r, sup, margin=1e-12),
+           "n_particles": int(result.attrs["n_particles"]), **geo}
+    # the beam's own mid-span deflection: the primary record (the indenter's travel adds the local flow of the
+    # spheres under it, the toe; its modulus is reported beside as the source's)
+    out.update(bd.curve(beam, F, l, w, h, load, un, poisson=p["beam_poisson"]))
+    ind = bd.curve(d, F, l, w, h, load, un, poisson=p["beam_poisson"])
+    out.update(flexural_stiffness_indenter=ind["flexural_stiffness"], flexural_modulus_indenter=ind["flexural_modulus"],
+               toe_deflection_indenter=ind["toe_deflection"], first_drop_deflection_indenter=ind["first_drop_deflection"])
+    out["flexural_modulus_second_moment"] = bd.flexural_modulus(
+        out["flexural_stiffness"], l, geo["beam_width_second_moment"], geo["beam_height_second_moment"])
+    out.update(_opened(result, geo))
+    return out
+
+
+def _opened(result, geo) -> dict:
+    sc = result.scene
+    names = [s.name for s in sc.stages]
+    ks = [k for k, st in enumerate(result.frame_stages) if names[st] in ("load", "unload")]
+    if not ks:
+        return {"failure_side": "none", "opened_contacts": 0}
+    r = result.particles["radius"]
+    ref = result.frame(ks[0])["position"]
+    frames = ((result.frame(k)["time"], result.frame(k)["position"]) for k in ks[1:])
+    op = bd.opened_contacts(ref, frames, r, 0.5 * (geo["beam_bottom"] + geo["beam_top"]))
+    fs = bd.failure_start(op, 0.0)
+    return {**fs, "opened_contacts": int(len(op["time"])), "reference_contacts": op["reference_contacts"],
+            "opened_tensile": int(np.sum(op["side"] == "tensile")),
+            "opened_table": np.column_stack([op["time"], op["position"][:, 0], op["position"][:, 2]]).tolist()}
+
+
+def plot(result, summary, p, out_dir):
+    from ..user_tables import force_deflection
+
+    d, beam, F, names = curves(result, p["contact_threshold"])
+    files = []
+    fig, ax = plotting.figure(f"bend-3pt {p['preset']} ({result.engine})", "mid-span deflection [um]", "force [mN]")
+    force_deflection(ax, beam - summary["toe_deflection"], F, summary)
+    ax.plot(d * 1e6, F * 1e3, "-", color="C7", lw=0.8, alpha=0.7,
+            label=f"vs the indenter's travel: E = {summary['flexural_modulus_indenter'] / 1e9:.3g} GPa")
+    ax.legend(fontsize=7)
+    files.append(plotting.save(fig, out_dir / "force_deflection.png"))
+    files.append(_side_view(result, summary, p["contact_threshold"], out_dir))
+    return files
+
+
+def _side_view(result, summary, threshold, out_dir):
+    """The beam in side view (x-z) at the first drop (or the peak) and at the largest deflection, with the
+    contacts opened by then."""
+    sc = result.scene
+    plan = stage_plan(sc)
+    R = sc.meta["tool_radius"]
+    steps = result.frame_steps
+    _, beam, F, names = curves(result, threshold)
+    d = beam - summary["toe_deflection"]
+    load = names == "load"
+    at = summary.get("first_drop_deflection")
+    k_at = int(np.argmin(np.abs(np.where(load, d, np.inf) - at))) if at == at else int(np.argmax(np.where(load, F, -np.inf)))
+    k_max = int(np.argmax(np.where(load, d, -np.inf)))
+    table = np.array(summary.get("opened_table") or np.zeros((0, 3)))
+    fig, axes = plotting.subplots(2, f"bend-3pt ({result.engine}): opened contacts (red)")
+    for ax, k, label in zip(axes, (k_at, k_max), ("first drop" if at == at else "peak force", "largest deflection")):
+        fr = result.frame(int(np.argmin(np.abs(steps - result.step[k]))))
+        x = fr["position"]
+        for xi, zi, ri in zip(x[:, 0], x[:, 2], result.particles["radius"]):
+            ax.add_patch(plotting.circle((xi * 1e6, zi * 1e6), ri * 1e6, alpha=0.25, lw=0))
+        for wl in sc.walls:
+            c = wall_position(sc, plan, wl.name, fr["step"])
+            ax.add_patch(plotting.circle((c[0] * 1e6, c[2] * 1e6), R * 1e6, fill=False, color="k"))
+        sel = table[:, 0] <= fr["time"] if len(table) else np.zeros(0, bool)
+        ax.plot(table[sel, 1] * 1e6, table[sel, 2] * 1e6, "o", color="C3", ms=3)
+        ax.set_title(f"{label}: deflection {d[k] * 1e6:.3f} um, {int(sel.sum())} opened", fontsize=8)
+        ax.set_aspect("equal")
+        ax.set_xlim(x[:, 0].min() * 1e6 - 2, x[:, 0].max() * 1e6 + 2)
+        ax.set_ylim(-2 * R * 1e6, (x[:, 2].max() + 2 * R) * 1e6)
+        ax.set_xlabel("x [um]")
+        ax.set_ylabel("z [um]")
+    return plotting.save(fig, out_dir / "side_view.png")
+
+
+EXPERIMENT = Experiment(
+    name="bend-3pt",
+    title="E4: three-point bending of a cohesive beam (flexural modulus, yield, where failure starts)",
+    params=PARAMS,
+    template="base.in.j2",
+    build_scene=build_scene,
+    analyse=analyse,
+    plot=plot,
+    prepare=prepare,
+    doc=__doc__,
+    analysis_params=("contact_threshold", "beam_poisson"),
+)

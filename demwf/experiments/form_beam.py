@@ -1,0 +1,175 @@
+"""Form a cohesive beam of scene E4's material (a specimen for ``bend-3pt``).
+
+Scene E4 (docs/physics.md, demwf/beams.py): spheres r = 1e-6 m, G = 9e10 Pa,
+restitution 0.5, friction and rolling friction 1e-4, sjkr2 cohesion between
+particles.  The source inserted spheres into a 50 x 10 x 10 um box under
+gravity along -x with gamma = 1e6 J/m^3 until the box was full (627), then
+raised gamma to 2e8, 2e9 and 1e10 while insertion went on (729 in all: the
+cohesion pulls the spheres together and frees room), then turned gravity to
+-z and removed the box.
+
+Simplified from the source, and why: at 9.81 m/s^2 a sphere falls 50 um in
+3 ms, 1.4e7 steps of 2.22e-10 s, and a cohesive beam carries loads of mN, so
+the forming gravity only has to pack the spheres.  Here all ``n`` spheres
+start as a loose random column along x in the 10 x 10 um cross-section
+(box walls of the tool material, no cohesion with the walls), fall onto the
+x = 0 wall at ``gravity_form`` (default 1e6 m/s^2: the weight of the column
+is 2e-4 of the final cohesive contact force, impacts below 10 m/s) with
+gamma = 1e6 for ``t_compact``, then gamma steps to 2e8, 2e9 and 1e10 J/m^3,
+``t_ramp`` each; then the box walls move away at ``open_speed`` and the
+beam relaxes for ``t_release`` at E4's gravity (-9.81 m/s^2 along z).  (The
+walls hold the densifying beam in compression, mN on each side; released
+at once it springs out at 10 m/s and rings for microseconds: the walls
+leave slowly and a viscous drag ``F = -(m/damping_time) v`` (LIGGGHTS' fix
+viscous, the same on both engines) quenches the vibration; at 0.05 m/s the
+drag is 1e-5 of a cohesive contact force.)  Instead of refilling the
+room the cohesion frees, the column holds the final number from the start
+(default 730, the source's 729 rounded); the beam it makes is measured, not
+assumed (docs/bending.md compares it with the source's).
+
+Summary: ``n_particles``, ``beam_length`` (x extent), ``beam_width`` and
+``beam_height`` (envelope, and the second-moment rectangle:
+demwf.analysis.bending.beam_geometry), ``packing_fraction`` (sphere volumes
+less the lens overlaps, over length x width x height, envelope), ``coordination`` (contacts per particle),
+``mean_overlap`` [m] and the analytic equilibrium overlap at the last gamma,
+``kinetic_energy`` [J], ``max_speed`` [m/s].
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import analytic, plotting
+from ..analysis import bending as bd
+from ..beams import E4, PARTICLE, TOOL, beam_scene, gamma_matrix
+from ..errors import InputError
+from ..specimens import loose_column
+from . import Experiment, Param
+
+PARAMS = (
+    Param("n", 730, "-", "number of spheres (the source ended with 729)", kind=int, lo=2, lo_open=False),
+    Param("width", E4["box"][1], "m", "box width along y (the source's 10 um)", lo=0.0),
+    Param("height", E4["box"][2], "m", "box height along z (the source's 10 um)", lo=0.0),
+    Param("fill", 0.4, "-", "solid fraction of the loose column", lo=0.0, hi=0.45, hi_open=False),
+    Param("seed", 1, "-", "random seed of the column", kind=int, lo=0, lo_open=False),
+    Param("gravity_form", 1e6, "m/s^2", "gravity along -x while the column packs", lo=0.0),
+    Param("t_compact", 2e-5, "s", "packing time at gamma = 1e6 J/m^3", lo=0.0),
+    Param("t_ramp", 2e-6, "s", "time at each of gamma = 2e8, 2e9, 1e10 J/m^3", lo=0.0),
+    Param("t_release", 3e-5, "s", "the box walls move away and the beam relaxes at E4's gravity (-9.81 m/s^2 "
+          "along z)", lo=0.0),
+    Param("open_speed", 0.05, "m/s", "speed at which the box walls move away", lo=0.0),
+    Param("damping_time", 1e-8, "s", "m/c of the viscous drag while the box opens (0: none)", lo=0.0, lo_open=False),
+    Param("restitution", E4["restitution"], "-", "coefficient of restitution", lo=0.0, hi=1.0, hi_open=False),
+    Param("dt", E4["dt"], "s", "time step", lo=0.0),
+    Param("output_every", 2000, "steps", "interval of the output samples", kind=int, lo=1, lo_open=False),
+)
+
+
+def build_scene(p):
+    r = E4["radius"]
+    W, H = p["width"], p["height"]
+    if W < 2.2 * r or H < 2.2 * r:
+        raise InputError(f"width, height = {W:g}, {H:g} m: allowed range [{2.2 * r:g}, inf) m (wider than a sphere)")
+    dt = p["dt"]
+    steps = lambda t: int(round(t / dt))  # noqa: E731
+    if steps(p["t_compact"]) < 1 or steps(p["t_ramp"]) < 1:
+        raise InputError("t_compact, t_ramp: allowed range: at least one step each")
+    # the loose column grows along z from the wall at z = 0 in its own frame; x and z are swapped below
+    length = p["n"] * 4.0 / 3.0 * math.pi * r**3 / (W * H * p["fill"])
+    col = loose_column(p["n"], r, (0.0, 0.0, 0.02 * r), (H, W, 10.0 * length + 20 * r), fill=p["fill"],
+                       seed=p["seed"], type=PARTICLE)
+    pos = col.position[:, [2, 1, 0]]
+    from ..particles import ParticleTable
+
+    table = ParticleTable(id=col.id, type=col.type, radius=col.radius, position=pos)
+    top = float(pos[:, 0].max()) + 2 * r
+    plane = lambda name, point, normal: {"name": name, "kind": "plane", "type": TOOL,  # noqa: E731
+                                         "point": point, "direction": normal}
+    walls = [plane("end", [0.0, 0.5 * W, 0.5 * H], [1.0, 0.0, 0.0]),
+             plane("side_lo", [0.5 * top, 0.0, 0.5 * H], [0.0, 1.0, 0.0]),
+             plane("side_hi", [0.5 * top, W, 0.5 * H], [0.0, -1.0, 0.0]),
+             plane("bottom", [0.5 * top, 0.5 * W, 0.0], [0.0, 0.0, 1.0]),
+             plane("top", [0.5 * top, 0.5 * W, H], [0.0, 0.0, -1.0])]
+    g_form = [-p["gravity_form"], 0.0, 0.0]
+    ramp = E4["gamma_ramp"]
+    stages = [{"name": "compact", "steps": steps(p["t_compact"]), "cohesion_energy_density": gamma_matrix(ramp[0])}]
+    for k, g in enumerate(ramp[1:], start=1):
+        stages.append({"name": f"gamma{k}", "steps": steps(p["t_ramp"]), "cohesion_energy_density": gamma_matrix(g)})
+    if steps(p["t_release"]) < 1:
+        raise InputError("t_release: allowed range: at least one step")
+    away = {w["name"]: {"kind": "velocity", "velocity": [-p["open_speed"] * c for c in w["direction"]]} for w in walls}
+    m_p = 4.0 / 3.0 * math.pi * r**3 * E4["density"]
+    drag = m_p / p["damping_time"] if p["damping_time"] > 0 else 0.0
+    stages.append({"name": "release", "steps": steps(p["t_release"]), "gravity": [0.0, 0.0, -9.81],
+                   "wall_motions": away, "viscous_damping": drag})
+    m = 3 * r + p["open_speed"] * steps(p["t_release"]) * dt  # room for the walls' way out
+    return beam_scene(f"beam-{p['n']}-seed{p['seed']}", table, (-m, -m, -m), (top + m, W + m, H + m), stages,
+                      experiment="form-beam", walls=walls, gravity=g_form, restitution=p["restitution"],
+                      every=p["output_every"], gamma=ramp[0], dt=dt)
+
+
+def beam_statistics(position, radius, mass, velocity, gamma: float) -> dict:
+    """Size, packing, coordination and motion of a beam lying along x (see the module docstring)."""
+    x = np.asarray(position, float)
+    r = np.asarray(radius, float)
+    lo, hi = x.min(axis=0) - r.max(), x.max(axis=0) + r.max()
+    length = float((x[:, 0] + r).max() - (x[:, 0] - r).min())
+    xm = 0.5 * float((x[:, 0] + r).max() + (x[:, 0] - r).min())
+    g = bd.beam_geometry(x, r, xm, length, central=0.8)
+    pairs = bd.contacts(x, r)
+    dist = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1) if len(pairs) else np.zeros(0)
+    d = (r[pairs[:, 0]] + r[pairs[:, 1]] - dist) if len(pairs) else np.zeros(0)
+    # the lens two spheres share (radii ri, rj, centre distance D)
+    ri, rj = (r[pairs[:, 0]], r[pairs[:, 1]]) if len(pairs) else (np.zeros(0), np.zeros(0))
+    D = np.maximum(dist, 1e-300)
+    lens = math.pi * (ri + rj - D) ** 2 * (D * D + 2 * D * (ri + rj) - 3 * (ri - rj) ** 2) / (12 * D)
+    solid = float((4.0 / 3.0 * math.pi * r**3).sum() - lens.sum())
+    v = np.asarray(velocity, float)
+    r0 = float(r.mean())
+    E = analytic.youngs_from_shear(E4["shear_modulus"], E4["poisson"])
+    law = analytic.PairLaw(r0, r0, E, E4["poisson"], E, E4["poisson"], gamma, "sjkr2")
+    return {"n_particles": int(len(x)), "beam_length": length, "beam_width": g["beam_width"],
+            "beam_height": g["beam_height"], "beam_width_second_moment": g["beam_width_second_moment"],
+            "beam_height_second_moment": g["beam_height_second_moment"],
+            "packing_fraction": solid / (length * g["beam_width"] * g["beam_height"]),
+            "coordination": 2.0 * len(pairs) / len(x), "mean_overlap": float(d.mean()) if len(d) else 0.0,
+            "equilibrium_overlap": float(law.equilibrium_overlap()),
+            "kinetic_energy": float(0.5 * (np.asarray(mass) * (v * v).sum(1)).sum()),
+            "max_speed": float(np.sqrt((v * v).sum(1)).max()), "box_lo": lo.tolist(), "box_hi": hi.tolist()}
+
+
+def analyse(result, p):
+    f = result.final
+    out = beam_statistics(f["position"], result.particles["radius"], result.particles["mass"], f["velocity"],
+                          E4["gamma_ramp"][-1])
+    return out
+
+
+def plot(result, summary, p, out_dir):
+    f = result.final
+    x = f["position"]
+    files = []
+    fig, ax = plotting.figure(f"form-beam ({result.engine}): {summary['n_particles']} spheres, "
+                              f"{summary['beam_length'] * 1e6:.1f} x {summary['beam_width'] * 1e6:.1f} x "
+                              f"{summary['beam_height'] * 1e6:.1f} um", "x [um]", "z [um]")
+    for xi, zi, ri in zip(x[:, 0], x[:, 2], result.particles["radius"]):
+        ax.add_patch(plotting.circle((xi * 1e6, zi * 1e6), ri * 1e6, alpha=0.35))
+    ax.set_xlim(x[:, 0].min() * 1e6 - 2, x[:, 0].max() * 1e6 + 2)
+    ax.set_ylim(x[:, 2].min() * 1e6 - 2, x[:, 2].max() * 1e6 + 2)
+    ax.set_aspect("equal")
+    files.append(plotting.save(fig, out_dir / "beam.png"))
+    return files
+
+
+EXPERIMENT = Experiment(
+    name="form-beam",
+    title="E4: a cohesive beam formed under gravity with the cohesion ramp (a specimen for bend-3pt)",
+    params=PARAMS,
+    template="base.in.j2",
+    build_scene=build_scene,
+    analyse=analyse,
+    plot=plot,
+    doc=__doc__,
+)

@@ -1,0 +1,68 @@
+"""The E4 beam specimen on the reference engine (a small beam), and what is refused before anything runs."""
+
+import os
+
+import numpy as np
+import pytest
+
+from demwf import InputError, experiments, runs
+from demwf.engines import RunOptions
+from demwf.result import Result
+
+OPTS = RunOptions(progress=False)
+
+
+@pytest.fixture(scope="module")
+def beam(tmp_path_factory):
+    root = tmp_path_factory.mktemp("runs")
+    exp = experiments.get("form-beam")
+    out = runs.run_experiment(exp, exp.resolve({"n": "100", "width": "6e-6", "height": "6e-6"}), engine="reference",
+                              root=root, options=OPTS)
+    return root, out
+
+
+def test_beam_is_formed_at_the_cohesive_equilibrium(beam):
+    """Every contact of the quenched beam sits near the analytic equilibrium overlap of Hertz + sjkr2 at 1e10 J/m^3
+    (0.284 um for r = 1 um), the beam is at rest, and its size follows from the box."""
+    _, out = beam
+    s = out.summary
+    assert s["n_particles"] == 100
+    assert s["mean_overlap"] == pytest.approx(s["equilibrium_overlap"], rel=0.03)  # measured -1.0 %
+    assert s["equilibrium_overlap"] == pytest.approx(2.842e-7, rel=1e-3)
+    assert s["kinetic_energy"] < 1e-14 and s["coordination"] > 6.0
+    assert 5e-6 < s["beam_width"] < 7e-6 and 5e-6 < s["beam_height"] < 7e-6
+    assert s["beam_height_second_moment"] < s["beam_height"]
+
+
+def test_beam_scenes_refused_where_liggghts_cannot_run_them(beam, tmp_path):
+    """LIGGGHTS 3.8.0 refuses meshes spanning less than 1e-4 m: a micrometre box or indenter is refused with one
+    line before anything is written."""
+    root, out = beam
+    before = sorted(os.listdir(root))
+    exp = experiments.get("form-beam")
+    with pytest.raises(InputError) as e:
+        runs.run_experiment(exp, exp.resolve({"n": "100", "width": "6e-6", "height": "6e-6"}), engine="liggghts",
+                            root=root, options=OPTS)
+    assert "\n" not in str(e.value) and "span less than 0.0001 m" in str(e.value)
+    bend = experiments.get("bend-3pt")
+    with pytest.raises(InputError, match=r"walls\[indenter\]: its mesh's coordinates span"):
+        runs.run_experiment(bend, bend.resolve({"specimen": str(out.path), "span": "1.4e-5"}), engine="liggghts",
+                            root=root, options=OPTS)
+    with pytest.raises(InputError, match=r"span = 4e-05 m: the beam is 2\.\d+e-05 m long; allowed range"):
+        runs.run_experiment(bend, bend.resolve({"specimen": str(out.path), "span": "4e-5"}), engine="reference",
+                            root=root, options=OPTS)
+    assert sorted(os.listdir(root)) == before
+
+
+def test_beam_is_seated_on_both_supports(beam):
+    """bend-3pt lowers and turns the beam until it touches both supports (zero gap to 1e-15 m) and starts the
+    indenter `gap` above it."""
+    _, out = beam
+    bend = experiments.get("bend-3pt")
+    scene = runs.build(bend, bend.resolve({"specimen": str(out.path), "span": "1.4e-5"}))
+    x, r = scene.particles.position, scene.particles.radius
+    gaps = {w.name: float((np.hypot(x[:, 0] - w.point[0], x[:, 2] - w.point[2]) - w.radius - r).min())
+            for w in scene.walls}
+    assert abs(gaps["support_left"]) < 1e-15 and abs(gaps["support_right"]) < 1e-15
+    assert 0.99 * 5e-9 < gaps["indenter"] <= 5e-9 * (1 + 1e-9)  # a vertical clearance of 5 nm
+    assert Result(out.path).final["position"].shape == (100, 3)
