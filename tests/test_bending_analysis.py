@@ -215,3 +215,17 @@ def test_toe_compensation(noise):
     F2 = np.where(d < dy, S * d, S * dy + 0.2 * S * (d - dy))
     o2 = toe_segmented_fit(d, F2)
     assert not o2["toe"] and o2["slope"] == pytest.approx(S, rel=0.01) and abs(o2["zero_offset"]) < 1e-9
+
+
+def test_a_straight_curve_has_no_elastic_limit():
+    """Within the record the beam stays elastic: no breakpoint is invented (the F test and the 10 % slope change
+    say so), the stiffness is that of the whole line, and a small seating toe does not change that."""
+    rng = np.random.default_rng(11)
+    S = euler_stiffness()
+    d = np.linspace(0, 1e-7, 600)
+    F = S * d + 0.005 * S * 1e-7 * rng.standard_normal(len(d))
+    loading = np.ones(len(d), bool)
+    out = bd.curve(d, F, L, W, H, loading, ~loading)
+    assert not out["elastic_limit_reached"] and math.isnan(out["elastic_limit_deflection"])
+    assert out["flexural_modulus"] == pytest.approx(E, rel=0.01)
+    assert not out["toe"] and out["n_load_drops"] == 0

@@ -323,6 +323,7 @@ def curve(d, F, l, w, h, loading, unloading, poisson: float = 0.25, min_drop: fl
             pass  # too few samples before the first drop: keep the fit of the whole curve
     S, x0 = fit["slope"], fit["zero_offset"]
     out = {"flexural_stiffness": S, "flexural_stiffness_stderr": fit["slope_stderr"], "toe": fit["toe"],
+           "elastic_limit_reached": fit["limit"],
            "toe_deflection": x0, "toe_end": fit["toe_end"] - x0,
            "elastic_limit_deflection": fit["breakpoint"] - x0,
            "elastic_limit_deflection_low": fit["breakpoint_low"] - x0,

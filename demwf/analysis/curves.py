@@ -47,6 +47,39 @@ def _sorted_part(x, y, fit_to, need, what):
     return x[order], y[order]
 
 
+#: a breakpoint counts only when the slope changes by this fraction and the F test says so (see segmented_fit)
+MIN_CHANGE = 0.1
+#: each segment holds at least this fraction of the samples (and ``min_points``)
+MIN_FRACTION = 0.1
+
+
+def _line(x, y):
+    """Least-squares line: (sse, intercept, slope, slope standard error)."""
+    X = np.column_stack([np.ones_like(x), x])
+    c, *_ = np.linalg.lstsq(X, y, rcond=None)
+    r = y - X @ c
+    n = len(x)
+    cov = (r @ r) / max(n - 2, 1) * np.linalg.inv(X.T @ X) if n > 2 else np.full((2, 2), np.nan)
+    return float(r @ r), float(c[0]), float(c[1]), float(math.sqrt(cov[1, 1]))
+
+
+def _significant(sse_less, sse_more, extra, n, params, change) -> bool:
+    """Does the model with ``extra`` more parameters fit significantly better (F test, 95 %), with a slope change
+    of at least MIN_CHANGE?"""
+    from scipy.stats import f as f_dist
+
+    if change < MIN_CHANGE:
+        return False
+    dof = max(n - params, 1)
+    if sse_more <= 1e-300:
+        return sse_less > 1e-300
+    return (sse_less - sse_more) / extra / (sse_more / dof) > float(f_dist.ppf(0.95, extra, dof))
+
+
+def _min_points(n, min_points):
+    return max(min_points, int(math.ceil(MIN_FRACTION * n)))
+
+
 def segmented_fit(x, y, fit_to: float = 1.0, min_points: int = 5) -> dict:
     """Continuous two-segment linear fit of a loading curve (see the module docstring).
 
@@ -57,7 +90,8 @@ def segmented_fit(x, y, fit_to: float = 1.0, min_points: int = 5) -> dict:
     fit_to : float
         Fit the samples up to this fraction of the largest displacement.
     min_points : int
-        At least this many samples on each side of the breakpoint.
+        At least this many samples (and MIN_FRACTION of them) on each side of
+        the breakpoint.
 
     Returns
     -------
@@ -66,7 +100,11 @@ def segmented_fit(x, y, fit_to: float = 1.0, min_points: int = 5) -> dict:
         interval), ``breakpoint_force`` [N] (the fitted force there),
         ``slope`` [N/m] (first segment), ``slope_stderr`` [N/m] (of a straight
         line through the samples before the breakpoint), ``post_slope``
-        [N/m], ``samples_before``.
+        [N/m], ``samples_before``, ``limit`` (bool).  When two segments do
+        not fit significantly better than one line (F test, 95 %) or the
+        slope changes by less than MIN_CHANGE, the curve has no elastic limit
+        within the record: ``limit`` is False, the breakpoint numbers are NaN
+        and the slope is that of the line through all samples.
 
     Raises
     ------
@@ -77,6 +115,7 @@ def segmented_fit(x, y, fit_to: float = 1.0, min_points: int = 5) -> dict:
 
     x, y = _sorted_part(x, y, fit_to, 2 * min_points + 1, "the elastic limit")
     n = len(x)
+    min_points = _min_points(n, min_points)
     cand = x[min_points:n - min_points]
     sse = np.array([_hinge_sse(x, y, b)[0] for b in cand])
     k = int(np.argmin(sse))
@@ -105,8 +144,14 @@ def segmented_fit(x, y, fit_to: float = 1.0, min_points: int = 5) -> dict:
         cov = (r @ r) / (before.sum() - 2) * np.linalg.inv(X.T @ X)
         stderr = float(math.sqrt(cov[1, 1]))
     c0, S, D = (float(v) for v in coef)
+    sse_l, _, S_l, se_l = _line(x, y)
+    if not _significant(sse_l, sse_b, 2, n, 4, abs(D) / max(abs(S), abs(S + D), 1e-300)):
+        nan = math.nan
+        return {"breakpoint": nan, "breakpoint_force": nan, "breakpoint_low": nan, "breakpoint_high": nan,
+                "slope": S_l, "slope_stderr": se_l, "post_slope": nan, "samples_before": n, "limit": False}
     return {"breakpoint": float(b), "breakpoint_force": c0 + S * b, "breakpoint_low": low, "breakpoint_high": high,
-            "slope": S, "slope_stderr": stderr, "post_slope": S + D, "samples_before": int(before.sum())}
+            "slope": S, "slope_stderr": stderr, "post_slope": S + D, "samples_before": int(before.sum()),
+            "limit": True}
 
 
 def _sse_basis(x, y, knots):
@@ -131,6 +176,7 @@ def toe_segmented_fit(x, y, fit_to: float = 1.0, min_points: int = 5, toe_ratio:
 
     x, y = _sorted_part(x, y, fit_to, 3 * min_points + 2, "a toe and an elastic limit")
     n = len(x)
+    min_points = _min_points(n, min_points)
     idx = np.unique(np.linspace(min_points, n - min_points - 1, min(grid, n - 2 * min_points)).astype(int))
     best = (math.inf, 0, 0)
     for a in idx:
@@ -153,15 +199,26 @@ def toe_segmented_fit(x, y, fit_to: float = 1.0, min_points: int = 5, toe_ratio:
     cand = np.arange(a + min_points, n - min_points)
     prof = np.array([_sse_basis(x, y, (b1, x[j]))[0] for j in cand])
     inside = x[cand[prof <= crit]]
-    # a toe only where it fits significantly better than two segments (F test, 2 extra parameters) and is softer
+    # a toe with an elastic limit only where three segments fit significantly better than two (F test, two
+    # more parameters) and the first is softer; a toe without a limit is a two-segment fit that starts soft
     two = segmented_fit(x, y, min_points=min_points)
-    sse2 = _hinge_sse(x, y, two["breakpoint"])[0]
-    better = sse2 - sse_b > 1e-12 * max(sse2, 1e-300) and (
-        sse_b <= 0 or (sse2 - sse_b) / 2 / (sse_b / dof) > float(f_dist.ppf(0.95, 2, dof)))
-    if not (better and S0 < toe_ratio * S):
-        b2 = two["breakpoint"]
-        return dict(two, toe=False, toe_end=float(x[0]),
-                    zero_offset=float(b2 - two["breakpoint_force"] / two["slope"]) if two["slope"] > 0 else 0.0)
+    sse2 = _hinge_sse(x, y, two["breakpoint"])[0] if two["limit"] else _line(x, y)[0]
+    p2 = 4 if two["limit"] else 2
+    if not (_significant(sse2, sse_b, 6 - p2, n, 6, abs(D2) / max(abs(S), 1e-300)) and S0 < toe_ratio * S):
+        if two["limit"] and two["slope"] < toe_ratio * two["post_slope"]:
+            b1 = two["breakpoint"]
+            rest = x >= b1
+            _, c, Sr, se = _line(x[rest], y[rest])
+            nan = math.nan
+            return {"breakpoint": nan, "breakpoint_force": nan, "breakpoint_low": nan, "breakpoint_high": nan,
+                    "slope": Sr, "slope_stderr": se, "post_slope": nan, "samples_before": int(rest.sum()),
+                    "limit": False, "toe": True, "toe_end": b1, "zero_offset": -c / Sr if Sr > 0 else 0.0}
+        if two["limit"]:
+            x0 = two["breakpoint"] - two["breakpoint_force"] / two["slope"] if two["slope"] > 0 else 0.0
+        else:
+            _, c, Sl, _ = _line(x, y)
+            x0 = -c / Sl if Sl > 0 else 0.0
+        return dict(two, toe=False, toe_end=float(x[0]), zero_offset=float(x0))
     toe = True
     y1 = c0 + S0 * b1
     mid = slice(a, b + 1)
@@ -173,7 +230,7 @@ def toe_segmented_fit(x, y, fit_to: float = 1.0, min_points: int = 5, toe_ratio:
             "breakpoint_low": float(min(inside.min(), b2)) if len(inside) else b2,
             "breakpoint_high": float(max(inside.max(), b2)) if len(inside) else b2,
             "slope": float(S), "slope_stderr": stderr, "post_slope": float(S + D2),
-            "samples_before": int(b - a), "toe": toe, "toe_end": b1,
+            "samples_before": int(b - a), "limit": True, "toe": toe, "toe_end": b1,
             "zero_offset": float(b1 - y1 / S) if S > 0 else 0.0}
 
 

@@ -90,13 +90,16 @@ def elastic_limit(h, F, fit_to: float = 1.0, min_points: int = 5) -> dict:
         force there), ``elastic_limit_depth_low`` / ``_high`` [m] (95 %
         interval), ``indentation_stiffness`` [N/m] (first slope),
         ``indentation_stiffness_stderr`` [N/m], ``post_yield_stiffness``
-        [N/m], ``elastic_samples``.
+        [N/m], ``elastic_samples``, ``elastic_limit_reached`` (False, with NaN
+        limit numbers and the slope of one line, when two segments do not fit
+        significantly better than one).
     """
     o = segmented_fit(h, F, fit_to=fit_to, min_points=min_points)
     return {"elastic_limit_depth": o["breakpoint"], "elastic_limit_force": o["breakpoint_force"],
             "elastic_limit_depth_low": o["breakpoint_low"], "elastic_limit_depth_high": o["breakpoint_high"],
             "indentation_stiffness": o["slope"], "indentation_stiffness_stderr": o["slope_stderr"],
-            "post_yield_stiffness": o["post_slope"], "elastic_samples": o["samples_before"]}
+            "post_yield_stiffness": o["post_slope"], "elastic_samples": o["samples_before"],
+            "elastic_limit_reached": o["limit"]}
 
 
 def oliver_pharr(h, F, R, upper: float = 0.5, eps: float = EPSILON_PARABOLOID, min_points: int = 8,
