@@ -34,20 +34,27 @@ def test_beam_is_formed_at_the_cohesive_equilibrium(beam):
     assert s["beam_height_second_moment"] < s["beam_height"]
 
 
-def test_beam_scenes_refused_where_liggghts_cannot_run_them(beam, tmp_path):
-    """LIGGGHTS 3.8.0 refuses meshes spanning less than 1e-4 m: a micrometre box or indenter is refused with one
-    line before anything is written."""
+def test_liggghts_forms_the_same_beam_shifted(beam, tmp_path):
+    """LIGGGHTS 3.8.0 refuses meshes spanning less than 1e-4 m; demwf runs micrometre scenes there moved by an
+    offset along x and moves the results back.  The LIGGGHTS beam sits at the same cohesive equilibrium and has
+    the reference beam's size (the forming is chaotic: measured -4.5 % length, 1.4 % section, 0.6 % coordination)."""
+    root, ref = beam
+    exp = experiments.get("form-beam")
+    lig = runs.run_experiment(exp, exp.resolve({"n": "100", "width": "6e-6", "height": "6e-6"}), engine="liggghts",
+                              root=tmp_path, options=OPTS)
+    a, b = ref.summary, lig.summary
+    assert b["mean_overlap"] == pytest.approx(b["equilibrium_overlap"], rel=0.03)
+    for k, tol in (("beam_length", 0.1), ("beam_width", 0.05), ("beam_height", 0.05), ("coordination", 0.05)):
+        assert b[k] == pytest.approx(a[k], rel=tol), k
+    res = Result(lig.path)
+    assert res.final["position"][:, 0].min() > 0 and res.final["position"][:, 0].max() < 3e-5  # moved back
+    assert res.wall("end")["position"][0, 0] == 0.0
+
+
+def test_bend_refuses_a_span_longer_than_the_beam(beam):
     root, out = beam
     before = sorted(os.listdir(root))
-    exp = experiments.get("form-beam")
-    with pytest.raises(InputError) as e:
-        runs.run_experiment(exp, exp.resolve({"n": "100", "width": "6e-6", "height": "6e-6"}), engine="liggghts",
-                            root=root, options=OPTS)
-    assert "\n" not in str(e.value) and "span less than 0.0001 m" in str(e.value)
     bend = experiments.get("bend-3pt")
-    with pytest.raises(InputError, match=r"walls\[indenter\]: its mesh's coordinates span"):
-        runs.run_experiment(bend, bend.resolve({"specimen": str(out.path), "span": "1.4e-5"}), engine="liggghts",
-                            root=root, options=OPTS)
     with pytest.raises(InputError, match=r"span = 4e-05 m: the beam is 2\.\d+e-05 m long; allowed range"):
         runs.run_experiment(bend, bend.resolve({"specimen": str(out.path), "span": "4e-5"}), engine="reference",
                             root=root, options=OPTS)

@@ -50,6 +50,41 @@ from ..errors import EngineError, InputError
 #: LIGGGHTS 3.8.0 refuses a mesh whose node coordinates (all components together) span less than this [m]
 #: (MultiNodeMeshParallel::initalSetup, "Mesh error: dimensions too small - use different unit system")
 MIN_MESH_SPAN = 1e-4
+
+
+def offset_of(scene) -> np.ndarray:
+    """The shift [m] along x that LIGGGHTS gets the scene with, so that every mesh's node coordinates span at
+    least MIN_MESH_SPAN (zero when they already do).  The check takes the largest minus the smallest node
+    coordinate over all components, so a shift of the x coordinates alone makes a micrometre tool pass; in
+    double precision it costs nothing at the overlaps of interest (1e-4 m carries 1e-20 m of round-off)."""
+    walls = mesh_walls(scene)
+    if not walls:
+        return np.zeros(3)
+    plan = stage_plan(scene)
+    tri = [meshes.for_wall(scene, w, plan) + np.array(w.point, float) for w in walls]
+    if min(float(np.ptp(t)) for t in tri) >= MIN_MESH_SPAN:
+        return np.zeros(3)
+    lo, hi = np.array(scene.box.lo), np.array(scene.box.hi)
+    reach = float(np.abs(np.concatenate([lo, hi])).max())
+    return np.array([2.0 * MIN_MESH_SPAN + 2.0 * reach, 0.0, 0.0])
+
+
+def shifted(scene, offset):
+    """``scene`` moved by ``offset`` [m] (particles, walls, box); the same scene when the offset is zero."""
+    if not np.any(offset):
+        return scene
+    from ..particles import ParticleTable
+    from ..scene import Scene
+
+    P = scene.particles
+    h = scene.header()
+    h["particles"] = ParticleTable(id=P.id, type=P.type, radius=P.radius, position=P.position + offset,
+                                   velocity=P.velocity, omega=P.omega, group=P.group, group_names=P.group_names)
+    for w in h["walls"]:
+        w["point"] = (np.array(w["point"], float) + offset).tolist()
+    h["box"]["lo"] = (np.array(h["box"]["lo"], float) + offset).tolist()
+    h["box"]["hi"] = (np.array(h["box"]["hi"], float) + offset).tolist()
+    return Scene.from_dict(h)
 from ..plan import stage_of, stage_plan, wall_path
 from ..scene import MAX_STEPS
 from . import Capabilities, RunOptions, processes
@@ -94,6 +129,7 @@ class LiggghtsEngine:
 
     def check(self, scene, options: RunOptions) -> dict:
         _, subs = restitution_plan(scene, options.substitute_restitution)
+        scene = shifted(scene, offset_of(scene))
         meshed = {w.name for w in mesh_walls(scene)}
         lo, hi = np.array(scene.box.lo), np.array(scene.box.hi)
         for w in scene.walls:
@@ -103,7 +139,7 @@ class LiggghtsEngine:
             if w.name in meshed:
                 plan = stage_plan(scene)
                 tri = meshes.for_wall(scene, w, plan)
-                span = float(np.ptp(np.asarray(tri, float)))
+                span = float(np.ptp(tri + np.array(w.point, float)))
                 if span < MIN_MESH_SPAN:
                     raise InputError(
                         f"walls[{w.name}]: its mesh's coordinates span {span:.3g} m; LIGGGHTS 3.8.0 refuses meshes "
@@ -133,6 +169,7 @@ class LiggghtsEngine:
     def write_inputs(self, scene, run_dir, options: RunOptions) -> list[Path]:
         """Deck, data file and meshes into ``run_dir``; return their paths."""
         run_dir = Path(run_dir)
+        scene = shifted(scene, offset_of(scene))
         layout = Layout(scene)
         ctx, _ = deck_context(scene, options, layout)
         files = [write_data(scene, layout, run_dir / DATA_FILE)]
@@ -152,6 +189,8 @@ class LiggghtsEngine:
 
         run_dir = Path(run_dir)
         binary = find_binary()
+        offset = offset_of(scene)
+        scene = shifted(scene, offset)
         layout = Layout(scene)
         ctx, subs = deck_context(scene, options, layout)
         cmd = [binary, "-in", DECK_FILE, "-log", LOG_FILE]
@@ -163,7 +202,7 @@ class LiggghtsEngine:
             if mpirun is None:
                 raise EngineError("np > 1 needs mpirun on PATH (apt-get install openmpi-bin)")
             cmd = [mpirun, "--allow-run-as-root", "--oversubscribe", "-np", str(options.np_ranks)] + cmd
-        stream = _Stream(scene, layout, ctx, writer, run_dir)
+        stream = _Stream(scene, layout, ctx, writer, run_dir, offset)
         t0 = time.perf_counter()
         with open(run_dir / SCREEN_FILE, "w") as screen, tqdm(
             total=scene.total_steps, unit="step", desc=f"liggghts {scene.experiment}",
@@ -204,7 +243,7 @@ class LiggghtsEngine:
             "engine_version": version.removeprefix("LIGGGHTS (Version ").split(",")[0] or "unknown",
             "wall_time": wall,
             "setup_time": stream.setup_time if stream.setup_time is not None else wall,
-            "engine_options": {"np": options.np_ranks, "binary": binary},
+            "engine_options": {"np": options.np_ranks, "binary": binary, "offset": offset.tolist()},
             "substitutions": subs,
         }
 
@@ -212,8 +251,9 @@ class LiggghtsEngine:
 class _Stream:
     """Copies LIGGGHTS' output into the result writer while the run goes."""
 
-    def __init__(self, scene, layout: Layout, ctx, writer, run_dir: Path):
+    def __init__(self, scene, layout: Layout, ctx, writer, run_dir: Path, offset):
         self.scene, self.layout, self.writer, self.run_dir = scene, layout, writer, run_dir
+        self.offset = np.asarray(offset, float)  # LIGGGHTS ran the scene moved by this: positions come back less it
         self.plan = stage_plan(scene)
         self.thermo = ThermoReader(len(ctx["thermo_columns"]))
         self.meshes = [m["name"] for m in ctx["meshes"]]
@@ -246,11 +286,11 @@ class _Stream:
         for name, _lid in self.layout.probes:
             probes[name] = {}
             for q, _ in PROBE_QUANTITIES:
-                probes[name][q] = a[:, col:col + 3]
+                probes[name][q] = a[:, col:col + 3] - (self.offset if q == "position" else 0.0)
                 col += 3
         walls = {}
         for name in self.meshes:
-            walls[name] = (a[:, col:col + 3], a[:, col + 3:col + 6])
+            walls[name] = (a[:, col:col + 3], a[:, col + 3:col + 6] - self.offset)
             col += 6
         for k in range(len(a)):
             self.writer.sample_probes(int(steps[k]), int(stages[k]),
@@ -267,7 +307,7 @@ class _Stream:
             raise EngineError(f"LIGGGHTS dump at step {step} holds {len(data)} particles, the scene {n} "
                               f"(lost particles?); deck and log kept in {self.run_dir}")
         data = self.layout.to_scene_order(data[:, 0].astype(np.int64), data)
-        state = {"position": data[:, 1:4], "velocity": data[:, 4:7], "force": data[:, 7:10], "omega": data[:, 10:13]}
+        state = {"position": data[:, 1:4] - self.offset, "velocity": data[:, 4:7], "force": data[:, 7:10], "omega": data[:, 10:13]}
         for q, v in state.items():
             if not np.isfinite(v).all():
                 raise EngineError(f"LIGGGHTS produced NaN or inf in {q} at step {step} (unstable run?); "
