@@ -50,7 +50,7 @@ def _sorted_part(x, y, fit_to, need, what):
 #: a breakpoint counts only when the slope changes by this fraction and the F test says so (see segmented_fit)
 MIN_CHANGE = 0.1
 #: each segment holds at least this fraction of the samples (and ``min_points``)
-MIN_FRACTION = 0.1
+MIN_FRACTION = 0.15
 
 
 def _line(x, y):

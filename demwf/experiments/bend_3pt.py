@@ -231,12 +231,10 @@ def analyse(result, p):
     d, beam, F, names = curves(result, p["contact_threshold"])
     load = (names == "load") & (d >= 0)
     un = names == "unload"
-    k0 = int(np.nonzero(load)[0][0])
-    # geometry and span from the frame nearest first contact
+    # geometry from the beam as placed on the supports (the same on every engine), span from the peak frame
     r = result.particles["radius"]
     steps = result.frame_steps
-    fr = result.frame(int(np.argmin(np.abs(steps - result.step[k0]))))
-    geo = bd.beam_geometry(fr["position"], r, 0.0, l)
+    geo = bd.beam_geometry(sc.particles.position, sc.particles.radius, 0.0, l)
     w, h = geo["beam_width"], geo["beam_height"]
     R = sc.meta["tool_radius"]
     sup = [(wl.point[0], wl.point[2], wl.radius) for wl in sc.walls if wl.name in SUPPORTS]
