@@ -49,7 +49,7 @@ import math
 
 import numpy as np
 
-from .. import plotting
+from .. import analytic, plotting
 from ..analysis import indentation as ind
 from ..errors import InputError
 from ..plan import stage_plan, wall_position
@@ -291,30 +291,67 @@ def plot(result, summary, p, out_dir):
                 label="sqrt(2 R h - h^2) (area function)")
         ax.legend(fontsize=8)
         files.append(plotting.save(fig, out_dir / "contact_width.png"))
-    files.append(_cross_section(result, summary, out_dir))
-    return files
+    cs = _cross_section(result, summary, out_dir)
+    return files + ([cs] if cs else [])
+
+
+def contact_load(position, radius, Es: float) -> np.ndarray:
+    """Per particle, the sum of the elastic (Hertz) normal contact forces [N] from the overlaps with the other
+    particles (no periodic images; damping, tangential forces and cohesion left out)."""
+    from ..analysis.bending import contacts
+
+    x, r = np.asarray(position, float), np.asarray(radius, float)
+    pairs = contacts(x, r)
+    out = np.zeros(len(x))
+    if len(pairs):
+        i, j = pairs[:, 0], pairs[:, 1]
+        d = r[i] + r[j] - np.linalg.norm(x[i] - x[j], axis=1)
+        Fn = analytic.hertz_force(d, Es, r[i] * r[j] / (r[i] + r[j]))
+        np.add.at(out, i, Fn)
+        np.add.at(out, j, Fn)
+    return out
 
 
 def _cross_section(result, summary, out_dir):
-    """The specimen under the indenter at the largest depth, x-z, coloured by the force on each particle."""
+    """The specimen under the indenter at the largest depth (and at the elastic limit), x-z, each sphere
+    coloured by the sum of its normal contact forces."""
     sc = result.scene
     R = summary["indenter_radius"]
     plan = stage_plan(sc)
-    best, fr = -1, None
-    for k in range(result.n_frames):
-        f = result.frame(k)
-        if f["step"] > best and sc.stages[f["stage"]].name in ("load", "hold"):
-            best, fr = f["step"], f
-    fig, ax = plotting.figure(f"under the indenter at the largest depth ({result.engine})", "x [mm]", "z [mm]")
-    x = fr["position"]
-    mag = np.linalg.norm(fr["force"], axis=1)
-    s = ax.scatter(x[:, 0] * 1e3, x[:, 2] * 1e3, c=mag * 1e3, s=3, cmap="inferno", vmax=np.percentile(mag, 99) * 1e3)
-    pos = wall_position(sc, plan, INDENTER, fr["step"])
-    th = np.linspace(0, 2 * math.pi, 400)
-    ax.plot((pos[0] + R * np.cos(th)) * 1e3, (pos[2] + R * np.sin(th)) * 1e3, "c-", lw=1)
-    ax.set_aspect("equal")
-    ax.set_ylim(0, (pos[2] + 0.2 * R) * 1e3)
-    fig.colorbar(s, ax=ax, label="|force on particle| [mN]", shrink=0.7)
+    m = sc.materials[0]
+    Es = analytic.effective_youngs(m.E, m.poisson, m.E, m.poisson)
+    frames = [(k, result.frame_steps[k]) for k in range(result.n_frames)
+              if sc.stages[result.frame_stages[k]].name in ("load", "hold")]
+    if not frames:
+        return None
+    deepest = max(frames, key=lambda kv: kv[1])[0]
+    fig, axes = plotting.subplots(2, f"under the indenter ({result.engine}): sum of normal contact forces")
+    picks = [(deepest, "largest depth")]
+    hy = summary.get("elastic_limit_depth")
+    table = np.array(summary.get("contact_width_table") or np.zeros((0, 3)))
+    if len(table) and hy == hy:
+        k_el = int(np.argmin(np.abs(table[:, 0] - hy)))
+        loads = [k for k, _ in frames if sc.stages[result.frame_stages[k]].name == "load"]
+        if k_el < len(loads):
+            picks.insert(0, (loads[k_el], "elastic limit"))
+    picks = picks[-2:] if len(picks) > 1 else picks * 2
+    for ax, (k, label) in zip(axes, picks):
+        fr = result.frame(k)
+        pos = wall_position(sc, plan, INDENTER, fr["step"])
+        x = fr["position"]
+        near = np.abs(x[:, 0] - pos[0]) < 2.5 * R
+        load = contact_load(x, result.particles["radius"], Es)
+        s = ax.scatter(x[near, 0] * 1e3, x[near, 2] * 1e3, c=load[near] * 1e3, s=4, cmap="inferno",
+                       vmax=np.percentile(load[near], 99.5) * 1e3)
+        th = np.linspace(0, 2 * math.pi, 400)
+        ax.plot((pos[0] + R * np.cos(th)) * 1e3, (pos[2] + R * np.sin(th)) * 1e3, "c-", lw=1)
+        ax.set_aspect("equal")
+        ax.set_xlim((pos[0] - 2.5 * R) * 1e3, (pos[0] + 2.5 * R) * 1e3)
+        ax.set_ylim(0, (pos[2] + 0.2 * R) * 1e3)
+        ax.set_title(f"{label}: depth {(summary['first_contact_height'] - (pos[2] - R)) * 1e6:.0f} um", fontsize=8)
+        ax.set_xlabel("x [mm]")
+        ax.set_ylabel("z [mm]")
+        fig.colorbar(s, ax=ax, label="sum of |F_n| [mN]", shrink=0.8)
     return plotting.save(fig, out_dir / "cross_section.png")
 
 
