@@ -122,3 +122,20 @@ def test_analyse_indentation_cli(tmp_path):
     p = subprocess.run([sys.executable, "-m", "demwf.cli", "analyse", "indentation", str(tmp_path / "bad.csv"),
                         "--radius", str(R), "--width", str(w)], capture_output=True, text=True)
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "not a number" in p.stderr
+
+
+def test_flatten_end_depth_places_the_plate(specimen):
+    """With end_depth the plate's travel ends that far below the bed's 99th-percentile sphere top (E3's plate)."""
+    from demwf.specimens import from_run
+
+    _, fo = specimen
+    pour_dir = fo.summary["parameters"]["specimen"]
+    fl = experiments.get("flatten-bed")
+    t = from_run(pour_dir)
+    tops = t.position[:, 2] + t.radius
+    sc = runs.build(fl, fl.resolve({"specimen": pour_dir, "speed": "0.07", "time": "6e-3", "end_depth": "5e-5"}))
+    plate = next(w for w in sc.walls if w.name == "plate")
+    travel = 0.07 * sc.stages[0].steps * sc.dt
+    assert plate.point[2] - travel == pytest.approx(np.percentile(tops, 99) - 5e-5, rel=1e-12)
+    default = runs.build(fl, fl.resolve({"specimen": pour_dir}))
+    assert next(w for w in default.walls if w.name == "plate").point[2] == pytest.approx(tops.max(), rel=1e-12)

@@ -2,7 +2,8 @@
 
 Takes a finished pour (``specimen = RUN_DIR``).  A plate (a plane facing
 down, across the whole periodic cross-section) starts at the top of the
-highest sphere and moves down at ``speed`` for ``time`` (E2: 0.01 m/s for
+highest sphere (or, with ``end_depth``, where its travel ends that far below
+the 99th-percentile sphere top) and moves down at ``speed`` for ``time`` (E2: 0.01 m/s for
 16 ms, 0.16 mm; E3: 0.07 m/s for 6 ms), then moves up at ``retract_speed``
 for ``retract_time``, and the bed relaxes for ``relax_time`` with the plate
 out of reach.  Material, contact model and box come from the specimen; the
@@ -30,6 +31,8 @@ PARAMS = (
     Param("retract_speed", 0.05, "m/s", "plate speed up", lo=0.0),
     Param("retract_time", 10e-3, "s", "how long the plate moves up", lo=0.0),
     Param("relax_time", 10e-3, "s", "relaxation with the plate away", lo=0.0, lo_open=False),
+    Param("end_depth", None, "m", "start the plate so that it stops this far below the 99th-percentile sphere top "
+          "(default: start at the highest sphere)", lo=0.0, lo_open=False),
     Param("restitution", None, "-", "coefficient of restitution (default: the specimen's)", lo=0.0, hi=1.0,
           hi_open=False),
     Param("output_every", 1000, "steps", "interval of the output samples", kind=int, lo=1, lo_open=False),
@@ -46,8 +49,11 @@ def source_scene(p):
 def build_scene(p):
     src, table = source_scene(p)
     dt = src.dt
-    top = float((table.position[:, 2] + table.radius).max())
+    tops = table.position[:, 2] + table.radius
     down = int(round(p["time"] / dt))
+    top = float(tops.max())
+    if p["end_depth"] is not None:  # the plate's travel ends end_depth below the bed's 99th-percentile top
+        top = max(float(np.percentile(tops, 99)) - p["end_depth"] + p["speed"] * down * dt, top)  # never inside
     up = int(round(p["retract_time"] / dt))
     relax = int(round(p["relax_time"] / dt))
     if down < 1 or up < 1:

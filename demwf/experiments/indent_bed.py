@@ -8,8 +8,10 @@ specimen, formed once and reused by every indentation run on it:
 1. ``pour`` — the spheres fall as a loose column and form for the source's
    0.27 s (E3: 0.35 s) at friction 1e-4, then settle at 0.2 / 0.1 (the source
    inserted them at a rate from above: docs/specimens.md compares the beds);
-2. ``flatten-bed`` — the source's plate (E2: 0.01 m/s for 16 ms; E3: 0.07
-   m/s for 6 ms) from the top of the bed, then away;
+2. ``flatten-bed`` — the source's plate (E2: 0.01 m/s for 16 ms from the
+   highest sphere; E3: 0.07 m/s for 6 ms, ending 50 um, half a radius,
+   below the 99th-percentile sphere top — from the highest sphere its
+   0.42 mm crushed the bed, 3.5 N, and lost a sphere), then away;
 3. this experiment — the indenter starts ``gap`` above the highest sphere
    under it, moves down ``gap + depth`` at ``speed``, holds for ``hold``,
    and moves back up at ``unload_speed`` for ``fine_unload`` (sampled every
@@ -62,7 +64,7 @@ from . import Experiment, Param
 #: per scene: indenter radius [m], forming time [s], plate speed [m/s] and time [s]; per preset: spheres, width [m]
 SCENES = {"E2": {"radius": 2e-3, "t_form": 0.27, "plate_speed": 0.01, "plate_time": 16e-3,
                  "full": (10000, 15e-3), "small": (4000, 6e-3)},
-          "E3": {"radius": 3e-3, "t_form": 0.35, "plate_speed": 0.07, "plate_time": 6e-3,
+          "E3": {"radius": 3e-3, "t_form": 0.35, "plate_speed": 0.07, "plate_time": 6e-3, "plate_end_depth": 5e-5,
                  "full": (40000, 30e-3), "small": (12000, 9e-3)}}
 INDENTER = "indenter"
 
@@ -110,8 +112,10 @@ def prepare(p, run):
     n, width = sc[p["preset"]]
     pour = run("pour", {"n": n, "width": width, "seed": p["seed"], "restitution": p["restitution"],
                         "t_form": sc["t_form"], "t_settle": 0.04, "dt": p["dt"]}, p["specimen_engine"])
-    flat = run("flatten-bed", {"specimen": str(pour.path), "speed": sc["plate_speed"], "time": sc["plate_time"]},
-               p["specimen_engine"])
+    plate = {"specimen": str(pour.path), "speed": sc["plate_speed"], "time": sc["plate_time"]}
+    if "plate_end_depth" in sc:
+        plate["end_depth"] = sc["plate_end_depth"]
+    flat = run("flatten-bed", plate, p["specimen_engine"])
     p["specimen"] = str(flat.path)
     return p
 
