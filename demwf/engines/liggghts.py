@@ -138,13 +138,7 @@ class LiggghtsEngine:
                                  "primitive; set as_mesh = true for other directions")
             if w.name in meshed:
                 plan = stage_plan(scene)
-                tri = meshes.for_wall(scene, w, plan)
-                span = float(np.ptp(tri + np.array(w.point, float)))
-                if span < MIN_MESH_SPAN:
-                    raise InputError(
-                        f"walls[{w.name}]: its mesh's coordinates span {span:.3g} m; LIGGGHTS 3.8.0 refuses meshes "
-                        f"whose node coordinates span less than {MIN_MESH_SPAN:g} m ('Mesh error: dimensions too "
-                        "small'); allowed: the reference engine, or a larger scene")
+                tri = meshes.for_wall(scene, w, plan)  # the scene is shifted: every mesh spans MIN_MESH_SPAN
                 try:
                     a, b = meshes.swept_extent(tri, wall_path(scene, plan, w.name))
                 except ValueError:

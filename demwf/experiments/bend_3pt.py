@@ -236,7 +236,6 @@ def analyse(result, p):
     steps = result.frame_steps
     geo = bd.beam_geometry(sc.particles.position, sc.particles.radius, 0.0, l)
     w, h = geo["beam_width"], geo["beam_height"]
-    R = sc.meta["tool_radius"]
     sup = [(wl.point[0], wl.point[2], wl.radius) for wl in sc.walls if wl.name in SUPPORTS]
     big = int(np.argmax(np.where(load, F, -np.inf)))
     fr_peak = result.frame(int(np.argmin(np.abs(steps - result.step[big]))))

@@ -114,17 +114,14 @@ def beam_statistics(position, radius, mass, velocity, gamma: float) -> dict:
     """Size, packing, coordination and motion of a beam lying along x (see the module docstring)."""
     x = np.asarray(position, float)
     r = np.asarray(radius, float)
-    lo, hi = x.min(axis=0) - r.max(), x.max(axis=0) + r.max()
     length = float((x[:, 0] + r).max() - (x[:, 0] - r).min())
     xm = 0.5 * float((x[:, 0] + r).max() + (x[:, 0] - r).min())
     g = bd.beam_geometry(x, r, xm, length, central=0.8)
-    pairs = bd.contacts(x, r)
-    dist = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1) if len(pairs) else np.zeros(0)
-    d = (r[pairs[:, 0]] + r[pairs[:, 1]] - dist) if len(pairs) else np.zeros(0)
-    # the lens two spheres share (radii ri, rj, centre distance D)
-    ri, rj = (r[pairs[:, 0]], r[pairs[:, 1]]) if len(pairs) else (np.zeros(0), np.zeros(0))
-    D = np.maximum(dist, 1e-300)
-    lens = math.pi * (ri + rj - D) ** 2 * (D * D + 2 * D * (ri + rj) - 3 * (ri - rj) ** 2) / (12 * D)
+    i, j = bd.contacts(x, r).T  # empty arrays when nothing touches
+    D = np.linalg.norm(x[i] - x[j], axis=1)
+    d = r[i] + r[j] - D
+    # the lens two touching spheres share (radii r_i, r_j, centre distance D > 0)
+    lens = math.pi * d**2 * (D * D + 2 * D * (r[i] + r[j]) - 3 * (r[i] - r[j]) ** 2) / (12 * D)
     solid = float((4.0 / 3.0 * math.pi * r**3).sum() - lens.sum())
     v = np.asarray(velocity, float)
     r0 = float(r.mean())
@@ -134,10 +131,10 @@ def beam_statistics(position, radius, mass, velocity, gamma: float) -> dict:
             "beam_height": g["beam_height"], "beam_width_second_moment": g["beam_width_second_moment"],
             "beam_height_second_moment": g["beam_height_second_moment"],
             "packing_fraction": solid / (length * g["beam_width"] * g["beam_height"]),
-            "coordination": 2.0 * len(pairs) / len(x), "mean_overlap": float(d.mean()) if len(d) else 0.0,
+            "coordination": 2.0 * len(d) / len(x), "mean_overlap": float(d.mean()) if len(d) else 0.0,
             "equilibrium_overlap": float(law.equilibrium_overlap()),
             "kinetic_energy": float(0.5 * (np.asarray(mass) * (v * v).sum(1)).sum()),
-            "max_speed": float(np.sqrt((v * v).sum(1)).max()), "box_lo": lo.tolist(), "box_hi": hi.tolist()}
+            "max_speed": float(np.sqrt((v * v).sum(1)).max())}
 
 
 def analyse(result, p):
