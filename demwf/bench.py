@@ -18,6 +18,25 @@ writing the scene and the engine inputs (deck, data file, mesh), the engine's
 own setup (LIGGGHTS: reading the data file until the first thermo line;
 reference: compile cache, arrays, first neighbour list and forces), and the
 peak resident memory of demwf's process and of LIGGGHTS'.
+
+``demwf bench indent`` — the E2 indentation end to end (``demwf run
+indent-bed``, the given preset, on a saved flattened bed) on both engines,
+each in a fresh process, back to back: the reference engine on ``parallel``
+threads against LIGGGHTS on as many MPI ranks.  Wall times are those of the
+whole command (start of Python to the written summary and plots), and the
+stepping loops alone (LIGGGHTS: the sum of its "Loop time" lines; reference:
+its ``loop_time``).
+
+``demwf bench parts`` — where the time of one step goes in the block sweep
+(:func:`engine.sweep.profile`: the sweep stopped after each part, from the
+same state, fastest of 5 x 20 steps) on the bench bed and, with
+``--specimen``, on a saved bed (e.g. the flattened E2 bed), 1 thread.
+
+``demwf bench compile`` — the reference engine's warm start: a fresh process
+per contact-model combination (tangential x cohesion x rolling, plus
+limitForce and tangential_reduce) runs a two-sphere scene; its
+``compile_time`` is the time to load (or, the first time, compile) every
+kernel from the cache.
 """
 
 from __future__ import annotations
@@ -30,6 +49,8 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+import numpy as np
 
 
 def _worker(engine: str, n: int, steps: int, par: int) -> dict:
@@ -149,7 +170,170 @@ def format_setup(res: dict) -> str:
     return "\n".join(lines)
 
 
+def indent_table(preset: str = "small", specimen: str | None = None, parallel: int = 2, repeats: int = 1,
+                 root: str | None = None) -> dict:
+    """E2 indentation end to end on both engines (fresh processes, back to back; the fastest of ``repeats``)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        base = Path(root or tmp)
+        if specimen is None:  # make (or reuse, by hash) the flattened bed as `demwf run indent-bed` does
+            specimen = _specimen(preset, base / "specimens")
+        rows = []
+        for engine in ("reference", "liggghts"):
+            best = None
+            for k in range(repeats):
+                r = _indent_once(engine, preset, specimen, parallel, base / f"{engine}-{k}")
+                best = r if best is None or r["wall"] < best["wall"] else best
+            rows.append(best)
+    ref, lig = rows
+    return {"scene": f"indent-bed scene=E2 preset={preset}", "specimen": specimen, "parallel": parallel,
+            "rows": rows, "ratio_wall": lig["wall"] / ref["wall"], "ratio_loop": lig["loop"] / ref["loop"]}
+
+
+def _specimen(preset: str, root: Path) -> str:
+    from . import experiments, runs
+
+    exp = experiments.get("indent-bed")
+
+    def run(name, params, engine):
+        sub = experiments.get(name)
+        return runs.run_experiment(sub, sub.resolve(params), engine, root=str(root))
+
+    p = exp.prepare(exp.resolve({"preset": preset, "scene": "E2"}), run)
+    return p["specimen"]
+
+
+def _indent_once(engine: str, preset: str, specimen: str, parallel: int, out: Path) -> dict:
+    import time
+
+    par = ["--threads", str(parallel)] if engine == "reference" else ["--np", str(parallel)]
+    cmd = [sys.executable, "-m", "demwf.cli", "run", "indent-bed", "--engine", engine, *par, "--runs", str(out),
+           "--set", "scene=E2", "--set", f"preset={preset}", "--set", f"specimen={specimen}",
+           "--set", "restitution=0.06", "--json"]
+    t0 = time.perf_counter()
+    p = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    wall = time.perf_counter() - t0
+    if p.returncode != 0:
+        raise RuntimeError(f"indent-bed on {engine} failed: {p.stderr.strip().splitlines()[-1:]}")
+    s = json.loads(p.stdout.strip().splitlines()[-1])
+    if engine == "liggghts":
+        log = (Path(s["run_dir"]) / "log.liggghts").read_text()
+        loop = sum(float(t) for t in re.findall(r"Loop time of (\S+) on", log))
+    else:
+        loop = json.loads((Path(s["run_dir"]) / "summary.json").read_text()).get("loop_time") or s["wall_time"]
+    return {"engine": engine, "parallel": parallel, "wall": wall, "engine_wall": s["wall_time"], "loop": loop,
+            "steps": s["steps"], "n": s["n_particles"], "indentation_stiffness": s["indentation_stiffness"]}
+
+
+def format_indent(res: dict) -> str:
+    lines = [f"{res['scene']}, {res['parallel']} threads vs {res['parallel']} ranks, specimen {res['specimen']}",
+             f"{'engine':>10} {'N':>6} {'steps':>7} {'wall [s]':>9} {'engine [s]':>10} {'loop [s]':>9} {'S [N/m]':>9}"]
+    for r in res["rows"]:
+        lines.append(f"{r['engine']:>10} {r['n']:6d} {r['steps']:7d} {r['wall']:9.1f} {r['engine_wall']:10.1f} "
+                     f"{r['loop']:9.1f} {r['indentation_stiffness']:9.4g}")
+    lines.append(f"LIGGGHTS / reference: wall {res['ratio_wall']:.2f}x, stepping loop {res['ratio_loop']:.2f}x")
+    return "\n".join(lines)
+
+
+def parts_table(specimen: str | None = None, n: int = 10000) -> dict:
+    """Nanoseconds per contact of each part of the block sweep (1 thread), on the bench bed and a specimen."""
+    import numba
+
+    from engine import sweep
+
+    from .engines.reference import material_table, model_codes, system_of
+    from .plan import stage_plan
+    from .result import Result
+    from .scene import Scene
+    from .specimens import from_run
+
+    scenes = {f"bench bed ({n})": beds_lattice(n)}
+    if specimen:
+        h = Result(specimen).scene.header()
+        h.update(particles=from_run(specimen), stages=[{"name": "run", "steps": 10}])
+        scenes[f"specimen {specimen}"] = Scene.from_dict(h)
+    numba.set_num_threads(1)
+    rows = []
+    for name, scene in scenes.items():
+        sp = stage_plan(scene)[0]
+        mats, model = material_table(scene, sp), model_codes(scene)
+        grav = np.array(tuple(sp.gravity) + (sp.viscous_damping,))
+        s = system_of(scene, 1, "block")
+        s.setup(mats, model, False, grav, scene.dt)
+        s.advance(1, scene.dt, mats, model, False, grav)
+        cum = sweep.profile(s, mats, model, grav, scene.dt)
+        prev, parts = 0.0, {}
+        for k, v in cum.items():
+            parts[k] = max(v - prev, 0.0)
+            prev = v
+        rows.append({"scene": name, "n": len(scene.particles), "contacts": s.contacts, "entries": len(s.nbr),
+                     "wall_contacts": int(s.S[2][-1]), "step": prev, "parts": parts})
+    return {"rows": rows}
+
+
+def beds_lattice(n):
+    from . import beds
+
+    return beds.lattice(n, steps=10)
+
+
+def format_parts(res: dict) -> str:
+    lines = []
+    for r in res["rows"]:
+        c = r["contacts"]
+        lines.append(f"{r['scene']}: {r['n']} spheres, {c} contacts, {r['entries']} list entries, "
+                     f"{r['wall_contacts']} wall-list entries; {r['step'] * 1e3:.3f} ms per step "
+                     f"= {r['step'] / c * 1e9:.1f} ns per contact")
+        for k, v in r["parts"].items():
+            lines.append(f"  {k:<30} {v * 1e6:8.1f} us  {v / c * 1e9:6.1f} ns/contact  {100 * v / r['step']:5.1f} %")
+    return "\n".join(lines)
+
+
+MODELS = [(t, c, r, lf, tr) for t in ("no_history", "history") for c in ("none", "sjkr", "sjkr2", "doubled")
+          for r in ("none", "cdt", "epsd2") for lf, tr in ((False, False), (True, True))]
+
+
+def _compile_worker(index: int) -> dict:
+    from . import beds, engines
+    from .scene import Scene
+
+    t, c, r, lf, tr = MODELS[index]
+    h = beds.lattice(27, steps=20).header()
+    h["contact"] = {"tangential": t, "cohesion": c, "rolling": r, "limit_force": lf, "tangential_reduce": tr}
+    scene = Scene.from_dict(h)
+    opts = engines.RunOptions(threads=1, progress=False)
+    with tempfile.TemporaryDirectory() as tmp:
+        from .result import ResultWriter
+
+        with ResultWriter(Path(tmp) / "result.h5", scene, scene.masses) as w:
+            meta = engines.get("reference").run(scene, tmp, w, opts)
+            w.close(meta)
+    return {"model": f"{t}/{c}/{r}" + ("/limitForce/tangential_reduce" if lf else ""),
+            "compile_time": meta["compile_time"]}
+
+
+def compile_table() -> dict:
+    """Warm compile time of the reference engine per model combination, each in a fresh process."""
+    rows = []
+    for k in range(len(MODELS)):
+        p = subprocess.run([sys.executable, "-m", "demwf.bench", "--compile-worker", str(k)], capture_output=True,
+                           text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+        if p.returncode != 0:
+            raise RuntimeError(f"compile worker {MODELS[k]} failed: {p.stderr.strip().splitlines()[-1:]}")
+        rows.append(json.loads(p.stdout.strip().splitlines()[-1]))
+    times = [r["compile_time"] for r in rows]
+    return {"rows": rows, "max": max(times), "median": sorted(times)[len(times) // 2]}
+
+
+def format_compile(res: dict) -> str:
+    lines = [f"{r['model']:<50} {r['compile_time']:6.2f} s" for r in res["rows"]]
+    lines.append(f"{len(res['rows'])} combinations: median {res['median']:.2f} s, max {res['max']:.2f} s")
+    return "\n".join(lines)
+
+
 if __name__ == "__main__":
+    if sys.argv[1:2] == ["--compile-worker"]:
+        print(json.dumps(_compile_worker(int(sys.argv[2]))))
+        sys.exit(0)
     if sys.argv[1:2] == ["--worker"]:
         e, n, s, p = sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5])
         print(json.dumps(_worker(e, n, s, p)))

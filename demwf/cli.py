@@ -11,6 +11,9 @@
     demwf analyse bending FILE --span L --width W --height H [--deflection-column C --force-column C]
     demwf bench [--sizes 1000,10000,50000] [--steps N] [--json]
     demwf bench setup [--sizes 10000,50000,200000]
+    demwf bench indent [--preset small|full] [--specimen RUN_DIR] [--parallel 2]
+    demwf bench parts [--specimen RUN_DIR]
+    demwf bench compile
 
 For an experiment, a value list ``--set mu=0.1,0.2`` runs one scene per value
 (all combinations when several parameters have lists).  For a scene file
@@ -258,6 +261,18 @@ def cmd_bench(args) -> int:
 
     if args.steps is not None and args.steps < 1:
         raise InputError(f"--steps = {args.steps}: allowed range [1, inf)")
+    if args.what == "indent":
+        res = bench.indent_table(args.preset, args.specimen, parallel=args.parallel, repeats=args.repeats)
+        print(json.dumps(res, sort_keys=True) if args.json else bench.format_indent(res))
+        return 0
+    if args.what == "parts":
+        res = bench.parts_table(args.specimen)
+        print(json.dumps(res, sort_keys=True) if args.json else bench.format_parts(res))
+        return 0
+    if args.what == "compile":
+        res = bench.compile_table()
+        print(json.dumps(res, sort_keys=True) if args.json else bench.format_compile(res))
+        return 0
     if args.what == "setup":
         res = bench.setup_table(_sizes(args.sizes or "10000,50000,200000"), steps=args.steps or 200)
         print(json.dumps(res, sort_keys=True) if args.json else bench.format_setup(res))
@@ -296,10 +311,15 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--timeout", type=float, default=None, metavar="S", help="time limit of one run [s]")
             p.add_argument("--vtk", action="store_true", help="also write VTK files of the frames and tools (vtk/)")
     p = sub.add_parser("bench", help="reference engine vs LIGGGHTS: speed on a settled bed, or setup time and memory")
-    p.add_argument("what", nargs="?", default="speed", choices=("speed", "setup"))
+    p.add_argument("what", nargs="?", default="speed", choices=("speed", "setup", "indent", "parts", "compile"))
     p.add_argument("--sizes", default=None, help="particle counts (default 1000,10000,50000; setup: 10000,50000,200000)")
     p.add_argument("--steps", type=int, default=None, help="steps per run (default 2e7 / N, at least 200)")
     p.add_argument("--repeats", type=int, default=1, help="runs per configuration; the fastest counts")
+    p.add_argument("--preset", default="small", choices=("small", "full"), help="indent: the indent-bed preset")
+    p.add_argument("--specimen", default=None, metavar="RUN_DIR",
+                   help="indent: a flattened E2 bed (default: made by pour + flatten-bed, as demwf run does); "
+                   "parts: a saved bed profiled beside the bench bed")
+    p.add_argument("--parallel", type=int, default=2, help="indent: reference threads = LIGGGHTS ranks (default 2)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench)
     p = sub.add_parser("analyse", help="analyse a force-depth or force-deflection table demwf did not produce")

@@ -596,13 +596,16 @@ def _permute(a, order):
 
 @njit(**FLAGS)
 def pair_constants(first, nbr, rad, mass):
-    """Effective radius and mass of every list entry (computed once per rebuild)."""
-    pk = np.empty((nbr.shape[0], 2))
+    """Effective radius and mass, and the squared touch distance (r_i + r_j)^2, of every list entry
+    (computed once per rebuild)."""
+    pk = np.empty((nbr.shape[0], 3))
     for i in range(first.shape[0] - 1):
         for k in range(first[i], first[i + 1]):
             j = nbr[k]
             pk[k, 0] = rad[i] * rad[j] / (rad[i] + rad[j])
             pk[k, 1] = mass[i] * mass[j] / (mass[i] + mass[j])
+            radsum = rad[i] + rad[j]
+            pk[k, 2] = radsum * radsum
     return pk
 
 
@@ -610,13 +613,13 @@ def pair_constants(first, nbr, rad, mass):
 def rebuild(P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell, W, wkind):
     """Wrap, sort particles by cell, build the pair list, carry touching pairs' history.
 
-    ``P`` holds the per-particle float arrays stacked as (k, N, 3): x, v, om,
+    ``P`` holds the per-particle float arrays interleaved as (N, k, 3): x, v, om,
     f, tq, pvel, x0, xhold; ``I`` the per-particle scalars (k, N): rad, mass,
     typ, mode, step0, id.  Both are permuted in place.  Returns the new
     list, history, the wall neighbour lists and -1, or the id of a particle
     outside the box.
     """
-    x = P[0]
+    x = P[:, 0]
     wrap_positions(x, lo, hi, per)
     bad = outside_box(x, lo, hi, per)
     if bad >= 0:
@@ -627,17 +630,16 @@ def rebuild(P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell
     inv = np.empty(n, np.int64)
     for k in range(n):
         inv[order[k]] = k
-    for k in range(P.shape[0]):
-        P[k] = _permute(P[k], order)
+    P[:] = _permute(P, order)
     for k in range(I.shape[0]):
         I[k] = _permute(I[k], order)
     if whist.shape[1] > 0:
         whist[:] = _permute(whist, order)
     cid = _permute(cid, order)
-    nf, nn = build_pairs(P[0], I[0], lo, hi, per, skin, cid, start, nc)
+    nf, nn = build_pairs(P[:, 0], I[0], lo, hi, per, skin, cid, start, nc)
     h, r, t = transfer_history(first, nbr, touch, hist, rollh, inv, nf, nn)
-    P[7] = P[0].copy()
-    wf, wl = wall_neighbours(P[0], I[0], skin, wkind, W[0], W[1], W[2][:, 0], W[2][:, 1], whist)
+    P[:, 7] = P[:, 0]
+    wf, wl = wall_neighbours(P[:, 0], I[0], skin, wkind, W[0], W[1], W[2][:, 0], W[2][:, 1], whist)
     W[4] = W[0]  # wall positions at this build
     return nf, nn, pair_constants(nf, nn, I[0], I[1]), h, r, t, wf, wl, -1.0
 
@@ -650,7 +652,7 @@ def forces(P, I, first, nbr, pk, hist, rollh, touch, lo, hi, per, mats, model, r
     ``gravity`` holds the body forces: (g_x, g_y, g_z) [m/s^2] and the viscous drag coefficient c [kg/s]
     (F = m g - c v, as LIGGGHTS' fix gravity and fix viscous, with the half-step velocity).
     """
-    x, v, om, f, tq = P[0], P[1], P[2], P[3], P[4]
+    x, v, om, f, tq = P[:, 0], P[:, 1], P[:, 2], P[:, 3], P[:, 4]
     rad, mass = I[0], I[1]
     typ = I[2]
     L = hi - lo
@@ -688,7 +690,7 @@ def advance(nsteps, step, dt, P, I, first, nbr, pk, hist, rollh, touch, lo, hi, 
     nreb = 0
     for _ in range(nsteps):
         step += 1
-        initial_integrate(P[0], P[1], P[2], P[3], P[4], I[0], I[1], I[3], P[5], P[6], I[4], step, dt)
+        initial_integrate(P[:, 0], P[:, 1], P[:, 2], P[:, 3], P[:, 4], I[0], I[1], I[3], P[:, 5], P[:, 6], I[4], step, dt)
         for w in range(wkind.shape[0]):
             for q in range(3):
                 W[0][w, q] += W[3][w, q] * dt
@@ -698,7 +700,7 @@ def advance(nsteps, step, dt, P, I, first, nbr, pk, hist, rollh, touch, lo, hi, 
             for q in range(3):
                 d2 += (W[0][w, q] - W[4][w, q]) ** 2
             wmove = max(wmove, d2)
-        if max(max_disp_sq(P[0], P[7], lo, hi, per), wmove) > 0.25 * skin * skin:
+        if max(max_disp_sq(P[:, 0], P[:, 7], lo, hi, per), wmove) > 0.25 * skin * skin:
             first, nbr, pk, hist, rollh, touch, wfirst, wlist, lost = rebuild(
                 P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell, W, wkind)
             nreb += 1
@@ -706,5 +708,5 @@ def advance(nsteps, step, dt, P, I, first, nbr, pk, hist, rollh, touch, lo, hi, 
                 return step, first, nbr, pk, hist, rollh, touch, wfirst, wlist, nreb, lost
         forces(P, I, first, nbr, pk, hist, rollh, touch, lo, hi, per, mats, model, reset_on_sep, gravity,
                W, wkind, wtyp, whist, wforce, wfirst, wlist, fbuf, tbuf, True, dt)
-        final_integrate(P[1], P[2], P[3], P[4], I[0], I[1], I[3], dt)
+        final_integrate(P[:, 1], P[:, 2], P[:, 3], P[:, 4], I[0], I[1], I[3], dt)
     return step, first, nbr, pk, hist, rollh, touch, wfirst, wlist, nreb, -1.0

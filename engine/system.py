@@ -8,9 +8,11 @@ to stop for output.
 Arrays (``P`` and ``I`` are permuted in place at every neighbour rebuild;
 ``I[5]`` keeps the ids so the caller can read the state back in id order):
 
-``P`` (8, N, 3)
-    position, velocity, omega, force, torque, prescribed velocity, position at
-    the start of the prescribed motion, position at the last rebuild.
+``P`` (N, 8, 3)
+    per particle: position, velocity, omega, force, torque, prescribed
+    velocity, position at the start of the prescribed motion, position at the
+    last rebuild (interleaved, so a contact's gather and scatter touch two
+    cache lines of each particle).
 ``I`` (6, N)
     radius [m], mass [kg], type index (0-based), mode (0 integrated, 1
     prescribed), step at which the prescribed motion started, id.
@@ -31,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import kernels as K
+from . import sweep as B
 
 
 class LostParticle(Exception):
@@ -56,11 +59,16 @@ class System:
         Neighbour skin [m]; a rebuild happens when a particle or wall has
         moved half of it.
     threads : int
-        Numba threads the force loop uses (per-thread buffers above 1).
+        Numba threads the force loop uses.
+    kernel : {"block", "scalar"}
+        ``block``: the block sweep of :mod:`engine.sweep` (gather, vectorised
+        law, scatter, one sweep per step, threads owning particle ranges);
+        ``scalar``: the contact-by-contact loop of :mod:`engine.kernels` (per-thread
+        force buffers), kept as the reference the block sweep is tested against.
     """
 
-    def __init__(self, P, I, W, wkind, wtyp, lo, hi, per, skin, threads):
-        n = P.shape[1]
+    def __init__(self, P, I, W, wkind, wtyp, lo, hi, per, skin, threads, kernel="block"):
+        n = P.shape[0]
         nw = W.shape[1]
         self.P, self.I, self.W, self.wkind, self.wtyp = P, I, W, wkind, wtyp
         self.lo, self.hi, self.per = lo, hi, per
@@ -73,11 +81,16 @@ class System:
         self.hist = np.zeros((0, 3))
         self.rollh = np.zeros((0, 3))
         self.touch = np.zeros(0, np.bool_)
-        self.fbuf = np.zeros((threads, n if threads > 1 else 0, 3))
-        self.tbuf = np.zeros((threads, n if threads > 1 else 0, 3))
+        nbuf = n if threads > 1 and kernel == "scalar" else 0
+        self.fbuf = np.zeros((threads, nbuf, 3))
+        self.tbuf = np.zeros((threads, nbuf, 3))
         self.wforce = np.zeros((nw, 3))
         self.wfirst = np.zeros(nw + 1, np.int64)
         self.wlist = np.zeros(0, np.int64)
+        self.kernel = kernel
+        self.threads = threads
+        self.S = B.partition(self.first, self.nbr, self.wfirst, self.wlist, n, nw, threads,
+                             *B.block_buffers(threads, nw))
         self.step = 0
         self.rebuilds = 0
         self._order_at = -1
@@ -90,8 +103,8 @@ class System:
     def set_motion(self, rows, prescribed: bool, velocity) -> None:
         """Start a prescribed motion (or free integration) of the particles at ``rows`` from now."""
         self.I[3, rows] = 1.0 if prescribed else 0.0
-        self.P[5, rows] = velocity
-        self.P[6, rows] = self.P[0, rows]
+        self.P[rows, 5] = velocity
+        self.P[rows, 6] = self.P[rows, 0]
         self.I[4, rows] = self.step
 
     def _order(self) -> np.ndarray:
@@ -106,11 +119,27 @@ class System:
         order = self._order()
         return order[np.searchsorted(self.I[5][order], ids)]
 
+    def _lists(self):
+        return self.first, self.nbr, self.pk, self.hist, self.rollh, self.touch
+
+    def _set_lists(self, L):
+        self.first, self.nbr, self.pk, self.hist, self.rollh, self.touch = L
+
     def setup(self, mats, model, reset, gravity, dt) -> None:
         """Start of a stage (as LIGGGHTS' run setup): rebuild, then forces without history update.
 
         ``gravity`` is the body-force array (g_x, g_y, g_z [m/s^2], viscous drag c [kg/s]).
         """
+        box = (self.lo, self.hi, self.per, self.skin, self.cell)
+        Wt = (self.W, self.wkind, self.wtyp)
+        if self.kernel == "block":
+            L, self.S, lost = B.rebuild(self.P, self.I, self.whist, self._lists(), box, Wt, self.threads, self.S)
+            self._set_lists(L)
+            self.rebuilds += 1
+            self._check(lost)
+            B.setup_forces(self.P, self.I, L, self.S, box, Wt, self.whist, self.wforce, mats, model, reset,
+                           gravity, dt)
+            return
         (self.first, self.nbr, self.pk, self.hist, self.rollh, self.touch, self.wfirst, self.wlist,
          lost) = K.rebuild(
             self.P, self.I, self.whist, self.first, self.nbr, self.hist, self.rollh, self.touch,
@@ -123,11 +152,18 @@ class System:
 
     def advance(self, n, dt, mats, model, reset, gravity) -> None:
         """``n`` velocity-Verlet steps."""
-        (self.step, self.first, self.nbr, self.pk, self.hist, self.rollh, self.touch, self.wfirst, self.wlist, nreb,
-         lost) = K.advance(
-            n, self.step, dt, self.P, self.I, self.first, self.nbr, self.pk, self.hist, self.rollh, self.touch,
-            self.lo, self.hi, self.per, self.skin, self.cell, mats, model, reset, gravity, self.W, self.wkind,
-            self.wtyp, self.whist, self.wforce, self.wfirst, self.wlist, self.fbuf, self.tbuf)
+        if self.kernel == "block":
+            self.step, L, self.S, nreb, lost = B.advance(
+                n, self.step, dt, self.P, self.I, self._lists(), self.S, (self.lo, self.hi, self.per, self.skin,
+                                                                            self.cell),
+                (self.W, self.wkind, self.wtyp), self.whist, self.wforce, mats, model, reset, gravity, self.threads)
+            self._set_lists(L)
+        else:
+            (self.step, self.first, self.nbr, self.pk, self.hist, self.rollh, self.touch, self.wfirst, self.wlist,
+             nreb, lost) = K.advance(
+                n, self.step, dt, self.P, self.I, self.first, self.nbr, self.pk, self.hist, self.rollh, self.touch,
+                self.lo, self.hi, self.per, self.skin, self.cell, mats, model, reset, gravity, self.W, self.wkind,
+                self.wtyp, self.whist, self.wforce, self.wfirst, self.wlist, self.fbuf, self.tbuf)
         self.rebuilds += nreb
         self._check(lost)
 
@@ -136,12 +172,12 @@ class System:
         order = self._order()
         P = self.P
         return (self.I[5][order].astype(np.int64),
-                {"position": P[0][order], "velocity": P[1][order], "omega": P[2][order], "force": P[3][order]})
+                {"position": P[order, 0], "velocity": P[order, 1], "omega": P[order, 2], "force": P[order, 3]})
 
     def rows_state(self, rows) -> dict:
         """position/velocity/omega/force of the particles at ``rows`` (copies)."""
         P = self.P
-        return {"position": P[0][rows], "velocity": P[1][rows], "omega": P[2][rows], "force": P[3][rows]}
+        return {"position": P[rows, 0], "velocity": P[rows, 1], "omega": P[rows, 2], "force": P[rows, 3]}
 
     @property
     def contacts(self) -> int:

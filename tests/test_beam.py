@@ -37,14 +37,17 @@ def test_beam_is_formed_at_the_cohesive_equilibrium(beam):
 def test_liggghts_forms_the_same_beam_shifted(beam, tmp_path):
     """LIGGGHTS 3.8.0 refuses meshes spanning less than 1e-4 m; demwf runs micrometre scenes there moved by an
     offset along x and moves the results back.  The LIGGGHTS beam sits at the same cohesive equilibrium and has
-    the reference beam's size (the forming is chaotic: measured -4.5 % length, 1.4 % section, 0.6 % coordination)."""
+    the reference beam's size.  The forming is chaotic: round-off alone changes the beam (widths of 6.26 um with the
+    scalar contact loop, 6.32 and 6.83 um with the block sweep as loaded from the compile cache and as compiled
+    afresh, LIGGGHTS 6.20 um; lengths 21.3-22.7 um), so the sizes agree to the spread of a three-sphere-wide
+    beam, not to round-off."""
     root, ref = beam
     exp = experiments.get("form-beam")
     lig = runs.run_experiment(exp, exp.resolve({"n": "100", "width": "6e-6", "height": "6e-6"}), engine="liggghts",
                               root=tmp_path, options=OPTS)
     a, b = ref.summary, lig.summary
     assert b["mean_overlap"] == pytest.approx(b["equilibrium_overlap"], rel=0.03)
-    for k, tol in (("beam_length", 0.1), ("beam_width", 0.05), ("beam_height", 0.05), ("coordination", 0.05)):
+    for k, tol in (("beam_length", 0.1), ("beam_width", 0.12), ("beam_height", 0.12), ("coordination", 0.05)):
         assert b[k] == pytest.approx(a[k], rel=tol), k
     res = Result(lig.path)
     assert res.final["position"][:, 0].min() > 0 and res.final["position"][:, 0].max() < 3e-5  # moved back
@@ -71,5 +74,11 @@ def test_beam_is_seated_on_both_supports(beam):
     gaps = {w.name: float((np.hypot(x[:, 0] - w.point[0], x[:, 2] - w.point[2]) - w.radius - r).min())
             for w in scene.walls}
     assert abs(gaps["support_left"]) < 1e-15 and abs(gaps["support_right"]) < 1e-15
-    assert 0.99 * 5e-9 < gaps["indenter"] <= 5e-9 * (1 + 1e-9)  # a vertical clearance of 5 nm
+    assert 0.0 < gaps["indenter"] <= 5e-9 * (1 + 1e-9)
+    # a vertical clearance of 5 nm: the indenter would touch the beam after moving down exactly `gap`
+    ind = next(w for w in scene.walls if w.name == "indenter")
+    u = np.abs(x[:, 0] - ind.point[0])
+    under = u < ind.radius + r
+    touch = x[under, 2] + np.sqrt((ind.radius + r[under]) ** 2 - u[under] ** 2)
+    assert abs((ind.point[2] - touch.max()) - 5e-9) < 1e-15
     assert Result(out.path).final["position"].shape == (100, 3)

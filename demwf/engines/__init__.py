@@ -49,7 +49,8 @@ class Capabilities:
 class RunOptions:
     """Options of one run; each engine uses those it knows.
 
-    ``np_ranks`` (LIGGGHTS MPI ranks) and ``threads`` (reference engine)
+    ``np_ranks`` (LIGGGHTS MPI ranks), ``threads`` and ``kernel`` (reference
+    engine: ``block`` sweep or the ``scalar`` contact loop it is tested against)
     change only round-off; ``substitute_restitution`` (LIGGGHTS) and
     ``reset_history_on_separation`` (reference) change the physics and enter
     the hash.  ``template`` is the experiment's deck template (LIGGGHTS).
@@ -57,6 +58,7 @@ class RunOptions:
 
     np_ranks: int = 1
     threads: int | None = None
+    kernel: str = "block"
     substitute_restitution: float | None = None
     reset_history_on_separation: bool = False
     timeout: float | None = None
@@ -68,6 +70,8 @@ class RunOptions:
             raise InputError(f"--np = {self.np_ranks}: allowed range [1, inf)")
         if self.threads is not None and self.threads < 1:
             raise InputError(f"--threads = {self.threads}: allowed range [1, inf)")
+        if self.kernel not in ("block", "scalar"):
+            raise InputError(f"kernel = {self.kernel!r}: allowed values 'block', 'scalar'")
         if self.timeout is not None and not self.timeout > 0:
             raise InputError(f"--timeout = {self.timeout}: allowed range (0, inf) s")
 

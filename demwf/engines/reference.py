@@ -20,9 +20,13 @@ import math
 import os
 import time
 
-os.environ.setdefault("NUMBA_THREADING_LAYER", "omp")
+_LAYER = os.environ.setdefault("NUMBA_THREADING_LAYER", "omp")
 
 import numba  # noqa: E402
+
+# numba reads its configuration when it is first imported: if that happened before this module, the
+# environment above came too late, so set the layer (TBB costs about 35 us per parallel region, OpenMP 2-3 us)
+numba.config.THREADING_LAYER = _LAYER
 import numpy as np  # noqa: E402
 
 from engine.system import LostParticle, System  # noqa: E402
@@ -47,8 +51,8 @@ def _warm_up() -> float:
     if _COMPILED:
         return 0.0
     t0 = time.perf_counter()
-    P = np.zeros((8, 2, 3))
-    P[0, 1, 2] = 1.9e-6
+    P = np.zeros((2, 8, 3))
+    P[1, 0, 2] = 1.9e-6
     I = np.zeros((6, 2))
     I[0], I[1], I[5] = 1e-6, 1e-14, (1, 2)
     mats = np.ones((7, 1, 1))
@@ -86,6 +90,30 @@ def material_table(scene, sp) -> np.ndarray:
     M[5] = sp.cohesion_energy_density
     M[6] = sp.rolling_friction
     return M
+
+
+def system_of(scene, threads: int, kernel: str = "block") -> System:
+    """The engine's arrays for ``scene`` at its initial state (see engine.system for the layout)."""
+    P0 = scene.particles
+    n = len(P0)
+    P = np.zeros((n, 8, 3))
+    P[:, 0], P[:, 1], P[:, 2] = P0.position, P0.velocity, P0.omega
+    I = np.zeros((6, n))
+    I[0] = P0.radius
+    I[1] = scene.masses
+    I[2] = P0.type - 1
+    I[5] = P0.id
+    W, wkind, wtyp = _walls(scene)
+    skin = 0.1 * float(P0.radius.max())
+    return System(P, I, W, wkind, wtyp, np.array(scene.box.lo, float), np.array(scene.box.hi, float),
+                  np.array(scene.box.periodic, np.bool_), skin, threads, kernel)
+
+
+def model_codes(scene) -> np.ndarray:
+    """The contact model as the kernels' integer codes (engine.system: ``model``)."""
+    c = scene.contact
+    return np.array([TANG[c.tangential], COH[c.cohesion], ROLL[c.rolling], int(c.limit_force),
+                     int(c.tangential_reduce)], np.int64)
 
 
 def _walls(scene):
@@ -136,20 +164,9 @@ class ReferenceEngine:
         n = len(P0)
         threads = options.threads or (1 if n < 2000 else numba.config.NUMBA_NUM_THREADS)
         numba.set_num_threads(threads)
-        P = np.zeros((8, n, 3))
-        P[0], P[1], P[2] = P0.position, P0.velocity, P0.omega
-        I = np.zeros((6, n))
-        I[0] = P0.radius
-        I[1] = scene.masses
-        I[2] = P0.type - 1
-        I[5] = P0.id
-        W, wkind, wtyp = _walls(scene)
-        skin = 0.1 * float(P0.radius.max())
-        sysm = System(P, I, W, wkind, wtyp, np.array(scene.box.lo, float), np.array(scene.box.hi, float),
-                      np.array(scene.box.periodic, np.bool_), skin, threads)
-        c = scene.contact
-        model = np.array([TANG[c.tangential], COH[c.cohesion], ROLL[c.rolling], int(c.limit_force),
-                          int(c.tangential_reduce)], np.int64)
+        sysm = system_of(scene, threads, options.kernel)
+        W = sysm.W
+        model = model_codes(scene)
         reset = options.reset_history_on_separation
         dt = scene.dt
         ids_by_group = {g: P0.id[P0.group_of(g)] for g in P0.group_names}
@@ -226,7 +243,7 @@ class ReferenceEngine:
             "wall_time": time.perf_counter() - t_start,
             "setup_time": setup_time or 0.0,
             "compile_time": compile_time,
-            "engine_options": {"threads": threads, "reset_history_on_separation": reset,
+            "engine_options": {"threads": threads, "kernel": options.kernel, "reset_history_on_separation": reset,
                                "threading_layer": os.environ.get("NUMBA_THREADING_LAYER", "")},
             "substitutions": {},
             "rebuilds": sysm.rebuilds,

@@ -1,0 +1,718 @@
+"""The block contact sweep: gather -> branch-free law on fixed-size blocks -> scatter, one sweep per step.
+
+The same physics as :func:`engine.kernels._contact` (LIGGGHTS-PUBLIC 3.8.0,
+see that module), restructured for speed:
+
+* **gather**: the half-list rows of consecutive particles are tested for
+  touch and the touching pairs compacted into a block without a branch (the
+  entry is always written, the fill count grows by the touch flag); a second
+  pass gathers the velocities, histories, pair constants and (with several
+  types) the per-pair parameters of the compacted contacts;
+* **law**: one loop per part of the contact law (normal + damping,
+  cohesion, tangential, forces and torques, rolling) over the block's
+  structure-of-arrays fields; the model choices are branches outside these
+  loops, so each model combination runs its own branch-free, vectorised
+  loops (ymm square roots, divisions and FMAs);
+* **scatter**: forces and torques added to both particles in list order
+  (the order of the scalar loop), histories written back;
+* **one sweep per step**: with a half list (j > i) particle i's force is
+  complete once its row is scattered, so its walls, body forces, the second
+  half-kick, the next step's kick and drift, the displacement check and the
+  force zeroing follow in the same sweep;
+* **threads** own contiguous particle ranges (balanced by list entries);
+  a contribution to a particle of a later thread's range is deferred into
+  the thread's own buffer; the particles that receive such contributions
+  (marked at each rebuild) are finished in a second parallel region after
+  the deferred contributions are added.  No N-sized buffer, no serial
+  reduction.
+
+The block is a flat per-thread array with field offsets that are
+compile-time multiples of ``BLK``, so LLVM sees constant distances between
+fields and vectorises the law loops without runtime alias checks.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from numba import njit, prange
+
+from . import kernels as K
+from .kernels import FAST, FLAGS, _contact, _wall_gap
+
+#: contacts per block (the block of one thread stays in the L1/L2 cache)
+BLK = 64
+#: float fields of a block (offsets in units of BLK)
+(DX, DY, DZ, RSQ, RADSUM, RI, RJ, REFF, MEFF, VRX, VRY, VRZ, WIX, WIY, WIZ, WJX, WJY, WJZ,
+ H0, H1, H2, HR0, HR1, HR2, ES, GS, CN, CT, MU, GAM, MUR,
+ ENX, ENY, ENZ, VT1, VT2, VT3, DELTAN, CRI, CRJ, KN, KT, GT, FN, FTOT, FCAP,
+ FT1, FT2, FT3, FX, FY, FZ, TIX, TIY, TIZ, TJX, TJY, TJZ) = tuple(k * BLK for k in range(58))
+NFIELD = 58
+#: integer fields: i, j, list entry
+II, JJ, KK = 0, BLK, 2 * BLK
+# the gather's fill count is unsigned (an index Numba cannot prove non-negative costs a compare and a
+# conditional move per access): unsigned offsets for the fields it writes
+(U_DX, U_DY, U_DZ, U_RSQ, U_II, U_JJ, U_KK, U_BLK) = (np.uint64(v) for v in (DX, DY, DZ, RSQ, II, JJ, KK, BLK))
+#: complete particles are finished in groups of at least this many (fewer calls, data still in cache)
+FINISH = 256
+#: padding (in float64) between per-thread slots of small shared arrays (one cache line = 8)
+PAD = 8
+
+
+def block_buffers(threads: int, nw: int):
+    """Per-thread arrays: block floats (T, NFIELD*BLK), block ints (T, 3*BLK), wall forces, largest displacement."""
+    return (np.zeros((threads, NFIELD * BLK)), np.zeros((threads, 3 * BLK), np.uint32),
+            np.zeros((threads, nw + PAD, 3)), np.zeros(threads * PAD))
+
+
+# ------------------------------------------------------------------ law
+@njit(**FAST)
+def _gather2(nb_, b, bi, P, rad, pk, hist, rollh, typ, mats, T, rolling_history):
+    """Second gather of a compacted block: relative velocity, spins, pair constants, histories, parameters."""
+    for m in range(nb_):
+        i = bi[II + m]
+        j = bi[JJ + m]
+        k = bi[KK + m]
+        b[VRX + m] = P[i, 1, 0] - P[j, 1, 0]
+        b[VRY + m] = P[i, 1, 1] - P[j, 1, 1]
+        b[VRZ + m] = P[i, 1, 2] - P[j, 1, 2]
+        b[WIX + m] = P[i, 2, 0]
+        b[WIY + m] = P[i, 2, 1]
+        b[WIZ + m] = P[i, 2, 2]
+        b[WJX + m] = P[j, 2, 0]
+        b[WJY + m] = P[j, 2, 1]
+        b[WJZ + m] = P[j, 2, 2]
+        b[REFF + m] = pk[k, 0]
+        b[MEFF + m] = pk[k, 1]
+        ri, rj = rad[i], rad[j]
+        b[RI + m] = ri
+        b[RJ + m] = rj
+        b[RADSUM + m] = ri + rj
+        b[H0 + m] = hist[k, 0]
+        b[H1 + m] = hist[k, 1]
+        b[H2 + m] = hist[k, 2]
+    if rolling_history:  # epsd2 only
+        for m in range(nb_):
+            k = bi[KK + m]
+            b[HR0 + m] = rollh[k, 0]
+            b[HR1 + m] = rollh[k, 1]
+            b[HR2 + m] = rollh[k, 2]
+    if T > 1:
+        for m in range(nb_):
+            ti = int(typ[bi[II + m]])
+            tj = int(typ[bi[JJ + m]])
+            b[ES + m] = mats[0, ti, tj]
+            b[GS + m] = mats[1, ti, tj]
+            b[CN + m] = mats[2, ti, tj]
+            b[CT + m] = mats[3, ti, tj]
+            b[MU + m] = mats[4, ti, tj]
+            b[GAM + m] = mats[5, ti, tj]
+            b[MUR + m] = mats[6, ti, tj]
+
+
+@njit(**FAST)
+def _fill_params(b, mats):
+    """One type: the parameter fields hold the same value for every contact (filled once per sweep)."""
+    for m in range(BLK):
+        b[ES + m] = mats[0, 0, 0]
+        b[GS + m] = mats[1, 0, 0]
+        b[CN + m] = mats[2, 0, 0]
+        b[CT + m] = mats[3, 0, 0]
+        b[MU + m] = mats[4, 0, 0]
+        b[GAM + m] = mats[5, 0, 0]
+        b[MUR + m] = mats[6, 0, 0]
+
+
+@njit(**FAST)
+def _law(nb_, b, model, shear_update, dt):
+    """The contact law of :func:`engine.kernels._contact` (pairs) over one block, part by part."""
+    tang, coh, roll, limf, tred = model[0], model[1], model[2], model[3], model[4]
+    # whole vectors only (the lanes past nb_ hold stale values and are never scattered)
+    nb_ = (nb_ + 7) // 8 * 8
+    # normal: geometry, Hertz, damping (normal_model_hertz.h)
+    for m in range(nb_):
+        r = math.sqrt(b[RSQ + m])
+        rinv = 1.0 / r
+        dx, dy, dz = b[DX + m], b[DY + m], b[DZ + m]
+        enx, eny, enz = dx * rinv, dy * rinv, dz * rinv
+        vrx, vry, vrz = b[VRX + m], b[VRY + m], b[VRZ + m]
+        vn = vrx * enx + vry * eny + vrz * enz
+        deltan = b[RADSUM + m] - r
+        cri = b[RI + m] - 0.5 * deltan
+        crj = b[RJ + m] - 0.5 * deltan
+        wrx = (cri * b[WIX + m] + crj * b[WJX + m]) * rinv
+        wry = (cri * b[WIY + m] + crj * b[WJY + m]) * rinv
+        wrz = (cri * b[WIZ + m] + crj * b[WJZ + m]) * rinv
+        b[VT1 + m] = (vrx - vn * enx) - (dz * wry - dy * wrz)
+        b[VT2 + m] = (vry - vn * eny) - (dx * wrz - dz * wrx)
+        b[VT3 + m] = (vrz - vn * enz) - (dy * wrx - dx * wry)
+        sq = math.sqrt(b[REFF + m] * deltan)
+        kn = 4.0 / 3.0 * b[ES + m] * sq
+        qsq = math.sqrt(sq * b[MEFF + m])
+        Fn = kn * deltan - b[CN + m] * qsq * vn
+        if limf:
+            Fn = max(Fn, 0.0)
+        b[ENX + m], b[ENY + m], b[ENZ + m] = enx, eny, enz
+        b[DELTAN + m], b[CRI + m], b[CRJ + m] = deltan, cri, crj
+        b[KN + m] = kn
+        b[KT + m] = 8.0 * b[GS + m] * sq
+        b[GT + m] = b[CT + m] * qsq
+        b[FN + m] = Fn
+    # cohesion (cohesion_model_sjkr*.h)
+    if coh == 0:
+        for m in range(nb_):
+            b[FTOT + m] = b[FN + m]
+            b[FCAP + m] = b[FN + m]
+    elif coh == 2:
+        for m in range(nb_):
+            Fc = -b[GAM + m] * (4.0 * math.pi * b[REFF + m] * b[DELTAN + m])
+            b[FTOT + m] = b[FN + m] + Fc
+            b[FCAP + m] = b[FN + m] + Fc if tred else b[FN + m]
+    else:
+        scale = 1.0 if coh == 1 else 2.0
+        for m in range(nb_):
+            radsum = b[RADSUM + m]
+            rr = radsum - scale * b[DELTAN + m]
+            dl = b[RI + m] - b[RJ + m]
+            A = -math.pi / 4.0 * ((rr - radsum) * (rr + dl) * (rr - dl) * (rr + radsum)) / (rr * rr)
+            Fc = -b[GAM + m] * A
+            b[FTOT + m] = b[FN + m] + Fc
+            b[FCAP + m] = b[FN + m] + Fc if tred else b[FN + m]
+    # tangential (tangential_model_history.h / _no_history.h)
+    if tang == 1:
+        for m in range(nb_):
+            h0, h1, h2 = b[H0 + m], b[H1 + m], b[H2 + m]
+            enx, eny, enz = b[ENX + m], b[ENY + m], b[ENZ + m]
+            if shear_update:
+                h0 += b[VT1 + m] * dt
+                h1 += b[VT2 + m] * dt
+                h2 += b[VT3 + m] * dt
+                rsht = h0 * enx + h1 * eny + h2 * enz
+                h0 -= rsht * enx
+                h1 -= rsht * eny
+                h2 -= rsht * enz
+            kt = b[KT + m]
+            gt = b[GT + m]
+            shrmag = math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+            Ft_shear = kt * shrmag
+            Ft_fric = b[MU + m] * abs(b[FCAP + m])
+            slide = Ft_shear > Ft_fric
+            # slide implies shrmag > 0 (Ft_fric >= 0); the scalar law's shrmag == 0 branch is unreachable
+            ratio = Ft_fric / Ft_shear if slide else 1.0
+            g = 0.0 if slide else gt
+            Ft1 = -kt * h0 * ratio - g * b[VT1 + m]
+            Ft2 = -kt * h1 * ratio - g * b[VT2 + m]
+            Ft3 = -kt * h2 * ratio - g * b[VT3 + m]
+            if shear_update:
+                b[H0 + m] = -Ft1 / kt if slide else h0
+                b[H1 + m] = -Ft2 / kt if slide else h1
+                b[H2 + m] = -Ft3 / kt if slide else h2
+            b[FT1 + m], b[FT2 + m], b[FT3 + m] = Ft1, Ft2, Ft3
+    else:
+        for m in range(nb_):
+            gt = b[GT + m]
+            Ft1, Ft2, Ft3 = -gt * b[VT1 + m], -gt * b[VT2 + m], -gt * b[VT3 + m]
+            Ftm = math.sqrt(Ft1 * Ft1 + Ft2 * Ft2 + Ft3 * Ft3)
+            Ffr = b[MU + m] * abs(b[FCAP + m])
+            ratio = Ffr / Ftm if Ftm > Ffr else 1.0
+            b[FT1 + m], b[FT2 + m], b[FT3 + m] = Ft1 * ratio, Ft2 * ratio, Ft3 * ratio
+    # forces and torques
+    for m in range(nb_):
+        enx, eny, enz = b[ENX + m], b[ENY + m], b[ENZ + m]
+        Ft1, Ft2, Ft3 = b[FT1 + m], b[FT2 + m], b[FT3 + m]
+        Ftot = b[FTOT + m]
+        b[FX + m] = Ftot * enx + Ft1
+        b[FY + m] = Ftot * eny + Ft2
+        b[FZ + m] = Ftot * enz + Ft3
+        tor1 = eny * Ft3 - enz * Ft2
+        tor2 = enz * Ft1 - enx * Ft3
+        tor3 = enx * Ft2 - eny * Ft1
+        cri, crj = b[CRI + m], b[CRJ + m]
+        b[TIX + m], b[TIY + m], b[TIZ + m] = -cri * tor1, -cri * tor2, -cri * tor3
+        b[TJX + m], b[TJY + m], b[TJZ + m] = -crj * tor1, -crj * tor2, -crj * tor3
+    # rolling (rolling_model_cdt.h / rolling_model_epsd2.h)
+    if roll == 1:
+        for m in range(nb_):
+            rwx, rwy, rwz = b[WIX + m] - b[WJX + m], b[WIY + m] - b[WJY + m], b[WIZ + m] - b[WJZ + m]
+            enx, eny, enz = b[ENX + m], b[ENY + m], b[ENZ + m]
+            wm = math.sqrt(rwx * rwx + rwy * rwy + rwz * rwz)
+            s = b[MUR + m] * b[KN + m] * b[DELTAN + m] * b[REFF + m] / wm if wm > 0.0 else 0.0
+            rtx, rty, rtz = rwx * s, rwy * s, rwz * s
+            dot = rtx * enx + rty * eny + rtz * enz
+            # the rolling torque goes into the (no longer needed) relative-velocity fields
+            b[VT1 + m], b[VT2 + m], b[VT3 + m] = rtx - enx * dot, rty - eny * dot, rtz - enz * dot
+    elif roll == 2:
+        for m in range(nb_):
+            rwx, rwy, rwz = b[WIX + m] - b[WJX + m], b[WIY + m] - b[WJY + m], b[WIZ + m] - b[WJZ + m]
+            enx, eny, enz = b[ENX + m], b[ENY + m], b[ENZ + m]
+            rref = b[REFF + m]
+            dot = rwx * enx + rwy * eny + rwz * enz
+            kr = b[KT + m] * rref * rref
+            rtx = b[HR0 + m] + (rwx - enx * dot) * dt * kr
+            rty = b[HR1 + m] + (rwy - eny * dot) * dt * kr
+            rtz = b[HR2 + m] + (rwz - enz * dot) * dt * kr
+            rm = math.sqrt(rtx * rtx + rty * rty + rtz * rtz)
+            rmax = abs(b[FCAP + m]) * rref * b[MUR + m]
+            f = rmax / rm if rm > rmax else 1.0
+            rtx *= f
+            rty *= f
+            rtz *= f
+            if shear_update:
+                b[HR0 + m], b[HR1 + m], b[HR2 + m] = rtx, rty, rtz
+            b[VT1 + m], b[VT2 + m], b[VT3 + m] = rtx, rty, rtz
+    if roll != 0:
+        for m in range(nb_):
+            rtx, rty, rtz = b[VT1 + m], b[VT2 + m], b[VT3 + m]
+            b[TIX + m] -= rtx
+            b[TIY + m] -= rty
+            b[TIZ + m] -= rtz
+            b[TJX + m] += rtx
+            b[TJY + m] += rty
+            b[TJZ + m] += rtz
+
+
+@njit(**FAST)
+def _scatter(nb_, b, bi, P, hist, rollh, model, own_end, dj, dv, nd):
+    """Add a block's forces and torques in list order; contributions to j >= own_end are deferred.
+
+    Returns the new fill count of the deferred buffer (``dj`` particle rows,
+    ``dv`` (., 6) force and torque).
+    """
+    for m in range(nb_):
+        i = bi[II + m]
+        j = bi[JJ + m]
+        Fx, Fy, Fz = b[FX + m], b[FY + m], b[FZ + m]
+        P[i, 3, 0] += Fx
+        P[i, 3, 1] += Fy
+        P[i, 3, 2] += Fz
+        P[i, 4, 0] += b[TIX + m]
+        P[i, 4, 1] += b[TIY + m]
+        P[i, 4, 2] += b[TIZ + m]
+        if j < own_end:
+            P[j, 3, 0] -= Fx
+            P[j, 3, 1] -= Fy
+            P[j, 3, 2] -= Fz
+            P[j, 4, 0] += b[TJX + m]
+            P[j, 4, 1] += b[TJY + m]
+            P[j, 4, 2] += b[TJZ + m]
+        else:
+            dj[nd] = j
+            dv[nd, 0], dv[nd, 1], dv[nd, 2] = -Fx, -Fy, -Fz
+            dv[nd, 3], dv[nd, 4], dv[nd, 5] = b[TJX + m], b[TJY + m], b[TJZ + m]
+            nd += 1
+    if model[0] == 1:
+        for m in range(nb_):
+            k = bi[KK + m]
+            hist[k, 0], hist[k, 1], hist[k, 2] = b[H0 + m], b[H1 + m], b[H2 + m]
+    if model[2] == 2:
+        for m in range(nb_):
+            k = bi[KK + m]
+            rollh[k, 0], rollh[k, 1], rollh[k, 2] = b[HR0 + m], b[HR1 + m], b[HR2 + m]
+    return nd
+
+
+@njit(**FAST)
+def _flush(nb_, b, bi, P, rad, pk, hist, rollh, typ, mats, T, model, shear_update, dt, own_end, dj, dv, nd, upto):
+    """Second gather, law and scatter of a compacted block (``upto`` < 6 stops early: :func:`profile`)."""
+    if upto >= 2:
+        _gather2(nb_, b, bi, P, rad, pk, hist, rollh, typ, mats, T, model[2] == 2)
+    if upto >= 3:
+        _law(nb_, b, model, shear_update, dt)
+    if upto >= 4:
+        nd = _scatter(nb_, b, bi, P, hist, rollh, model, own_end, dj, dv, nd)
+    return nd
+
+
+# --------------------------------------------------------------- finish
+@njit(**FAST)
+def _finish(a, b_, ext, want_ext, P, I, pwf, pwl, W, wkind, wtyp, whist, wforce, mats, model, gravity,
+            shear_update, dt, mode, step, dmax, t, upto):
+    """Walls, body forces and integration of the particles a..b_-1 whose ``ext`` flag equals ``want_ext``.
+
+    ``upto`` below 5 skips all of it, 5 skips the walls (:func:`profile`).
+    ``mode`` 0: forces only (a run's setup); 1: forces and the second
+    half-kick (the last step of a call); 2: also the next step's kick and
+    drift (step ``step``), the displacement since the last rebuild (largest
+    square into ``dmax[t*PAD]``) and the force zeroing.
+    """
+    x = P[:, 0]
+    rad, mass, typ, pmode, step0 = I[0], I[1], I[2], I[3], I[4]
+    tang, coh, rollm, limf, tred = model[0], model[1], model[2], model[3], model[4]
+    gx, gy, gz, c = gravity[0], gravity[1], gravity[2], gravity[3]
+    wpt, wdir, wrad, wlen, wvel = W[0], W[1], W[2][:, 0], W[2][:, 1], W[3]
+    dtf = 0.5 * dt
+    d2max = dmax[t * PAD]
+    if upto < 5:
+        return
+    qw = 1 if upto >= 6 else 0
+    for i in range(a, b_):
+        if ext[i] != want_ext:
+            continue
+        for q in range(pwf[i], pwf[i] + qw * (pwf[i + 1] - pwf[i])):
+            w = pwl[q]
+            dx, dy, dz, dist, ok = _wall_gap(x, i, w, wkind, wpt, wdir, wrad, wlen)
+            if not ok or dist >= rad[i] or dist == 0.0:
+                for s in range(6):
+                    whist[i, w, s] = 0.0
+                continue
+            ti = int(typ[i])
+            tw = wtyp[w]
+            (Fx, Fy, Fz, Tix, Tiy, Tiz, _a, _b, _c, whist[i, w, 0], whist[i, w, 1], whist[i, w, 2],
+             _d, _e, _f) = _contact(
+                (dx, dy, dz, dist, rad[i], rad[i], 0.0),
+                (P[i, 1, 0] - wvel[w, 0], P[i, 1, 1] - wvel[w, 1], P[i, 1, 2] - wvel[w, 2],
+                 P[i, 2, 0], P[i, 2, 1], P[i, 2, 2], 0.0, 0.0, 0.0),
+                rad[i], mass[i],
+                (mats[0, ti, tw], mats[1, ti, tw], mats[2, ti, tw], mats[3, ti, tw], mats[4, ti, tw],
+                 mats[5, ti, tw], mats[6, ti, tw]),
+                (tang, coh, rollm, limf, tred, True, shear_update), dt,
+                (whist[i, w, 0], whist[i, w, 1], whist[i, w, 2]), (whist[i, w, 3], whist[i, w, 4], whist[i, w, 5]))
+            whist[i, w, 3], whist[i, w, 4], whist[i, w, 5] = _d, _e, _f
+            P[i, 3, 0] += Fx
+            P[i, 3, 1] += Fy
+            P[i, 3, 2] += Fz
+            P[i, 4, 0] += Tix
+            P[i, 4, 1] += Tiy
+            P[i, 4, 2] += Tiz
+            wforce[w, 0] -= Fx
+            wforce[w, 1] -= Fy
+            wforce[w, 2] -= Fz
+        mi = mass[i]
+        P[i, 3, 0] += mi * gx - c * P[i, 1, 0]
+        P[i, 3, 1] += mi * gy - c * P[i, 1, 1]
+        P[i, 3, 2] += mi * gz - c * P[i, 1, 2]
+        if mode == 0:
+            continue
+        free = pmode[i] == 0
+        dtfm = dtf / mi
+        dtir = dtf / 0.4 / (rad[i] * rad[i] * mi)
+        if free:
+            for q in range(3):
+                P[i, 1, q] += dtfm * P[i, 3, q]
+                P[i, 2, q] += dtir * P[i, 4, q]
+        if mode == 1:
+            continue
+        if free:
+            for q in range(3):
+                P[i, 1, q] += dtfm * P[i, 3, q]
+                P[i, 0, q] += dt * P[i, 1, q]
+                P[i, 2, q] += dtir * P[i, 4, q]
+        else:
+            delta = (step - step0[i]) * dt
+            for q in range(3):
+                P[i, 0, q] = P[i, 6, q] + P[i, 5, q] * delta
+                P[i, 1, q] = P[i, 5, q]
+        d2 = 0.0
+        for q in range(3):
+            P[i, 3, q] = 0.0
+            P[i, 4, q] = 0.0
+            d = P[i, 0, q] - P[i, 7, q]
+            d2 += d * d
+        d2max = max(d2max, d2)
+    dmax[t * PAD] = d2max
+
+
+# ---------------------------------------------------------------- sweep
+@njit(**FAST)
+def _sweep_range(t, r0, r1, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, reset_on_sep,
+                 gravity, W, wkind, wtyp, whist, pwf, pwl, ext, bfl, bin_, wforce, dmax, dj, dv,
+                 shear_update, dt, mode, step, upto):
+    """Rows r0..r1-1 of thread t: gather, law, scatter block by block, then finish the complete particles.
+
+    Returns the number of deferred contributions.
+    """
+    rad, typ = I[0], I[2]
+    b = bfl[t]
+    bi = bin_[t]
+    wf = wforce[t]
+    T = mats.shape[1]
+    if T == 1:
+        _fill_params(b, mats)
+    Lx, Ly, Lz = Lp[0], Lp[1], Lp[2]
+    hx, hy, hz = hL[0], hL[1], hL[2]
+    m = np.uint64(0)
+    nd = 0
+    done = r0
+    for i in range(r0, r1):
+        k0 = first[i]
+        k1 = first[i + 1]
+        if m + (k1 - k0) > U_BLK and m > 0:  # the row may not fit: flush, then particles before i are complete
+            nd = _flush(np.int64(m), b, bi, P, rad, pk, hist, rollh, typ, mats, T, model, shear_update, dt, r1, dj,
+                       dv, nd, upto)
+            m = np.uint64(0)
+            if i - done >= FINISH:
+                _finish(done, i, ext, False, P, I, pwf, pwl, W, wkind, wtyp, whist, wf, mats, model, gravity,
+                        shear_update, dt, mode, step, dmax, t, upto)
+                done = i
+        xi0, xi1, xi2 = P[i, 0, 0], P[i, 0, 1], P[i, 0, 2]
+        for k in range(k0, k1):
+            j = nbr[k]
+            dx = xi0 - P[j, 0, 0]
+            dx = dx - Lx * (dx > hx) + Lx * (dx < -hx)
+            dy = xi1 - P[j, 0, 1]
+            dy = dy - Ly * (dy > hy) + Ly * (dy < -hy)
+            dz = xi2 - P[j, 0, 2]
+            dz = dz - Lz * (dz > hz) + Lz * (dz < -hz)
+            rsq = dx * dx + dy * dy + dz * dz
+            hit = rsq < pk[k, 2]  # (r_i + r_j)^2, sequential in k: no radius load per entry
+            touch[k] = hit
+            # branch-free compaction: always written, kept only if it touches
+            b[U_DX + m] = dx
+            b[U_DY + m] = dy
+            b[U_DZ + m] = dz
+            b[U_RSQ + m] = rsq
+            bi[U_II + m] = i
+            bi[U_JJ + m] = j
+            bi[U_KK + m] = k
+            m += np.uint64(hit)
+            if m == U_BLK:  # a row longer than the block (rare): flush mid-row, particle i not yet complete
+                nd = _flush(np.int64(m), b, bi, P, rad, pk, hist, rollh, typ, mats, T, model, shear_update, dt, r1, dj,
+                           dv, nd, upto)
+                m = np.uint64(0)
+            if reset_on_sep and not hit:
+                for q in range(3):
+                    hist[k, q] = 0.0
+                    rollh[k, q] = 0.0
+    if m > 0:
+        nd = _flush(np.int64(m), b, bi, P, rad, pk, hist, rollh, typ, mats, T, model, shear_update, dt, r1, dj,
+                   dv, nd, upto)
+    _finish(done, r1, ext, False, P, I, pwf, pwl, W, wkind, wtyp, whist, wf, mats, model, gravity,
+            shear_update, dt, mode, step, dmax, t, upto)
+    return nd
+
+
+@njit(**FAST)
+def _finish_ext(t, ranges, P, I, pwf, pwl, W, wkind, wtyp, whist, wforce, mats, model, gravity, shear_update, dt,
+                mode, step, dmax, ext, dj, dv, ndef, upto):
+    """Second region of thread t: add the deferred contributions to its particles, then finish them."""
+    r0, r1 = ranges[t], ranges[t + 1]
+    for s in range(t):
+        for q in range(ndef[s * PAD]):
+            j = dj[s, q]
+            if r0 <= j < r1:
+                P[j, 3, 0] += dv[s, q, 0]
+                P[j, 3, 1] += dv[s, q, 1]
+                P[j, 3, 2] += dv[s, q, 2]
+                P[j, 4, 0] += dv[s, q, 3]
+                P[j, 4, 1] += dv[s, q, 4]
+                P[j, 4, 2] += dv[s, q, 5]
+    _finish(r0, r1, ext, True, P, I, pwf, pwl, W, wkind, wtyp, whist, wforce[t], mats, model, gravity,
+            shear_update, dt, mode, step, dmax, t, upto)
+
+
+@njit(parallel=True, **FLAGS)
+def _sweep_threads(ranges, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, reset_on_sep, gravity,
+                   W, wkind, wtyp, whist, pwf, pwl, ext, bfl, bin_, wforce, dmax, dj, dv, ndef, shear_update, dt,
+                   mode, step, upto):
+    nt = ranges.shape[0] - 1
+    for t in prange(nt):
+        ndef[t * PAD] = _sweep_range(t, ranges[t], ranges[t + 1], P, I, first, nbr, pk, hist, rollh, touch, Lp, hL,
+                                     mats, model, reset_on_sep, gravity, W, wkind, wtyp, whist, pwf, pwl, ext, bfl,
+                                     bin_, wforce, dmax, dj[t], dv[t], shear_update, dt, mode, step,
+                                     upto)
+    for t in prange(nt):
+        _finish_ext(t, ranges, P, I, pwf, pwl, W, wkind, wtyp, whist, wforce, mats, model, gravity, shear_update,
+                    dt, mode, step, dmax, ext, dj, dv, ndef, upto)
+
+
+@njit(**FLAGS)
+def sweep(S, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, reset_on_sep, gravity,
+          W, wkind, wtyp, whist, wforce, shear_update, dt, mode, step, upto=6):
+    """One force evaluation (and, with ``mode``, integration: see :func:`_finish`); total wall forces into
+    ``wforce``; returns the largest squared displacement since the last rebuild (mode 2).
+
+    ``S`` is the sweep state of :func:`partition`: (ranges, ext, pwf, pwl,
+    dj, dv, ndef, bfl, bin_, wf_threads, dmax, and the list's nbr and first
+    as unsigned integers: unsigned indices need no negative-index check).
+    """
+    ranges, ext, pwf, pwl, dj, dv, ndef, bfl, bin_, wft, dmax, nbr, first = S
+    nt = ranges.shape[0] - 1
+    wft[:] = 0.0
+    for t in range(nt):
+        dmax[t * PAD] = 0.0
+    if nt == 1:
+        _sweep_range(0, ranges[0], ranges[1], P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model,
+                     reset_on_sep, gravity, W, wkind, wtyp, whist, pwf, pwl, ext, bfl, bin_, wft, dmax, dj[0], dv[0],
+                     shear_update, dt, mode, step, upto)
+    else:
+        _sweep_threads(ranges, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, reset_on_sep, gravity,
+                       W, wkind, wtyp, whist, pwf, pwl, ext, bfl, bin_, wft, dmax, dj, dv, ndef, shear_update, dt,
+                       mode, step, upto)
+    nw = wforce.shape[0]
+    wforce[:] = 0.0
+    d2 = 0.0
+    for t in range(nt):
+        wforce += wft[t, :nw]
+        d2 = max(d2, dmax[t * PAD])
+    return d2
+
+
+# ------------------------------------------------------------ partition
+@njit(**FLAGS)
+def partition(first, nbr, wfirst, wlist, n, nw, threads, bfl, bin_, wft, dmax):
+    """Thread ranges balanced by list entries, the particles with contributions from another thread's rows,
+    per-particle wall lists and deferred buffers (after every rebuild)."""
+    nt = max(1, min(threads, n // 64)) if n > 0 else 1
+    ranges = np.zeros(nt + 1, np.int64)
+    m = first[n]
+    t = 1
+    for i in range(n):
+        while t < nt and first[i] >= t * m // nt:
+            ranges[t] = i
+            t += 1
+    while t < nt:
+        ranges[t] = n
+        t += 1
+    ranges[nt] = n
+    ext = np.zeros(n, np.bool_)
+    cnt = np.zeros(nt, np.int64)
+    for t in range(nt):
+        for i in range(ranges[t], ranges[t + 1]):
+            for k in range(first[i], first[i + 1]):
+                if nbr[k] >= ranges[t + 1]:
+                    ext[nbr[k]] = True
+                    cnt[t] += 1
+    cap = max(1, cnt.max())
+    dj = np.zeros((nt, cap), np.int64)
+    dv = np.zeros((nt, cap, 6))
+    ndef = np.zeros(nt * PAD, np.int64)
+    # per-particle wall lists (CSR by particle) from the per-wall lists
+    pwf = np.zeros(n + 1, np.int64)
+    for w in range(nw):
+        for q in range(wfirst[w], wfirst[w + 1]):
+            pwf[wlist[q] + 1] += 1
+    for i in range(n):
+        pwf[i + 1] += pwf[i]
+    fill = pwf[:-1].copy()
+    pwl = np.zeros(max(1, pwf[n]), np.int64)
+    for w in range(nw):
+        for q in range(wfirst[w], wfirst[w + 1]):
+            i = wlist[q]
+            pwl[fill[i]] = w
+            fill[i] += 1
+    return ranges, ext, pwf, pwl, dj, dv, ndef, bfl, bin_, wft, dmax, nbr.astype(np.uint32), first.astype(np.uint64)
+
+
+# ------------------------------------------------------------ step loop
+@njit(**FLAGS)
+def _move_walls(W, dt):
+    """Move the walls one step; return the largest squared travel since the last rebuild."""
+    d2 = 0.0
+    for w in range(W.shape[1]):
+        s = 0.0
+        for q in range(3):
+            W[0][w, q] += W[3][w, q] * dt
+            s += (W[0][w, q] - W[4][w, q]) ** 2
+        d2 = max(d2, s)
+    return d2
+
+
+@njit(**FLAGS)
+def periodic_lengths(lo, hi, per):
+    """(L, L/2) per axis for the branch-free minimum image; (0, inf) along non-periodic axes."""
+    Lp = np.zeros(3)
+    hL = np.full(3, np.inf)
+    for k in range(3):
+        if per[k]:
+            Lp[k] = hi[k] - lo[k]
+            hL[k] = 0.5 * Lp[k]
+    return Lp, hL
+
+
+@njit(**FLAGS)
+def rebuild(P, I, whist, L, box, Wt, threads, S):
+    """Neighbour rebuild (:func:`engine.kernels.rebuild`) and the new thread partition; lost id or -1."""
+    first, nbr, pk, hist, rollh, touch = L
+    lo, hi, per, skin, cell = box
+    W, wkind, wtyp = Wt
+    first, nbr, pk, hist, rollh, touch, wfirst, wlist, lost = K.rebuild(
+        P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell, W, wkind)
+    if lost >= 0:
+        return (first, nbr, pk, hist, rollh, touch), S, lost
+    S = partition(first, nbr, wfirst, wlist, P.shape[0], W.shape[1], threads, S[7], S[8], S[9], S[10])
+    return (first, nbr, pk, hist, rollh, touch), S, -1.0
+
+
+@njit(**FLAGS)
+def setup_forces(P, I, L, S, box, Wt, whist, wforce, mats, model, reset_on_sep, gravity, dt):
+    """A run's setup force evaluation (no history update, no integration)."""
+    first, nbr, pk, hist, rollh, touch = L
+    lo, hi, per, skin, cell = box
+    W, wkind, wtyp = Wt
+    Lp, hL = periodic_lengths(lo, hi, per)
+    P[:, 3:5] = 0.0
+    sweep(S, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, reset_on_sep, gravity,
+          W, wkind, wtyp, whist, wforce, False, dt, 0, 0, 6)
+
+
+@njit(**FLAGS)
+def advance(nsteps, step, dt, P, I, L, S, box, Wt, whist, wforce, mats, model, reset_on_sep, gravity, threads):
+    """Advance ``nsteps`` velocity-Verlet steps, one sweep per step (see the module docstring).
+
+    The same step as :func:`engine.kernels.advance`: kick, drift, rebuild
+    when a particle or a wall has moved half the skin, forces, kick; the
+    next step's kick and drift are done in the sweep.  Returns (step, L, S,
+    rebuilds, lost_id) with lost_id -1 unless a particle left the box.
+    """
+    lo, hi, per, skin, cell = box
+    W, wkind, wtyp = Wt
+    Lp, hL = periodic_lengths(lo, hi, per)
+    nreb = 0
+    step += 1
+    K.initial_integrate(P[:, 0], P[:, 1], P[:, 2], P[:, 3], P[:, 4], I[0], I[1], I[3], P[:, 5], P[:, 6], I[4], step, dt)
+    P[:, 3:5] = 0.0
+    wmove = _move_walls(W, dt)
+    d2 = K.max_disp_sq(P[:, 0], P[:, 7], lo, hi, per)
+    for s in range(nsteps):
+        if max(d2, wmove) > 0.25 * skin * skin:
+            L, S, lost = rebuild(P, I, whist, L, box, Wt, threads, S)
+            nreb += 1
+            if lost >= 0:
+                return step, L, S, nreb, lost
+            wmove = 0.0
+        first, nbr, pk, hist, rollh, touch = L
+        last = s == nsteps - 1
+        d2 = sweep(S, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, reset_on_sep, gravity,
+                   W, wkind, wtyp, whist, wforce, True, dt, 1 if last else 2, step + 1, 6)
+        if not last:
+            step += 1
+            wmove = _move_walls(W, dt)
+    return step, L, S, nreb, -1.0
+
+
+#: the parts :func:`profile` separates, in the order the sweep adds them
+PARTS = ("touch test and compaction", "second gather", "law", "scatter", "integration and body forces", "walls")
+
+
+def profile(system, mats, model, gravity, dt, steps=20, repeats=5) -> dict:
+    """Seconds per step of the sweep stopped after each part (from the same state; the fastest of ``repeats``).
+
+    ``system`` is an :class:`engine.system.System` after its setup; its state is restored after every
+    measurement.  The parts are cumulative: part k's cost is the difference to part k-1.
+    """
+    Lp, hL = periodic_lengths(system.lo, system.hi, system.per)
+    arrays = (system.P, system.hist, system.rollh, system.touch, system.whist, system.W)
+    saved = [a.copy() for a in arrays]
+    out = {}
+    for upto, name in enumerate(PARTS, start=1):
+        best = np.inf
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            _repeat(steps, system.S, system.P, system.I, system.first, system.nbr, system.pk, system.hist,
+                    system.rollh, system.touch, Lp, hL, mats, model, gravity, system.W, system.wkind, system.wtyp,
+                    system.whist, system.wforce, dt, system.step, upto)
+            best = min(best, (time.perf_counter() - t0) / steps)
+            for a, b in zip(arrays, saved):
+                a[:] = b
+        out[name] = best
+    return out
+
+
+@njit(**FLAGS)
+def _repeat(steps, S, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, gravity, W, wkind, wtyp, whist,
+            wforce, dt, step, upto):
+    for s in range(steps):
+        sweep(S, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, False, gravity, W, wkind, wtyp,
+              whist, wforce, True, dt, 2, step + 1 + s, upto)
