@@ -297,7 +297,9 @@ def _compile_worker(index: int) -> dict:
     from .scene import Scene
 
     t, c, r, lf, tr = MODELS[index]
-    h = beds.lattice(27, steps=20).header()
+    base = beds.lattice(27, steps=20)
+    h = base.header()
+    h["particles"] = base.particles
     h["contact"] = {"tangential": t, "cohesion": c, "rolling": r, "limit_force": lf, "tangential_reduce": tr}
     scene = Scene.from_dict(h)
     opts = engines.RunOptions(threads=1, progress=False)

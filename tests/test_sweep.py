@@ -118,3 +118,18 @@ def test_one_step_from_identical_states_on_the_bench_bed(threads):
     # (the bed is at rest and symmetric: its spins, about 1e-13 rad/s, are round-off, not compared here)
     for q in ("force", "velocity", "position"):
         assert _dev(ref[q], blk[q]) < 1e-14, (q, _dev(ref[q], blk[q]))
+
+
+def test_bench_parts_and_compile_report_each_part():
+    """`demwf bench parts` separates the sweep's parts (they add up to the step) and `demwf bench compile`
+    runs a model combination in a fresh process within the 2 s warm-compile budget."""
+    from demwf import bench
+
+    res = bench.parts_table(n=1000)
+    (row,) = res["rows"]
+    assert list(row["parts"]) == ["touch test and compaction", "second gather", "law", "scatter",
+                                  "integration and body forces", "walls"]
+    assert row["contacts"] > 2000 and sum(row["parts"].values()) <= row["step"] * (1 + 1e-12)
+    assert "ns per contact" in bench.format_parts(res)
+    out = bench._compile_worker(len(bench.MODELS) - 1)
+    assert out["model"] == "history/doubled/epsd2/limitForce/tangential_reduce" and out["compile_time"] < 2.0
