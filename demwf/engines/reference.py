@@ -42,13 +42,15 @@ COH = {"none": 0, "sjkr": 1, "sjkr2": 2, "doubled": 3}
 ROLL = {"none": 0, "cdt": 1, "epsd2": 2}
 #: particle-steps per kernel call at most (about 0.5 s): keeps signals and the progress bar responsive
 CHUNK = 2_000_000
-_COMPILED = False
+_COMPILED: set = set()
 
 
-def _warm_up() -> float:
-    """Compile (or load from cache) every kernel once; return the seconds spent."""
-    global _COMPILED
-    if _COMPILED:
+def _warm_up(kernel: str = "block") -> float:
+    """Compile (or load from cache) every kernel of ``kernel`` once; return the seconds spent.
+
+    One tiny run suffices: the compiled call graph holds the one-thread and the threaded paths alike.
+    """
+    if kernel in _COMPILED:
         return 0.0
     t0 = time.perf_counter()
     P = np.zeros((2, 8, 3))
@@ -61,13 +63,10 @@ def _warm_up() -> float:
     per = np.zeros(3, np.bool_)
     model = np.array([1, 2, 1, 0, 0], np.int64)
     none = np.zeros(0, np.int64)
-    # both force paths: one thread (direct) and several (per-thread buffers)
-    for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
-        numba.set_num_threads(threads)
-        s = System(P.copy(), I.copy(), W, none, none, lo, hi, per, 1e-7, threads)
-        s.setup(mats, model, False, np.zeros(4), 1e-10)
-        s.advance(2, 1e-10, mats, model, False, np.zeros(4))
-    _COMPILED = True
+    s = System(P, I, W, none, none, lo, hi, per, 1e-7, 1, kernel)
+    s.setup(mats, model, False, np.zeros(4), 1e-10)
+    s.advance(2, 1e-10, mats, model, False, np.zeros(4))
+    _COMPILED.add(kernel)
     return time.perf_counter() - t0
 
 
@@ -159,7 +158,7 @@ class ReferenceEngine:
         from tqdm import tqdm
 
         t_start = time.perf_counter()
-        compile_time = _warm_up()
+        compile_time = _warm_up(options.kernel)
         P0 = scene.particles
         n = len(P0)
         threads = options.threads or (1 if n < 2000 else numba.config.NUMBA_NUM_THREADS)
