@@ -240,13 +240,14 @@ def parts_table(specimen: str | None = None, n: int = 10000) -> dict:
 
     from engine import sweep
 
+    from . import beds
     from .engines.reference import material_table, model_codes, system_of
     from .plan import stage_plan
     from .result import Result
     from .scene import Scene
     from .specimens import from_run
 
-    scenes = {f"bench bed ({n})": beds_lattice(n)}
+    scenes = {f"bench bed ({n})": beds.lattice(n, steps=10)}
     if specimen:
         h = Result(specimen).scene.header()
         h.update(particles=from_run(specimen), stages=[{"name": "run", "steps": 10}])
@@ -263,17 +264,11 @@ def parts_table(specimen: str | None = None, n: int = 10000) -> dict:
         cum = sweep.profile(s, mats, model, grav, scene.dt)
         prev, parts = 0.0, {}
         for k, v in cum.items():
-            parts[k] = max(v - prev, 0.0)
+            parts[k] = v - prev  # a difference of two timings: noise can make a small part negative
             prev = v
         rows.append({"scene": name, "n": len(scene.particles), "contacts": s.contacts, "entries": len(s.nbr),
                      "wall_contacts": int(s.S[2][-1]), "step": prev, "parts": parts})
     return {"rows": rows}
-
-
-def beds_lattice(n):
-    from . import beds
-
-    return beds.lattice(n, steps=10)
 
 
 def format_parts(res: dict) -> str:
