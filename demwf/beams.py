@@ -3,7 +3,7 @@
 Material (scene E4, docs/physics.md): r = 1e-6 m, G = 9e10 Pa, nu = 0.28,
 rho = 4240 kg/m^3 (TiO2), sjkr2 cohesion with gamma rising 1e6 -> 2e8 ->
 2e9 -> 1e10 J/m^3 while the beam forms, cdt rolling friction, friction and
-rolling friction 1e-4, restitution 0.5, dt = 2.22e-10 s (0.30 T_R).  Tools
+rolling friction 1e-4, restitution 0.5.  Tools
 (the forming box, the supports, the indenter): a very stiff material,
 G = 1e14 Pa, nu = 0.25, rho = 1e4 kg/m^3.
 
@@ -13,18 +13,69 @@ and a cohesive box would hold the beam's faces).  Gravity is E4's 9.81
 m/s^2 in the test; while the beam forms it is ``gravity_form`` along -x
 (the source formed under gravity along -x at 9.81 m/s^2, which at this
 scale takes milliseconds; see demwf/experiments/form_beam.py).
+
+Time step: the source's 2.22e-10 s (0.30 of the Rayleigh step T_R =
+7.39e-10 s) is unstable for the formed beam, on both engines: at the
+cohesive equilibrium every contact overlaps by 0.28 r, where the Hertz
+contact is far stiffer than near first touch (the Rayleigh rule's premise),
+and a beam at rest under a strong viscous drag heats up to an rms speed of
+0.027 m/s (half that step: 0.009 m/s; measured 0.0005 m/s at 0.125 T_R, and
+decay to 6e-7 m/s at 0.112 T_R and below; docs/bending.md).  The default
+``dt`` is therefore 6e-11 s (0.081 T_R); ``E4["dt_source"]`` keeps the
+source's value, and both beam experiments report whether a run stayed
+stable (:data:`STABLE_RMS_SPEED`).
 """
 
 from __future__ import annotations
+
+import numpy as np
 
 from .particles import ParticleTable
 from .scene import Scene
 
 E4 = {"radius": 1e-6, "shear_modulus": 9e10, "poisson": 0.28, "density": 4240.0, "restitution": 0.5,
-      "friction": 1e-4, "rolling_friction": 1e-4, "gamma_ramp": (1e6, 2e8, 2e9, 1e10), "dt": 2.22e-10,
+      "friction": 1e-4, "rolling_friction": 1e-4, "gamma_ramp": (1e6, 2e8, 2e9, 1e10), "dt": 6e-11, "dt_source": 2.22e-10,
       "tool": {"shear_modulus": 1e14, "poisson": 0.25, "density": 1e4},
       "box": (50e-6, 10e-6, 10e-6), "span": 34e-6, "tool_radius": 5e-6, "speed": 1e-3}
 PARTICLE, TOOL = 1, 2
+#: rms speed [m/s] of a beam quenched by the viscous drag above which the run is called unstable: stable steps
+#: leave 6e-7 m/s after 1 us at m/c = 10 ns, unstable ones saturate at 5e-4 to 3e-2 m/s (docs/bending.md)
+STABLE_RMS_SPEED = 1e-4
+
+
+def rms_speed(velocity) -> float:
+    """Root-mean-square particle speed [m/s] of a (N, 3) velocity array [m/s]."""
+    v = np.asarray(velocity, float)
+    return float(np.sqrt(np.mean(np.sum(v * v, axis=1)))) if len(v) else 0.0
+
+
+def rigid_split(position, velocity, mass) -> dict:
+    """A body's motion split into its rigid part and the rest.
+
+    Parameters
+    ----------
+    position, velocity : (N, 3) arrays
+        Particle centres [m] and velocities [m/s].
+    mass : (N,) array
+        Particle masses [kg] (treated as point masses about the centre of mass).
+
+    Returns
+    -------
+    dict
+        ``com_velocity`` [m/s] (3,), ``angular_velocity`` [rad/s] (3,) from the angular momentum about the
+        centre of mass, ``rigid_rms_speed`` [m/s] of that rigid motion and ``deformation_rms_speed`` [m/s] of
+        what is left: a beam rolling on frictionless supports moves rigidly; numerical heat does not.
+    """
+    x, v, m = np.asarray(position, float), np.asarray(velocity, float), np.asarray(mass, float)
+    c = (m[:, None] * x).sum(0) / m.sum()
+    vc = (m[:, None] * v).sum(0) / m.sum()
+    y = x - c
+    L = (m[:, None] * np.cross(y, v - vc)).sum(0)
+    inertia = np.einsum("i,ij->", m, y * y) * np.eye(3) - np.einsum("i,ij,ik->jk", m, y, y)
+    w = np.linalg.lstsq(inertia, L, rcond=None)[0]
+    rigid = vc + np.cross(w, y)
+    return {"com_velocity": vc, "angular_velocity": w, "rigid_rms_speed": rms_speed(rigid),
+            "deformation_rms_speed": rms_speed(v - rigid)}
 
 
 def gamma_matrix(gamma: float) -> list[list[float]]:
@@ -34,22 +85,23 @@ def gamma_matrix(gamma: float) -> list[list[float]]:
 
 def beam_scene(name: str, particles: ParticleTable, box_lo, box_hi, stages, *, experiment: str, walls=(),
                gravity=(0.0, 0.0, -9.81), restitution=None, every=1000, particles_every="end", probes=(),
-               gamma=None, dt=None, meta=None) -> Scene:
+               gamma=None, dt=None, meta=None, tool_friction=None, tool_rolling_friction=None) -> Scene:
     """A scene of E4's material: ``particles`` in a closed box ``box_lo``-``box_hi`` [m] with the given
     stages (dicts), walls (dicts, type 2 = the tool material) and the particle cohesion ``gamma`` [J/m^3]
-    (default: E4's last value)."""
+    (default: E4's last value); ``tool_friction`` and ``tool_rolling_friction`` [-] between particles and
+    tools (default: E4's 1e-4, as between particles)."""
     tool = dict(E4["tool"], name="tool")
     mat = {"name": "TiO2", "shear_modulus": E4["shear_modulus"], "poisson": E4["poisson"], "density": E4["density"]}
     e = E4["restitution"] if restitution is None else restitution
-    m2 = lambda v: [[v, v], [v, v]]  # noqa: E731
+    m2 = lambda v, t=None: [[v, v if t is None else t], [v if t is None else t, v]]  # noqa: E731
     return Scene.from_dict({
         "name": name, "experiment": experiment,
         "materials": [mat, tool],
         "particles": particles,
         "contact": {"cohesion": "sjkr2", "rolling": "cdt"},
-        "interactions": {"restitution": m2(e), "friction": m2(E4["friction"]),
+        "interactions": {"restitution": m2(e), "friction": m2(E4["friction"], tool_friction),
                          "cohesion_energy_density": gamma_matrix(E4["gamma_ramp"][-1] if gamma is None else gamma),
-                         "rolling_friction": m2(E4["rolling_friction"])},
+                         "rolling_friction": m2(E4["rolling_friction"], tool_rolling_friction)},
         "gravity": list(gravity),
         "walls": list(walls),
         "box": {"lo": list(box_lo), "hi": list(box_hi), "periodic": [False, False, False]},

@@ -5,7 +5,7 @@
     demwf generate EXPERIMENT|SCENE_FILE [--set NAME=VALUE ...] [-o DIR]
     demwf run EXPERIMENT|SCENE_FILE [--engine liggghts|reference] [--set NAME=VALUE ...] [--np N]
               [--threads N] [--json] [--force] [--vtk]
-    demwf show RUN_DIR
+    demwf show RUN_DIR                    (several: mean and spread per engine, --keys k1,k2)
     demwf export vtk RUN_DIR [-o DIR] [--every K]
     demwf analyse indentation FILE --radius R --width W [--depth-column C --force-column C]
     demwf analyse bending FILE --span L --width W --height H [--deflection-column C --force-column C]
@@ -49,7 +49,8 @@ SHOWN = (
     "flexural_stiffness", "flexural_modulus", "flexural_modulus_timoshenko", "elastic_limit_deflection",
     "elastic_limit_stress", "n_load_drops", "first_drop_deflection", "first_drop_force", "flexural_yield",
     "first_drop_reason", "failure_side", "residual_deflection", "beam_width", "beam_height", "span",
-    "n_particles", "packing_fraction", "coordination", "bed_height", "kinetic_energy", "max_speed",
+    "n_particles", "packing_fraction", "coordination", "bed_height", "kinetic_energy", "max_speed", "rms_speed",
+    "settle_rms_speed", "stable",
 )
 UNITS = {
     "pull_off_force": "N", "equilibrium_overlap": "m", "tangent_stiffness": "N/m", "secant_stiffness": "N/m",
@@ -207,13 +208,19 @@ def _print_summary(s: dict) -> None:
             extra = f"   (vs Coulomb limit: {s['plateau_rel_error']:+.2e})"
         unit = UNITS.get(k, "N" if k.endswith(("_max_force", "_final_force_z")) else "")
         print(f"  {k:28s} {_fmt(s[k]):>14s} {unit}{extra}")
+    if s.get("warning"):
+        print(f"  WARNING: {s['warning']}")
 
 
 def cmd_show(args) -> int:
-    path = Path(args.run_dir)
-    if not (path / "summary.json").exists():
-        raise InputError(f"RUN_DIR = {path}: holds no summary.json (not a finished demwf run)")
-    s = json.loads((path / "summary.json").read_text())
+    from . import summaries
+
+    if len(args.run_dir) > 1:
+        res = summaries.spread(summaries.load(args.run_dir), args.keys.split(",") if args.keys else None)
+        print(json.dumps(res, sort_keys=True) if args.json else summaries.format_spread(res))
+        return 0
+    path = Path(args.run_dir[0])
+    s = summaries.load([path])[0]
     s["reused"] = True
     if args.json:
         print(json.dumps(s, sort_keys=True))
@@ -350,8 +357,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", default=None, metavar="DIR", help="output directory (default RUN_DIR/vtk)")
     p.add_argument("--every", type=int, default=1, help="every K-th frame (default 1)")
     p.set_defaults(func=cmd_export)
-    p = sub.add_parser("show", help="print the summary of a finished run")
-    p.add_argument("run_dir")
+    p = sub.add_parser("show", help="print the summary of a finished run; of several: mean, standard deviation, "
+                       "min and max of every property per experiment and engine")
+    p.add_argument("run_dir", nargs="+")
+    p.add_argument("--keys", default=None, help="several runs: only these summary keys (comma-separated)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_show)
     return ap

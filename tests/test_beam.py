@@ -5,7 +5,8 @@ import os
 import numpy as np
 import pytest
 
-from demwf import InputError, experiments, runs
+from demwf import InputError, analytic, experiments, runs, stability
+from demwf.beams import E4, STABLE_RMS_SPEED, rms_speed
 from demwf.engines import RunOptions
 from demwf.result import Result
 
@@ -30,6 +31,7 @@ def test_beam_is_formed_at_the_cohesive_equilibrium(beam):
     assert s["mean_overlap"] == pytest.approx(s["equilibrium_overlap"], rel=0.03)  # measured -1.0 %
     assert s["equilibrium_overlap"] == pytest.approx(2.842e-7, rel=1e-3)
     assert s["kinetic_energy"] < 1e-14 and s["coordination"] > 6.0
+    assert s["stable"] and s["rms_speed"] < 1e-6  # the drag's terminal speed under gravity: g m/c = 9.8e-8 m/s
     assert 5e-6 < s["beam_width"] < 7e-6 and 5e-6 < s["beam_height"] < 7e-6
     assert s["beam_height_second_moment"] < s["beam_height"]
 
@@ -82,3 +84,34 @@ def test_beam_is_seated_on_both_supports(beam):
     touch = x[under, 2] + np.sqrt((ind.radius + r[under]) ** 2 - u[under] ** 2)
     assert abs((ind.point[2] - touch.max()) - 5e-9) < 1e-15
     assert Result(out.path).final["position"].shape == (100, 3)
+
+
+def _settle_rms(spec, dt, tmp_path, engine="reference"):
+    """rms speed [m/s] of the beam on the supports after 1 us at the time step dt [s], under the settling drag."""
+    bend = experiments.get("bend-3pt")
+    sc = runs.build(bend, bend.resolve({"specimen": str(spec), "span": "1.4e-5", "dt": str(dt), "depth": "1e-9"}))
+    st = sc.stages[0].model_dump(mode="json")
+    n = int(round(1e-6 / dt))
+    st.update(steps=n, output_every=n, particles_every="end")
+    d = tmp_path / f"{engine}-{dt:g}"
+    d.mkdir()
+    res = runs.execute(sc.replace(stages=[st]), engine, d, OPTS)
+    return rms_speed(res.final["velocity"])
+
+
+def test_unstable_step_is_found_by_the_linearised_beam(beam, tmp_path):
+    """The time-step limit of the formed beam from its linearised contacts (demwf.stability: Hertz and Mindlin
+    at the actual overlap of 0.28 r, rotations, the contact damping of the stiffest modes) is 0.11 T_R, far
+    below the Rayleigh rule's 0.3 T_R (the source's step).  The engine agrees: started at rest under the
+    settling drag, the beam stays at rest at 0.8 times the limit and heats up to mm/s at 1.35 times it
+    (measured on this beam: at rest at 1.1 times, 6e-3 m/s at 1.3 times: the estimate errs on the safe side by
+    up to 30 %)."""
+    _, out = beam
+    f = Result(out.path).final
+    E = analytic.youngs_from_shear(E4["shear_modulus"], E4["poisson"])
+    s = stability.critical_step(f["position"], Result(out.path).particles["radius"], E4["density"], E,
+                                E4["poisson"], E4["gamma_ramp"][-1], "sjkr2", E4["restitution"])
+    assert 0.09 < s["dt_damped_over_rayleigh"] < 0.14 and s["dt_damped"] < 0.5 * E4["dt_source"]
+    assert E4["dt"] < 0.8 * s["dt_damped"]
+    assert _settle_rms(out.path, 0.8 * s["dt_damped"], tmp_path) < 1e-6
+    assert _settle_rms(out.path, 1.35 * s["dt_damped"], tmp_path) > STABLE_RMS_SPEED

@@ -53,7 +53,7 @@ import numpy as np
 
 from .. import plotting
 from ..analysis import bending as bd
-from ..beams import E4, PARTICLE, TOOL, beam_scene
+from ..beams import E4, PARTICLE, STABLE_RMS_SPEED, TOOL, beam_scene, rigid_split
 from ..errors import InputError
 from ..particles import ParticleTable
 from ..plan import stage_plan, wall_position
@@ -81,6 +81,8 @@ PARAMS = (
     Param("depth", 0.4e-6, "m", "indenter travel below first contact", lo=0.0),
     Param("gap", 5e-9, "m", "start gap between the indenter and the highest sphere under it", lo=0.0),
     Param("settle", 1e-6, "s", "rest on the supports before the indenter moves", lo=0.0, lo_open=False),
+    Param("preload", 10e-9, "m", "indenter travel past first contact while the settling drag is still on (the "
+          "first touch then kicks nothing: docs/bending.md)", lo=0.0, lo_open=False),
     Param("gravity", 9.81, "m/s^2", "gravity along -z (E4's 9.81)", lo=0.0, lo_open=False),
     Param("damping_time", 1e-8, "s", "m/c of the viscous drag while the beam settles (0: none; off when loading)",
           lo=0.0, lo_open=False),
@@ -88,6 +90,10 @@ PARAMS = (
           hi_open=False),
     Param("frames", 40, "-", "particle frames during loading (opened contacts)", kind=int, lo=2, lo_open=False),
     Param("sample_travel", 1e-9, "m", "indenter travel between two force samples", lo=0.0),
+    Param("tool_friction", E4["friction"], "-", "friction between the beam and the tools (E4's 1e-4)", lo=0.0,
+          lo_open=False),
+    Param("tool_rolling_friction", E4["rolling_friction"], "-", "rolling friction between the beam and the tools",
+          lo=0.0, lo_open=False),
     Param("restitution", E4["restitution"], "-", "coefficient of restitution", lo=0.0, hi=1.0, hi_open=False),
     Param("dt", E4["dt"], "s", "time step", lo=0.0),
     Param("beam_poisson", 0.25, "-", "the beam's Poisson ratio in the Timoshenko correction", lo=-1.0, hi=0.5),
@@ -130,6 +136,11 @@ def _seat(x, r, supports):
     return x
 
 
+def settle_on(p) -> bool:
+    """Whether the beam settles (and the indenter approaches) under the viscous drag."""
+    return int(round(p["settle"] / p["dt"])) > 0 and p["damping_time"] > 0
+
+
 def build_scene(p):
     if not p["specimen"]:
         raise InputError("specimen: a formed beam is needed (run through demwf, which makes one, or --set "
@@ -163,8 +174,9 @@ def build_scene(p):
     dt = p["dt"]
     v = p["speed"]
     vu = p["unload_speed"] or v
+    approach = int(math.ceil((p["gap"] + p["preload"]) / (v * dt))) if settle_on(p) else 0
     travel = p["gap"] + p["depth"]
-    load = int(math.ceil(travel / (v * dt)))
+    load = max(1, int(math.ceil(travel / (v * dt))) - approach)
     unload = int(math.ceil((travel + p["gap"]) / (vu * dt)))
     every = max(1, int(round(p["sample_travel"] / (v * dt))))
     every_u = max(1, int(round(p["sample_travel"] / (vu * dt))))
@@ -175,6 +187,11 @@ def build_scene(p):
         stages.append({"name": "settle", "steps": settle, "output_every": max(1, settle // 20),
                        "particles_every": "end", "wall_motions": {INDENTER: {"kind": "fixed"}},
                        "viscous_damping": m_p / p["damping_time"] if p["damping_time"] > 0 else 0.0})
+    if approach:  # the first touch and a preload under the drag, then a hold until the beam rests on the tools
+        stages.append({"name": "approach", "steps": approach, "output_every": every, "particles_every": "end",
+                       "wall_motions": {INDENTER: {"kind": "velocity", "velocity": [0.0, 0.0, -v]}}})
+        stages.append({"name": "hold", "steps": settle, "output_every": max(1, settle // 20), "particles_every": "end",
+                       "wall_motions": {INDENTER: {"kind": "fixed"}}})
     stages += [{"name": "load", "steps": load, "output_every": every, "particles_every": max(1, load // p["frames"]),
                 "viscous_damping": 0.0,
                 "wall_motions": {INDENTER: {"kind": "velocity", "velocity": [0.0, 0.0, -v]}}},
@@ -201,7 +218,8 @@ def build_scene(p):
     return beam_scene(f"bend-3pt-{len(ids)}", moved, lo, hi, stages, experiment="bend-3pt", walls=walls,
                       gravity=(0.0, 0.0, -p["gravity"]),
                       restitution=p["restitution"], every=every, particles_every="none", probes=probes, dt=dt,
-                      meta={"span": l, "tool_radius": R, "beam_top": top, "mid_x": 0.0})
+                      meta={"span": l, "tool_radius": R, "beam_top": top, "mid_x": 0.0},
+                      tool_friction=p["tool_friction"], tool_rolling_friction=p["tool_rolling_friction"])
 
 
 def curves(result, threshold: float):
@@ -250,6 +268,43 @@ def analyse(result, p):
     out["flexural_modulus_second_moment"] = bd.flexural_modulus(
         out["flexural_stiffness"], l, geo["beam_width_second_moment"], geo["beam_height_second_moment"])
     out.update(_opened(result, geo))
+    out.update(_stability(result, p))
+    return out
+
+
+def _stability(result, p) -> dict:
+    """Whether the run stayed stable, from the particle frames split into the beam's rigid motion and its
+    deformation (demwf.beams.rigid_split): the deformation's rms speed at the end of the quenched settling below
+    ``STABLE_RMS_SPEED`` and, in every loading frame, below the indenter's speed (a beam bent quasi-statically
+    deforms slower than the indenter moves; an unstable step heats it to 0.01-0.03 m/s: demwf/beams.py).
+    Rigid motion is no instability of the integrator, but a beam that rolls or slides on its frictionless
+    supports faster than the indenter moves is no three-point bending test either: it is reported apart."""
+    names = [s.name for s in result.scene.stages]
+    st = result.frame_stages
+    m = result.particles["mass"]
+
+    def split(k):
+        f = result.frame(k)
+        return rigid_split(f["position"], f["velocity"], m)
+
+    settle = [k for k in range(len(st)) if names[st[k]] == "settle"]
+    load = [split(k) for k in range(len(st)) if names[st[k]] == "load"]
+    v_settle = split(settle[-1])["deformation_rms_speed"] if settle else float("nan")
+    v_load = max((s["deformation_rms_speed"] for s in load), default=float("nan"))
+    v_rigid = max((s["rigid_rms_speed"] for s in load), default=float("nan"))
+    ok = not (v_settle >= STABLE_RMS_SPEED) and not (v_load >= p["speed"])
+    out = {"settle_rms_speed": v_settle, "load_max_rms_speed": v_load, "load_max_rigid_speed": v_rigid,
+           "stable": bool(ok), "beam_stayed": not (v_rigid >= p["speed"])}
+    warn = []
+    if not ok:
+        warn.append(f"unstable: the beam deforms at an rms speed of {v_settle:.2g} m/s after settling (stable: < "
+                    f"{STABLE_RMS_SPEED:g} m/s) and up to {v_load:.2g} m/s while loading (indenter "
+                    f"{p['speed']:g} m/s); reduce dt = {p['dt']:g} s (E4's stable default {E4['dt']:g} s)")
+    if not out["beam_stayed"]:
+        warn.append(f"the beam moved as a rigid body at up to {v_rigid:.2g} m/s rms while loading (faster than "
+                    f"the indenter's {p['speed']:g} m/s): it rolled or slid on the supports")
+    if warn:
+        out["warning"] = "; ".join(warn)
     return out
 
 

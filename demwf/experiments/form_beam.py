@@ -32,7 +32,10 @@ Summary: ``n_particles``, ``beam_length`` (x extent), ``beam_width`` and
 demwf.analysis.bending.beam_geometry), ``packing_fraction`` (sphere volumes
 less the lens overlaps, over length x width x height, envelope), ``coordination`` (contacts per particle),
 ``mean_overlap`` [m] and the analytic equilibrium overlap at the last gamma,
-``kinetic_energy`` [J], ``max_speed`` [m/s].
+``kinetic_energy`` [J], ``max_speed`` and ``rms_speed`` [m/s] at the end, ``deformation_rms_speed`` (less
+the rigid motion, demwf.beams.rigid_split) and ``stable``: that speed after the quench below
+``demwf.beams.STABLE_RMS_SPEED`` (1e-4 m/s; at the source's time step the beam keeps 0.027 m/s under the
+drag: demwf/beams.py), with a ``warning`` when not.
 """
 
 from __future__ import annotations
@@ -43,7 +46,7 @@ import numpy as np
 
 from .. import analytic, plotting
 from ..analysis import bending as bd
-from ..beams import E4, PARTICLE, TOOL, beam_scene, gamma_matrix
+from ..beams import E4, PARTICLE, STABLE_RMS_SPEED, TOOL, beam_scene, gamma_matrix, rigid_split, rms_speed
 from ..errors import InputError
 from ..specimens import loose_column
 from . import Experiment, Param
@@ -134,13 +137,20 @@ def beam_statistics(position, radius, mass, velocity, gamma: float) -> dict:
             "coordination": 2.0 * len(d) / len(x), "mean_overlap": float(d.mean()) if len(d) else 0.0,
             "equilibrium_overlap": float(law.equilibrium_overlap()),
             "kinetic_energy": float(0.5 * (np.asarray(mass) * (v * v).sum(1)).sum()),
-            "max_speed": float(np.sqrt((v * v).sum(1)).max())}
+            "max_speed": float(np.sqrt((v * v).sum(1)).max()), "rms_speed": rms_speed(v)}
 
 
 def analyse(result, p):
     f = result.final
     out = beam_statistics(f["position"], result.particles["radius"], result.particles["mass"], f["velocity"],
                           E4["gamma_ramp"][-1])
+    split = rigid_split(f["position"], f["velocity"], result.particles["mass"])
+    out["deformation_rms_speed"] = split["deformation_rms_speed"]
+    out["stable"] = out["deformation_rms_speed"] < STABLE_RMS_SPEED
+    if not out["stable"]:
+        out["warning"] = (f"unstable: the quenched beam still deforms at an rms speed of "
+                          f"{out['deformation_rms_speed']:.2g} m/s (stable runs: < {STABLE_RMS_SPEED:g} m/s); reduce "
+                          f"dt = {p['dt']:g} s (E4's stable default {E4['dt']:g} s)")
     return out
 
 
