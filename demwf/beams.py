@@ -49,7 +49,7 @@ def rms_speed(velocity) -> float:
     return float(np.sqrt(np.mean(np.sum(v * v, axis=1)))) if len(v) else 0.0
 
 
-def rigid_split(position, velocity, mass) -> dict:
+def rigid_split(position, velocity, mass, periodic_y: bool = False) -> dict:
     """A body's motion split into its rigid part and the rest.
 
     Parameters
@@ -58,6 +58,8 @@ def rigid_split(position, velocity, mass) -> dict:
         Particle centres [m] and velocities [m/s].
     mass : (N,) array
         Particle masses [kg] (treated as point masses about the centre of mass).
+    periodic_y : bool
+        A strip periodic along y can only turn about y (its y coordinates, wrapped, are not used).
 
     Returns
     -------
@@ -70,9 +72,14 @@ def rigid_split(position, velocity, mass) -> dict:
     c = (m[:, None] * x).sum(0) / m.sum()
     vc = (m[:, None] * v).sum(0) / m.sum()
     y = x - c
+    if periodic_y:
+        y[:, 1] = 0.0
     L = (m[:, None] * np.cross(y, v - vc)).sum(0)
     inertia = np.einsum("i,ij->", m, y * y) * np.eye(3) - np.einsum("i,ij,ik->jk", m, y, y)
-    w = np.linalg.lstsq(inertia, L, rcond=None)[0]
+    if periodic_y:
+        w = np.array([0.0, L[1] / inertia[1, 1], 0.0])
+    else:
+        w = np.linalg.lstsq(inertia, L, rcond=None)[0]
     rigid = vc + np.cross(w, y)
     return {"com_velocity": vc, "angular_velocity": w, "rigid_rms_speed": rms_speed(rigid),
             "deformation_rms_speed": rms_speed(v - rigid)}
@@ -85,11 +92,13 @@ def gamma_matrix(gamma: float) -> list[list[float]]:
 
 def beam_scene(name: str, particles: ParticleTable, box_lo, box_hi, stages, *, experiment: str, walls=(),
                gravity=(0.0, 0.0, -9.81), restitution=None, every=1000, particles_every="end", probes=(),
-               gamma=None, dt=None, meta=None, tool_friction=None, tool_rolling_friction=None) -> Scene:
+               gamma=None, dt=None, meta=None, tool_friction=None, tool_rolling_friction=None,
+               periodic_y: bool = False) -> Scene:
     """A scene of E4's material: ``particles`` in a closed box ``box_lo``-``box_hi`` [m] with the given
     stages (dicts), walls (dicts, type 2 = the tool material) and the particle cohesion ``gamma`` [J/m^3]
     (default: E4's last value); ``tool_friction`` and ``tool_rolling_friction`` [-] between particles and
-    tools (default: E4's 1e-4, as between particles)."""
+    tools (default: E4's 1e-4, as between particles); ``periodic_y`` makes the box periodic along y (a strip of
+    the box's width: demwf/experiments/bend_3pt.py says why)."""
     tool = dict(E4["tool"], name="tool")
     mat = {"name": "TiO2", "shear_modulus": E4["shear_modulus"], "poisson": E4["poisson"], "density": E4["density"]}
     e = E4["restitution"] if restitution is None else restitution
@@ -104,7 +113,7 @@ def beam_scene(name: str, particles: ParticleTable, box_lo, box_hi, stages, *, e
                          "rolling_friction": m2(E4["rolling_friction"], tool_rolling_friction)},
         "gravity": list(gravity),
         "walls": list(walls),
-        "box": {"lo": list(box_lo), "hi": list(box_hi), "periodic": [False, False, False]},
+        "box": {"lo": list(box_lo), "hi": list(box_hi), "periodic": [False, bool(periodic_y), False]},
         "timestep": {"value": dt or E4["dt"]},
         "stages": list(stages),
         "output": {"every": every, "probes": list(probes), "particles_every": particles_every},

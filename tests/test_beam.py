@@ -115,3 +115,44 @@ def test_unstable_step_is_found_by_the_linearised_beam(beam, tmp_path):
     assert E4["dt"] < 0.8 * s["dt_damped"]
     assert _settle_rms(out.path, 0.8 * s["dt_damped"], tmp_path) < 1e-6
     assert _settle_rms(out.path, 1.35 * s["dt_damped"], tmp_path) > STABLE_RMS_SPEED
+
+
+@pytest.fixture(scope="module")
+def strip(tmp_path_factory):
+    """A 100-sphere beam periodic along y (6 um period, 6 um high, 17.7 um long), formed on the reference engine."""
+    root = tmp_path_factory.mktemp("strip")
+    exp = experiments.get("form-beam")
+    out = runs.run_experiment(exp, exp.resolve({"n": "100", "width": "6e-6", "height": "6e-6",
+                                                "periodic_width": "true"}), engine="reference", root=root, options=OPTS)
+    return root, out
+
+
+def test_strip_bends_alike_on_both_engines(strip):
+    """The same periodic strip, bent on both engines (span 12 um, 5 mm/s, 60 nm of indenter travel): the
+    flexural modulus from the beam's own deflection and from the indenter's travel agree within 5 % (measured
+    at 0.1 um of travel: +0.9 % and -0.8 %); both runs are stable and the strip stays on its supports."""
+    root, spec = strip
+    assert spec.summary["stable"] and spec.summary["beam_width"] == pytest.approx(6e-6)
+    bend = experiments.get("bend-3pt")
+    p = bend.resolve({"specimen": str(spec.path), "span": "1.2e-5", "depth": "6e-8", "unload_speed": "1e-2"})
+    ref = runs.run_experiment(bend, p, engine="reference", root=root, options=OPTS).summary
+    lig = runs.run_experiment(bend, p, engine="liggghts", root=root, options=OPTS).summary
+    for s in (ref, lig):
+        assert s["stable"] and s["beam_stayed"] and s["beam_shift"] < 1e-6
+        assert s["settle_rms_speed"] < 1e-6 and s["beam_width"] == pytest.approx(6e-6)
+        for k in ("flexural_modulus", "flexural_modulus_timoshenko", "flexural_yield", "first_drop_deflection",
+                  "load_drops", "failure_side", "residual_deflection", "beam_height", "span", "n_particles"):
+            assert k in s, k
+        assert 1e9 < s["flexural_modulus"] < 5e9
+    assert lig["flexural_modulus"] == pytest.approx(ref["flexural_modulus"], rel=0.05)
+    assert lig["flexural_modulus_indenter"] == pytest.approx(ref["flexural_modulus_indenter"], rel=0.05)
+
+
+def test_the_source_time_step_is_reported_unstable(tmp_path):
+    """Formed at the source's 2.22e-10 s, the beam is hot after the quench and the summary says so."""
+    exp = experiments.get("form-beam")
+    s = runs.run_experiment(exp, exp.resolve({"n": "100", "width": "6e-6", "height": "6e-6",
+                                              "dt": str(E4["dt_source"])}), engine="reference", root=tmp_path,
+                            options=OPTS).summary
+    assert not s["stable"] and s["deformation_rms_speed"] > 10 * STABLE_RMS_SPEED
+    assert "unstable" in s["warning"] and "6e-11" in s["warning"]

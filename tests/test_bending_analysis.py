@@ -229,3 +229,19 @@ def test_a_straight_curve_has_no_elastic_limit():
     assert not out["elastic_limit_reached"] and math.isnan(out["elastic_limit_deflection"])
     assert out["flexural_modulus"] == pytest.approx(E, rel=0.01)
     assert not out["toe"] and out["n_load_drops"] == 0
+
+
+def test_contacts_across_a_periodic_width():
+    """A strip periodic along y: spheres touching across the boundary are in contact, and a sphere that wraps
+    around the boundary between frames opens no contact."""
+    r = np.full(3, 1e-6)
+    x = np.array([[0.0, 0.1e-6, 0.0], [0.0, 9.95e-6, 0.0], [0.0, 5e-6, 0.0]])  # 0 and 1 touch across y = 0
+    assert bd.contacts(x, r).tolist() == []
+    assert bd.contacts(x, r, period_y=10e-6).tolist() == [[0, 1]]
+    later = x.copy()
+    later[0, 1] = 9.99e-6  # sphere 0 wrapped to the top: still 0.04 um from sphere 1
+    op = bd.opened_contacts(x, [(1.0, later)], r, 0.0, period_y=10e-6)
+    assert op["reference_contacts"] == 1 and len(op["time"]) == 0
+    later[0, 1] = 7.5e-6  # now 2.45 um apart: open, midpoint taken on the minimum image
+    op = bd.opened_contacts(x, [(1.0, later)], r, 0.0, period_y=10e-6)
+    assert len(op["time"]) == 1 and op["position"][0, 1] == pytest.approx(8.725e-6)

@@ -227,20 +227,35 @@ def residual_deflection(d, F, threshold: float = 0.01) -> float:
     return float(d[k - 1] + t * (d[k] - d[k - 1]))
 
 
-def contacts(position, radius, margin: float = 0.0) -> np.ndarray:
-    """(M, 2) index pairs i < j of spheres whose centre distance is below ``r_i + r_j + margin`` [m]."""
+def separation(xi, xj, period_y):
+    """Centre vectors xj - xi [m], with the minimum image along y when the beam is periodic in y."""
+    d = xj - xi
+    if period_y:
+        d[:, 1] -= period_y * np.round(d[:, 1] / period_y)
+    return d
+
+
+def contacts(position, radius, margin: float = 0.0, period_y: float | None = None) -> np.ndarray:
+    """(M, 2) index pairs i < j of spheres whose centre distance is below ``r_i + r_j + margin`` [m]
+    (across the boundary too when the beam is periodic along y with period ``period_y`` [m])."""
     from scipy.spatial import cKDTree
 
     x = np.asarray(position, float)
     r = np.asarray(radius, float)
-    pairs = cKDTree(x).query_pairs(2.0 * float(r.max()) + margin, output_type="ndarray")
+    if period_y:
+        big = 4.0 * float(np.ptp(x) + 10 * r.max()) + 1.0
+        xt = np.column_stack([x[:, 0] - x[:, 0].min(), np.mod(x[:, 1], period_y), x[:, 2] - x[:, 2].min()])
+        tree = cKDTree(xt, boxsize=[big, period_y, big])
+    else:
+        tree = cKDTree(x)
+    pairs = tree.query_pairs(2.0 * float(r.max()) + margin, output_type="ndarray")
     if not len(pairs):
         return np.zeros((0, 2), np.int64)
-    dist = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1)
+    dist = np.linalg.norm(separation(x[pairs[:, 0]], x[pairs[:, 1]], period_y), axis=1)
     return pairs[dist < r[pairs[:, 0]] + r[pairs[:, 1]] + margin]
 
 
-def opened_contacts(reference, frames, radius, z_mid: float) -> dict:
+def opened_contacts(reference, frames, radius, z_mid: float, period_y: float | None = None) -> dict:
     """The contacts of ``reference`` that open in later ``frames`` (see the module docstring).
 
     Parameters
@@ -253,6 +268,8 @@ def opened_contacts(reference, frames, radius, z_mid: float) -> dict:
         Radii [m].
     z_mid : float
         The beam's mid-height [m]: contacts below it are on the tensile side.
+    period_y : float, optional
+        The period [m] of a beam periodic along y (minimum-image distances).
 
     Returns
     -------
@@ -262,16 +279,17 @@ def opened_contacts(reference, frames, radius, z_mid: float) -> dict:
         (K,) "tensile" | "compressive", ``reference_contacts`` (count).
     """
     r = np.asarray(radius, float)
-    pairs = contacts(reference, r)
+    pairs = contacts(reference, r, period_y=period_y)
     t_open = np.full(len(pairs), np.nan)
     where = np.full((len(pairs), 3), np.nan)
     for t, x in frames:
         x = np.asarray(x, float)
-        xi, xj = x[pairs[:, 0]], x[pairs[:, 1]]
-        sep = np.linalg.norm(xi - xj, axis=1) > r[pairs[:, 0]] + r[pairs[:, 1]]
+        xi = x[pairs[:, 0]]
+        d = separation(xi, x[pairs[:, 1]], period_y)
+        sep = np.linalg.norm(d, axis=1) > r[pairs[:, 0]] + r[pairs[:, 1]]
         new = sep & np.isnan(t_open)
         t_open[new] = t
-        where[new] = 0.5 * (xi[new] + xj[new])
+        where[new] = xi[new] + 0.5 * d[new]
     opened = ~np.isnan(t_open)
     order = np.argsort(t_open[opened], kind="stable")
     pos = where[opened][order]

@@ -10,31 +10,45 @@ down at ``speed`` (the source's 1 mm/s) by ``gap + depth`` and back up at
 The beam is a specimen, formed once and reused by every test on it
 (``specimen = RUN_DIR`` of form-beam; by default made by form-beam with
 ``seed`` on ``specimen_engine``).  It is moved so that its centre is at
-mid-span, turned about y and lowered until it touches both supports, then
-``settle`` lets it come to rest with a viscous drag ``m/damping_time``
-that quenches its vibration (off from the loading on), before the indenter
-starts ``gap`` above the highest sphere under it.  Gravity is E4's 9.81
-m/s^2: it does not hold a micrometre beam on its supports (the weight is
-1e-9 of the test's forces), the indenter's first touch does.  (A larger
-gravity, 1e5 m/s^2, made beams of 100 and 250 spheres bounce on the
-supports and slide down between them: docs/bending.md.)
+mid-span, turned about y and lowered until it touches both supports; then
+``settle`` lets it come to rest under a viscous drag ``m/damping_time``;
+the indenter, started ``gap`` above the highest sphere under it, comes
+down by ``gap + preload`` and holds for ``settle`` with the drag still on
+(the first touch kicks nothing and the beam rests against all three tools
+before anything is measured); the drag is off from the loading on.
 
-Simplified from the source, and why: the depth is set (``depth``) instead of
-a time at constant speed; the supports are fixed exact cylinders on both
-engines (LIGGGHTS: infinite ``ycylinder`` primitives, longer than the beam
-is wide); the moving indenter is a faceted mesh on LIGGGHTS
-(``facet_angle``, docs/tools.md) and the exact cylinder on the reference
-engine.  Because the indenter's contact compliance (and its faceting) is in
-series with the beam, the deflection is measured two ways: the indenter's
-travel from first contact (the source's) and the beam's own mid-span
-deflection (probes on the lowest spheres at mid-span, less the mean motion
-of the lowest spheres over the supports), with a modulus from each.
+Departures from the source, each measured (docs/bending.md):
 
-Presets: ``full`` (the default for now) is the source's beam (730 spheres
-in a 10 x 10 um section); ``small`` the same length and height at half the
-width (365 spheres in 5 x 10 um).  Work in progress (docs/bending.md): beams
-of 100 and 250 spheres lose their supports at the indenter's first touch,
-so ``small`` is not the default until that is understood.
+- the time step is 6e-11 s, not the source's 2.22e-10 s, which is unstable
+  for the formed beam on both engines (demwf/beams.py, demwf/stability.py);
+- by default the beam is periodic along y (``periodic_width``, a strip of
+  the forming box's width): a free beam of frictionless cohesive spheres on
+  cylinders is a mechanism: all tool forces lie in x-z planes, the beam
+  sits on one sphere per support, and the indenter's push rolls it about
+  its axis (measured: 2e3 rad/s under the settling drag, then off the
+  supports; friction 0.5 at the tools does not stop it);
+- the tools have friction and rolling friction 0.5 (``tool_friction``,
+  ``tool_rolling_friction``; the source's 1e-4 for every pair lets the
+  strip slide along x off the supports at 0.2 m/s: the bumpy contacts push
+  it sideways, and spheres on the supports roll like bearings);
+- the indenter moves at 5 mm/s (``speed``; the source's 1 mm/s costs five
+  times the steps, the speed study is in the docs).
+
+Further simplifications: the depth is set (``depth``) instead of a time at
+constant speed; the supports are fixed exact cylinders on both engines
+(LIGGGHTS: infinite ``ycylinder`` primitives); the moving indenter is a
+faceted mesh on LIGGGHTS (``facet_angle``, docs/tools.md) and the exact
+cylinder on the reference engine.  Because the indenter's contact compliance
+is in series with the beam, the deflection is measured two ways: the
+indenter's travel from first contact (the source's) and the beam's own
+mid-span deflection (probes on the lowest spheres at mid-span, less the mean
+motion of the lowest spheres over the supports), with a modulus from each.
+
+Presets: ``small`` (the default) is half the source's width, 365 spheres in a
+5 x 10 um section; ``full`` the source's 730 spheres in 10 x 10 um.  The
+summary says whether the run stayed ``stable`` (no numerical heat) and
+whether the beam stayed on its supports (``beam_stayed``), with a
+``warning`` otherwise.
 
 Analyses (demwf.analysis.bending): beam width and height from the
 particles within a quarter span of mid-span (envelope, and the
@@ -68,17 +82,21 @@ PRESETS = {"full": {"n": 730, "width": 10e-6}, "small": {"n": 365, "width": 5e-6
 MID_PROBES, SUPPORT_PROBES = 3, 2
 
 PARAMS = (
-    Param("preset", "full", "-", "full (the source's 730 spheres) or small (half the width, 365: docs/bending.md)",
-          kind=str, choices=("small", "full")),
+    Param("preset", "small", "-", "small (half the width: 365 spheres in 5 x 10 um) or full (the source's 730 in "
+          "10 x 10 um)", kind=str, choices=("small", "full")),
+    Param("periodic_width", True, "-", "the beam periodic along y (a strip of the box's width) instead of free "
+          "sides, when demwf forms it (a free beam of frictionless spheres rolls off the supports: docs/bending.md)",
+          kind=bool),
     Param("specimen", None, "-", "a formed beam (RUN_DIR of form-beam); default: made by form-beam", kind=str),
     Param("specimen_engine", "reference", "-", "engine that makes the beam when none is given", kind=str,
           choices=("reference", "liggghts")),
     Param("seed", 1, "-", "random seed of the beam", kind=int, lo=0, lo_open=False),
     Param("span", E4["span"], "m", "distance between the support axes (the source's 34 um)", lo=0.0),
     Param("tool_radius", E4["tool_radius"], "m", "radius of the supports and the indenter", lo=0.0),
-    Param("speed", E4["speed"], "m/s", "indenter speed down (the source's 1 mm/s)", lo=0.0),
+    Param("speed", 5e-3, "m/s", "indenter speed down (the source's 1 mm/s; 5 mm/s is quasi-static: docs/bending.md)",
+          lo=0.0),
     Param("unload_speed", None, "m/s", "indenter speed back up (default: speed)", lo=0.0),
-    Param("depth", 0.4e-6, "m", "indenter travel below first contact", lo=0.0),
+    Param("depth", 0.3e-6, "m", "indenter travel below first contact", lo=0.0),
     Param("gap", 5e-9, "m", "start gap between the indenter and the highest sphere under it", lo=0.0),
     Param("settle", 1e-6, "s", "rest on the supports before the indenter moves", lo=0.0, lo_open=False),
     Param("preload", 10e-9, "m", "indenter travel past first contact while the settling drag is still on (the "
@@ -90,10 +108,10 @@ PARAMS = (
           hi_open=False),
     Param("frames", 40, "-", "particle frames during loading (opened contacts)", kind=int, lo=2, lo_open=False),
     Param("sample_travel", 1e-9, "m", "indenter travel between two force samples", lo=0.0),
-    Param("tool_friction", E4["friction"], "-", "friction between the beam and the tools (E4's 1e-4)", lo=0.0,
-          lo_open=False),
-    Param("tool_rolling_friction", E4["rolling_friction"], "-", "rolling friction between the beam and the tools",
-          lo=0.0, lo_open=False),
+    Param("tool_friction", 0.5, "-", "friction between the beam and the tools (E4's 1e-4 lets the beam slide off "
+          "the supports: docs/bending.md)", lo=0.0, lo_open=False),
+    Param("tool_rolling_friction", 0.5, "-", "rolling friction between the beam and the tools (E4's 1e-4 lets the "
+          "spheres on the supports roll like bearings)", lo=0.0, lo_open=False),
     Param("restitution", E4["restitution"], "-", "coefficient of restitution", lo=0.0, hi=1.0, hi_open=False),
     Param("dt", E4["dt"], "s", "time step", lo=0.0),
     Param("beam_poisson", 0.25, "-", "the beam's Poisson ratio in the Timoshenko correction", lo=-1.0, hi=0.5),
@@ -106,8 +124,8 @@ def prepare(p, run):
     if p["specimen"]:
         return p
     pre = PRESETS[p["preset"]]
-    beam = run("form-beam", {"n": pre["n"], "width": pre["width"], "seed": p["seed"],
-                             "restitution": p["restitution"], "dt": p["dt"]}, p["specimen_engine"])
+    beam = run("form-beam", {"n": pre["n"], "width": pre["width"], "seed": p["seed"], "periodic_width":
+                             p["periodic_width"], "restitution": p["restitution"], "dt": p["dt"]}, p["specimen_engine"])
     p["specimen"] = str(beam.path)
     return p
 
@@ -157,7 +175,13 @@ def build_scene(p):
         raise InputError(f"span = {l:g} m: the beam is {length:.3g} m long; allowed range (0, "
                          f"{length - 2 * float(r.max()):.3g}) m (the beam must overhang both supports)")
     x[:, 0] -= 0.5 * float((x[:, 0] + r).max() + (x[:, 0] - r).min())  # mid-span at x = 0
-    yc = 0.5 * float((x[:, 1] + r).max() + (x[:, 1] - r).min())
+    per = bool(src.box.periodic[1])
+    if per:  # a strip periodic along y: the tools span the period exactly
+        ylo, yhi = src.box.lo[1], src.box.hi[1]
+        x[:, 1] = ylo + np.mod(x[:, 1] - ylo, yhi - ylo)
+        yc = 0.5 * (ylo + yhi)
+    else:
+        yc = 0.5 * float((x[:, 1] + r).max() + (x[:, 1] - r).min())
     supports = [(-0.5 * l, -R, R), (0.5 * l, -R, R)]
     x = _seat(x, r, supports)
     height = float((x[:, 2] + r).max() - (x[:, 2] - r).min())
@@ -170,7 +194,7 @@ def build_scene(p):
     zc = axis + p["gap"]
     top = axis - R
     width = float((x[:, 1] + r).max() - (x[:, 1] - r).min())
-    cyl_len = width + 4 * float(r.max())
+    cyl_len = yhi - ylo if per else width + 4 * float(r.max())
     dt = p["dt"]
     v = p["speed"]
     vu = p["unload_speed"] or v
@@ -215,11 +239,15 @@ def build_scene(p):
     m = 4 * float(r.max())
     lo = (float(x[:, 0].min()) - m - R, float(x[:, 1].min()) - m - cyl_len, -2 * R - m)
     hi = (float(x[:, 0].max()) + m + R, float(x[:, 1].max()) + m + cyl_len, zc + R + m + vu * unload * dt)
+    if per:
+        lo, hi = (lo[0], ylo, lo[2]), (hi[0], yhi, hi[2])
     return beam_scene(f"bend-3pt-{len(ids)}", moved, lo, hi, stages, experiment="bend-3pt", walls=walls,
                       gravity=(0.0, 0.0, -p["gravity"]),
                       restitution=p["restitution"], every=every, particles_every="none", probes=probes, dt=dt,
-                      meta={"span": l, "tool_radius": R, "beam_top": top, "mid_x": 0.0},
-                      tool_friction=p["tool_friction"], tool_rolling_friction=p["tool_rolling_friction"])
+                      meta={"span": l, "tool_radius": R, "beam_top": top, "mid_x": 0.0,
+                            "period_y": (yhi - ylo) if per else None},
+                      tool_friction=p["tool_friction"], tool_rolling_friction=p["tool_rolling_friction"],
+                      periodic_y=per)
 
 
 def curves(result, threshold: float):
@@ -253,6 +281,9 @@ def analyse(result, p):
     r = result.particles["radius"]
     steps = result.frame_steps
     geo = bd.beam_geometry(sc.particles.position, sc.particles.radius, 0.0, l)
+    period = sc.meta.get("period_y")
+    if period:  # a strip periodic along y is as wide as its period
+        geo["beam_width"] = geo["beam_width_second_moment"] = float(period)
     w, h = geo["beam_width"], geo["beam_height"]
     sup = [(wl.point[0], wl.point[2], wl.radius) for wl in sc.walls if wl.name in SUPPORTS]
     big = int(np.argmax(np.where(load, F, -np.inf)))
@@ -273,36 +304,57 @@ def analyse(result, p):
 
 
 def _stability(result, p) -> dict:
-    """Whether the run stayed stable, from the particle frames split into the beam's rigid motion and its
-    deformation (demwf.beams.rigid_split): the deformation's rms speed at the end of the quenched settling below
-    ``STABLE_RMS_SPEED`` and, in every loading frame, below the indenter's speed (a beam bent quasi-statically
-    deforms slower than the indenter moves; an unstable step heats it to 0.01-0.03 m/s: demwf/beams.py).
-    Rigid motion is no instability of the integrator, but a beam that rolls or slides on its frictionless
-    supports faster than the indenter moves is no three-point bending test either: it is reported apart."""
+    """Whether the run stayed stable and the beam on its supports, from the particle frames split into the
+    beam's rigid motion and its deformation (demwf.beams.rigid_split).
+
+    ``stable``: the deformation's rms speed at the end of the quenched settling is below ``STABLE_RMS_SPEED``
+    (a stable step leaves 5e-10 m/s there; an unstable one heats the beam to 0.01-0.03 m/s that the drag
+    cannot remove: demwf/beams.py).  While loading, the medians (and maxima) of the deformation and rigid rms
+    speeds over the frames up to the peak force are reported, not judged: a beam bent at the indenter's speed
+    deforms at about that speed, and slip events are brief and local.  ``beam_stayed`` is false when the
+    beam's centre of mass moved more than a sphere radius across the supports (x, and y for a free beam) by
+    the peak force: a beam that rolls or slides off is no three-point bending test.  (A creeping beam moves
+    its body over the spheres that touch the tools: its rigid-body speed alone says little.)"""
     names = [s.name for s in result.scene.stages]
     st = result.frame_stages
     m = result.particles["mass"]
 
+    per = bool(result.scene.meta.get("period_y"))
+
     def split(k):
         f = result.frame(k)
-        return rigid_split(f["position"], f["velocity"], m)
+        return rigid_split(f["position"], f["velocity"], m, periodic_y=per)
 
     settle = [k for k in range(len(st)) if names[st[k]] == "settle"]
-    load = [split(k) for k in range(len(st)) if names[st[k]] == "load"]
+    F = result.wall(INDENTER)["force"][:, 2]
+    on = np.array([s.name for s in result.scene.stages])[result.stage] == "load"
+    t_peak = result.time[int(np.argmax(np.where(on, F, -np.inf)))] if on.any() else np.inf
+    ks = [k for k in range(len(st)) if names[st[k]] == "load" and result.frame(k)["time"] <= t_peak]
+    load = [split(k) for k in ks]
+    if ks:  # how far the beam's centre moved across the supports (x) and along them (y) by the peak
+        c0, c1 = (np.average(result.frame(k)["position"], axis=0, weights=m) for k in (ks[0], ks[-1]))
+        shift = float(np.hypot(c1[0] - c0[0], 0.0 if per else c1[1] - c0[1]))
+    else:
+        shift = float("nan")
+    r_max = float(result.particles["radius"].max())
     v_settle = split(settle[-1])["deformation_rms_speed"] if settle else float("nan")
-    v_load = max((s["deformation_rms_speed"] for s in load), default=float("nan"))
-    v_rigid = max((s["rigid_rms_speed"] for s in load), default=float("nan"))
-    ok = not (v_settle >= STABLE_RMS_SPEED) and not (v_load >= p["speed"])
-    out = {"settle_rms_speed": v_settle, "load_max_rms_speed": v_load, "load_max_rigid_speed": v_rigid,
-           "stable": bool(ok), "beam_stayed": not (v_rigid >= p["speed"])}
+    dv = np.array([s["deformation_rms_speed"] for s in load])
+    rv = np.array([s["rigid_rms_speed"] for s in load])
+    med = lambda a: float(np.median(a)) if len(a) else float("nan")  # noqa: E731
+    v_load, v_rigid = med(dv), med(rv)
+    ok = not (v_settle >= STABLE_RMS_SPEED)
+    out = {"settle_rms_speed": v_settle, "load_rms_speed": v_load,
+           "load_max_rms_speed": float(dv.max()) if len(dv) else float("nan"), "load_rigid_speed": v_rigid,
+           "load_max_rigid_speed": float(rv.max()) if len(rv) else float("nan"),
+           "beam_shift": shift, "stable": bool(ok), "beam_stayed": not (shift >= r_max)}
     warn = []
     if not ok:
-        warn.append(f"unstable: the beam deforms at an rms speed of {v_settle:.2g} m/s after settling (stable: < "
-                    f"{STABLE_RMS_SPEED:g} m/s) and up to {v_load:.2g} m/s while loading (indenter "
-                    f"{p['speed']:g} m/s); reduce dt = {p['dt']:g} s (E4's stable default {E4['dt']:g} s)")
+        warn.append(f"unstable: the beam still deforms at an rms speed of {v_settle:.2g} m/s after settling under "
+                    f"the drag (stable: < {STABLE_RMS_SPEED:g} m/s); reduce dt = {p['dt']:g} s (E4's stable default "
+                    f"{E4['dt']:g} s)")
     if not out["beam_stayed"]:
-        warn.append(f"the beam moved as a rigid body at up to {v_rigid:.2g} m/s rms while loading (faster than "
-                    f"the indenter's {p['speed']:g} m/s): it rolled or slid on the supports")
+        warn.append(f"the beam's centre moved {shift:.2g} m across its supports by the peak force (more than a "
+                    f"sphere radius, {r_max:g} m): it rolled or slid off the test")
     if warn:
         out["warning"] = "; ".join(warn)
     return out
@@ -317,7 +369,7 @@ def _opened(result, geo) -> dict:
     r = result.particles["radius"]
     ref = result.frame(ks[0])["position"]
     frames = ((result.frame(k)["time"], result.frame(k)["position"]) for k in ks[1:])
-    op = bd.opened_contacts(ref, frames, r, 0.5 * (geo["beam_bottom"] + geo["beam_top"]))
+    op = bd.opened_contacts(ref, frames, r, 0.5 * (geo["beam_bottom"] + geo["beam_top"]), sc.meta.get("period_y"))
     fs = bd.failure_start(op, 0.0)
     return {**fs, "opened_contacts": int(len(op["time"])), "reference_contacts": op["reference_contacts"],
             "opened_tensile": int(np.sum(op["side"] == "tensile")),

@@ -57,6 +57,8 @@ PARAMS = (
     Param("height", E4["box"][2], "m", "box height along z (the source's 10 um)", lo=0.0),
     Param("fill", 0.4, "-", "solid fraction of the loose column", lo=0.0, hi=0.45, hi_open=False),
     Param("seed", 1, "-", "random seed of the column", kind=int, lo=0, lo_open=False),
+    Param("periodic_width", False, "-", "periodic along y (a strip of the box's width, no side walls) instead of "
+          "a free beam (docs/bending.md: a free beam of frictionless spheres rolls off the supports)", kind=bool),
     Param("gravity_form", 1e6, "m/s^2", "gravity along -x while the column packs", lo=0.0),
     Param("t_compact", 2e-5, "s", "packing time at gamma = 1e6 J/m^3", lo=0.0),
     Param("t_ramp", 2e-6, "s", "time at each of gamma = 2e8, 2e9, 1e10 J/m^3", lo=0.0),
@@ -81,8 +83,9 @@ def build_scene(p):
         raise InputError("t_compact, t_ramp: allowed range: at least one step each")
     # the loose column grows along z from the wall at z = 0 in its own frame; x and z are swapped below
     length = p["n"] * 4.0 / 3.0 * math.pi * r**3 / (W * H * p["fill"])
+    per = bool(p["periodic_width"])
     col = loose_column(p["n"], r, (0.0, 0.0, 0.02 * r), (H, W, 10.0 * length + 20 * r), fill=p["fill"],
-                       seed=p["seed"], type=PARTICLE)
+                       seed=p["seed"], type=PARTICLE, periodic=(False, per, False))
     pos = col.position[:, [2, 1, 0]]
     from ..particles import ParticleTable
 
@@ -95,6 +98,8 @@ def build_scene(p):
              plane("side_hi", [0.5 * top, W, 0.5 * H], [0.0, -1.0, 0.0]),
              plane("bottom", [0.5 * top, 0.5 * W, 0.0], [0.0, 0.0, 1.0]),
              plane("top", [0.5 * top, 0.5 * W, H], [0.0, 0.0, -1.0])]
+    if per:
+        walls = [w for w in walls if not w["name"].startswith("side")]
     g_form = [-p["gravity_form"], 0.0, 0.0]
     ramp = E4["gamma_ramp"]
     stages = [{"name": "compact", "steps": steps(p["t_compact"]), "cohesion_energy_density": gamma_matrix(ramp[0])}]
@@ -108,20 +113,24 @@ def build_scene(p):
     stages.append({"name": "release", "steps": steps(p["t_release"]), "gravity": [0.0, 0.0, -9.81],
                    "wall_motions": away, "viscous_damping": drag})
     m = 3 * r + p["open_speed"] * steps(p["t_release"]) * dt  # room for the walls' way out
-    return beam_scene(f"beam-{p['n']}-seed{p['seed']}", table, (-m, -m, -m), (top + m, W + m, H + m), stages,
+    lo, hi = (-m, 0.0 if per else -m, -m), (top + m, W if per else W + m, H + m)
+    return beam_scene(f"beam-{p['n']}-seed{p['seed']}", table, lo, hi, stages,
                       experiment="form-beam", walls=walls, gravity=g_form, restitution=p["restitution"],
-                      every=p["output_every"], gamma=ramp[0], dt=dt)
+                      every=p["output_every"], gamma=ramp[0], dt=dt, periodic_y=per)
 
 
-def beam_statistics(position, radius, mass, velocity, gamma: float) -> dict:
-    """Size, packing, coordination and motion of a beam lying along x (see the module docstring)."""
+def beam_statistics(position, radius, mass, velocity, gamma: float, period_y: float | None = None) -> dict:
+    """Size, packing, coordination and motion of a beam lying along x (see the module docstring); a beam
+    periodic along y (period ``period_y`` [m]) is as wide as its period."""
     x = np.asarray(position, float)
     r = np.asarray(radius, float)
     length = float((x[:, 0] + r).max() - (x[:, 0] - r).min())
     xm = 0.5 * float((x[:, 0] + r).max() + (x[:, 0] - r).min())
     g = bd.beam_geometry(x, r, xm, length, central=0.8)
-    i, j = bd.contacts(x, r).T  # empty arrays when nothing touches
-    D = np.linalg.norm(x[i] - x[j], axis=1)
+    if period_y:
+        g["beam_width"] = g["beam_width_second_moment"] = float(period_y)
+    i, j = bd.contacts(x, r, period_y=period_y).T  # empty arrays when nothing touches
+    D = np.linalg.norm(bd.separation(x[i], x[j], period_y), axis=1)
     d = r[i] + r[j] - D
     # the lens two touching spheres share (radii r_i, r_j, centre distance D > 0)
     lens = math.pi * d**2 * (D * D + 2 * D * (r[i] + r[j]) - 3 * (r[i] - r[j]) ** 2) / (12 * D)
@@ -142,9 +151,11 @@ def beam_statistics(position, radius, mass, velocity, gamma: float) -> dict:
 
 def analyse(result, p):
     f = result.final
+    box = result.scene.box
+    period = box.hi[1] - box.lo[1] if box.periodic[1] else None
     out = beam_statistics(f["position"], result.particles["radius"], result.particles["mass"], f["velocity"],
-                          E4["gamma_ramp"][-1])
-    split = rigid_split(f["position"], f["velocity"], result.particles["mass"])
+                          E4["gamma_ramp"][-1], period)
+    split = rigid_split(f["position"], f["velocity"], result.particles["mass"], periodic_y=period is not None)
     out["deformation_rms_speed"] = split["deformation_rms_speed"]
     out["stable"] = out["deformation_rms_speed"] < STABLE_RMS_SPEED
     if not out["stable"]:
