@@ -245,3 +245,14 @@ def test_contacts_across_a_periodic_width():
     later[0, 1] = 7.5e-6  # now 2.45 um apart: open, midpoint taken on the minimum image
     op = bd.opened_contacts(x, [(1.0, later)], r, 0.0, period_y=10e-6)
     assert len(op["time"]) == 1 and op["position"][0, 1] == pytest.approx(8.725e-6)
+
+
+def test_chord_modulus_of_a_straight_and_of_a_yielding_curve():
+    """ISO 178's chord modulus between 0.05 % and 0.25 % outer-fibre strain recovers a straight curve's modulus
+    exactly and ignores what happens beyond 0.25 % (here a yield at 0.3 %)."""
+    l, w, h, E = 34e-6, 10e-6, 10e-6, 3e9
+    S = 4 * E * w * h**3 / l**3
+    d = np.linspace(0.0, 0.006 * l * l / (6 * h), 400)
+    F = S * np.minimum(d, 0.003 * l * l / (6 * h))
+    assert bd.chord_modulus(d, F, l, w, h) == pytest.approx(E, rel=1e-12)
+    assert bd.chord_modulus(d[:3], F[:3], l, w, h) != bd.chord_modulus(d[:3], F[:3], l, w, h)  # NaN: too few

@@ -312,6 +312,23 @@ def failure_start(opened: dict, x_mid: float, majority: float = 0.6) -> dict:
             "failure_x": float(np.mean(opened["position"][first, 0]) - x_mid), "first_opened": int(first.sum())}
 
 
+#: flexural strains of the chord modulus (ISO 178: 0.05 % and 0.25 %)
+CHORD_STRAINS = (0.0005, 0.0025)
+
+
+def chord_modulus(d, F, l, w, h, strains=CHORD_STRAINS) -> float:
+    """The chord flexural modulus [Pa] of ISO 178: ``l^3/(4 w h^3)`` times the slope of a line fitted to the
+    loading samples whose outer-fibre strain ``6 h d / l^2`` lies between ``strains`` (deflection ``d`` [m]
+    counted from the first contact, force ``F`` [N], span ``l``, width ``w``, height ``h`` [m]).  Needs no
+    elastic-part detection: NaN when fewer than 3 samples fall in the range."""
+    d, F = np.asarray(d, float), np.asarray(F, float)
+    lo, hi = (e * l * l / (6.0 * h) for e in strains)
+    sel = (d >= lo) & (d <= hi)
+    if sel.sum() < 3:
+        return math.nan
+    return float(flexural_modulus(np.polyfit(d[sel], F[sel], 1)[0], l, w, h))
+
+
 def curve(d, F, l, w, h, loading, unloading, poisson: float = 0.25, min_drop: float = 0.05,
           n_sigma: float = 8.0) -> dict:
     """Everything that follows from a force–deflection record alone (see the module docstring).
@@ -325,8 +342,9 @@ def curve(d, F, l, w, h, loading, unloading, poisson: float = 0.25, min_drop: fl
     stiffness and the elastic limit, the Euler–Bernoulli and Timoshenko
     moduli, the stress at the elastic limit, the load drops after the toe,
     the first drop and the flexural yield stress there (NaN with
-    ``first_drop_reason`` when no drop is found), the peak force and the
-    residual deflection.
+    ``first_drop_reason`` when no drop is found), the chord modulus of ISO
+    178 (:func:`chord_modulus`, from the first contact), the peak force and
+    the residual deflection.
     """
     d, F = np.asarray(d, float), np.asarray(F, float)
     dl, Fl = d[loading], F[loading]
@@ -362,6 +380,7 @@ def curve(d, F, l, w, h, loading, unloading, poisson: float = 0.25, min_drop: fl
     else:
         out.update(first_drop_deflection=math.nan, first_drop_force=math.nan, flexural_yield=math.nan,
                    first_drop_reason=f"no load drop above {dr['threshold']:.3g} N in the loading curve")
+    out["flexural_modulus_chord"] = chord_modulus(dl, Fl, l, w, h)
     k = int(np.argmax(Fl))
     out["max_force"], out["max_force_deflection"] = float(Fl[k]), float(dl[k] - x0)
     out["max_deflection"] = float(dl.max() - x0)

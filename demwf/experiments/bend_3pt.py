@@ -113,7 +113,8 @@ PARAMS = (
     Param("tool_rolling_friction", 0.5, "-", "rolling friction between the beam and the tools (E4's 1e-4 lets the "
           "spheres on the supports roll like bearings)", lo=0.0, lo_open=False),
     Param("restitution", E4["restitution"], "-", "coefficient of restitution", lo=0.0, hi=1.0, hi_open=False),
-    Param("dt", E4["dt"], "s", "time step", lo=0.0),
+    Param("dt", E4["dt"], "s", "time step (0.081 T_R; the source's 2.22e-10 s is unstable for the formed beam: "
+          "docs/bending.md)", lo=0.0),
     Param("beam_poisson", 0.25, "-", "the beam's Poisson ratio in the Timoshenko correction", lo=-1.0, hi=0.5),
     Param("contact_threshold", 0.01, "-", "first contact: force above this fraction of the peak", lo=0.0, hi=1.0),
 )
@@ -295,6 +296,7 @@ def analyse(result, p):
     out.update(bd.curve(beam, F, l, w, h, load, un, poisson=p["beam_poisson"]))
     ind = bd.curve(d, F, l, w, h, load, un, poisson=p["beam_poisson"])
     out.update(flexural_stiffness_indenter=ind["flexural_stiffness"], flexural_modulus_indenter=ind["flexural_modulus"],
+               flexural_modulus_chord_indenter=ind["flexural_modulus_chord"],
                toe_deflection_indenter=ind["toe_deflection"], first_drop_deflection_indenter=ind["first_drop_deflection"])
     out["flexural_modulus_second_moment"] = bd.flexural_modulus(
         out["flexural_stiffness"], l, geo["beam_width_second_moment"], geo["beam_height_second_moment"])

@@ -67,7 +67,8 @@ PARAMS = (
     Param("open_speed", 0.05, "m/s", "speed at which the box walls move away", lo=0.0),
     Param("damping_time", 1e-8, "s", "m/c of the viscous drag while the box opens (0: none)", lo=0.0, lo_open=False),
     Param("restitution", E4["restitution"], "-", "coefficient of restitution", lo=0.0, hi=1.0, hi_open=False),
-    Param("dt", E4["dt"], "s", "time step", lo=0.0),
+    Param("dt", E4["dt"], "s", "time step (0.081 T_R; the source's 2.22e-10 s is unstable for the formed beam: "
+          "docs/bending.md)", lo=0.0),
     Param("output_every", 2000, "steps", "interval of the output samples", kind=int, lo=1, lo_open=False),
 )
 
