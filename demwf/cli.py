@@ -216,7 +216,10 @@ def cmd_show(args) -> int:
     from . import summaries
 
     if len(args.run_dir) > 1:
-        res = summaries.spread(summaries.load(args.run_dir), args.keys.split(",") if args.keys else None)
+        dirs = [d for d in args.run_dir if not summaries.unfinished(d)]
+        if len(dirs) < len(args.run_dir):
+            print(f"demwf: left out {len(args.run_dir) - len(dirs)} failed or interrupted run(s)", file=sys.stderr)
+        res = summaries.spread(summaries.load(dirs), args.keys.split(",") if args.keys else None)
         print(json.dumps(res, sort_keys=True) if args.json else summaries.format_spread(res))
         return 0
     path = Path(args.run_dir[0])

@@ -20,6 +20,13 @@ from .errors import InputError
 SKIPPED = ("seed", "steps", "particle_steps", "compile_time", "prepare_time", "setup_time", "dt")
 
 
+def unfinished(run_dir) -> bool:
+    """Whether ``run_dir`` is a run kept after a failure or an interrupt (``<hash>.failed-*``,
+    ``<hash>.interrupted-*``: demwf.runs)."""
+    name = Path(run_dir).name
+    return ".failed-" in name or ".interrupted-" in name
+
+
 def load(run_dirs) -> list[dict]:
     """The summaries of finished run directories, with ``run_dir`` set; a clear error for any other path."""
     out = []

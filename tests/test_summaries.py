@@ -46,6 +46,10 @@ def test_show_several_runs_and_a_bad_one(tmp_path):
     assert p.returncode == 0, p.stderr
     k = json.loads(p.stdout)["x/reference"]["keys"]["k"]
     assert k["mean"] == 2.0 and math.isclose(k["std"], math.sqrt(2.0))
+    (tmp_path / "c.failed-20261215-1").mkdir()  # a kept failed run: left out, with a note
+    p = subprocess.run([sys.executable, "-m", "demwf.cli", "show", str(a), str(b), str(tmp_path / "c.failed-20261215-1"),
+                        "--json"], capture_output=True, text=True)
+    assert p.returncode == 0 and json.loads(p.stdout)["x/reference"]["runs"] == 2 and "left out 1" in p.stderr
     p = subprocess.run([sys.executable, "-m", "demwf.cli", "show", str(a), str(tmp_path / "missing")],
                        capture_output=True, text=True)
     assert p.returncode == 2 and "missing" in p.stderr and "no summary.json" in p.stderr
