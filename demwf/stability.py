@@ -82,6 +82,9 @@ def critical_step(position, radius, density: float, youngs: float, poisson: floa
     r = np.asarray(radius, float)
     n = len(x)
     ij = contacts(x, r) if pairs is None else np.asarray(pairs, int).reshape(-1, 2)
+    if not len(ij):
+        return {"omega_max": 0.0, "dt_critical": math.inf, "dt_damped": math.inf, "damping_ratio": 0.0,
+                "contacts": 0}
     i, j = ij[:, 0], ij[:, 1]
     dx = x[j] - x[i]
     D = np.linalg.norm(dx, axis=1)
@@ -100,16 +103,13 @@ def critical_step(position, radius, density: float, youngs: float, poisson: floa
     m = analytic.sphere_mass(r, density)
     ms = m[i] * m[j] / (m[i] + m[j])
     K = _assemble(n, i, j, nrm, r, kn, kt)
-    # the contact damping (LIGGGHTS hertz): gamma = 2 sqrt(5/6) |beta| sqrt(S m*) along and across the normal
-    cd = 2.0 * math.sqrt(5.0 / 6.0) * abs(float(analytic.damping_beta(restitution))) if restitution < 1 else 0.0
-    C = _assemble(n, i, j, nrm, r, cd * np.sqrt(analytic.hertz_stiffness(d, Es, Rs) * ms), cd * np.sqrt(kt * ms))
+    # the contact damping of LIGGGHTS' hertz model, along and across the normal
+    C = _assemble(n, i, j, nrm, r, analytic.normal_damping_coefficient(d, Es, Rs, ms, restitution),
+                  analytic.tangential_damping_coefficient(d, Gs, Rs, ms, restitution))
     inertia = 0.4 * m * r * r
     s = 1.0 / np.sqrt(np.column_stack([m, m, m, inertia, inertia, inertia]).ravel())
     S = sparse.diags(s)
     A = S @ K @ S
-    if not len(d):
-        return {"omega_max": 0.0, "dt_critical": math.inf, "dt_damped": math.inf, "damping_ratio": 0.0,
-                "contacts": 0}
     k = min(modes, 6 * n - 2)
     lam, phi = eigsh(A, k=k, which="LA", tol=1e-10)
     omega = np.sqrt(np.maximum(lam, 0.0))
