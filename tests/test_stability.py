@@ -52,3 +52,22 @@ def test_damped_limit_of_the_tangential_mode():
 def test_no_contact_has_no_limit():
     x = np.array([[0.0, 0.0, 0.0], [3 * R, 0.0, 0.0]])
     assert stability.critical_step(x, np.full(2, R), RHO, E, NU)["dt_critical"] == math.inf
+
+
+def test_rigid_split_of_a_spinning_body():
+    """A rigid body translating and spinning has no deformation speed; added noise is what is left over."""
+    from demwf.beams import rigid_split
+
+    rng = np.random.default_rng(1)
+    x = rng.normal(size=(200, 3)) * 1e-6
+    m = rng.uniform(1.0, 2.0, 200) * 1e-14
+    v0, w = np.array([1e-3, -2e-3, 5e-4]), np.array([300.0, -100.0, 50.0])
+    c = (m[:, None] * x).sum(0) / m.sum()
+    v = v0 + np.cross(w, x - c)
+    s = rigid_split(x, v, m)
+    assert np.allclose(s["com_velocity"], v0, rtol=1e-12) and np.allclose(s["angular_velocity"], w, rtol=1e-9)
+    assert s["deformation_rms_speed"] < 1e-12 * s["rigid_rms_speed"]
+    noise = rng.normal(size=v.shape) * 1e-6
+    noise -= (m[:, None] * noise).sum(0) / m.sum()  # no net momentum
+    assert rigid_split(x, v + noise, m)["deformation_rms_speed"] == pytest.approx(
+        float(np.sqrt((noise**2).sum(1).mean())), rel=0.05)
