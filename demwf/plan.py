@@ -5,7 +5,7 @@ at its start the parameters that change are applied, then ``steps`` steps
 follow.  :func:`stage_plan` returns, per stage, the *absolute* settings in
 force (friction, rolling friction and cohesion matrices, gravity, the
 viscous drag coefficient, the motion
-of every particle group, the velocity of every wall) and the set of names
+of every particle group and the constant force on it, the velocity of every wall) and the set of names
 that *changed* at its start, so an engine can either take the values
 (reference) or emit commands for the changes only (LIGGGHTS).
 
@@ -44,6 +44,7 @@ class StagePlan:
     gravity: tuple[float, float, float]
     viscous_damping: float
     motions: dict[str, Motion]
+    forces: dict[str, tuple[float, float, float]]
     wall_velocity: dict[str, tuple[float, float, float]]
     changed: frozenset
     output_every: int
@@ -89,6 +90,7 @@ def stage_plan(scene: Scene) -> tuple[StagePlan, ...]:
     walls = {w.name: (w.motion.velocity if w.motion.kind == "velocity" else (0.0, 0.0, 0.0)) for w in scene.walls}
     groups = scene.particles.group_names
     motions = {g: scene.motions.get(g, Motion()) for g in groups}
+    forces = {g: (0.0, 0.0, 0.0) for g in groups}
     out = []
     start = 0
     for k, st in enumerate(scene.stages):
@@ -116,6 +118,11 @@ def stage_plan(scene: Scene) -> tuple[StagePlan, ...]:
             if mo != motions[g]:
                 motions[g] = mo
                 changed.add(f"motion:{g}")
+        forces = dict(forces)
+        for g, f in st.forces.items():
+            if tuple(f) != forces[g]:
+                forces[g] = tuple(float(c) for c in f)
+                changed.add(f"force:{g}")
         walls = dict(walls)
         for w, mo in st.wall_motions.items():
             v = mo.velocity if mo.kind == "velocity" else (0.0, 0.0, 0.0)
@@ -126,7 +133,8 @@ def stage_plan(scene: Scene) -> tuple[StagePlan, ...]:
             a.flags.writeable = False
         out.append(StagePlan(
             index=k, name=st.name, start=start, steps=st.steps, friction=friction, rolling_friction=rolling,
-            cohesion_energy_density=gamma, gravity=gravity, viscous_damping=viscous, motions=motions, wall_velocity=walls,
+            cohesion_energy_density=gamma, gravity=gravity, viscous_damping=viscous, motions=motions, forces=forces,
+            wall_velocity=walls,
             changed=frozenset(changed), output_every=st.output_every or scene.output.every,
             particles_every=st.particles_every if st.particles_every is not None else scene.output.particles_every,
         ))

@@ -26,6 +26,20 @@ Schema (HDF5, ``schema_version`` 2; all SI)::
     /final/id, position, velocity, omega, force         the state after the
                                                         last step (attrs: step)
 
+With bonds (demwf.bonds)::
+
+    /scene_bonds/i, j, length, state, broken            the bond table at the start
+    /bond_probes/<row>/force [N], moment [N m]          (n, 3) the bond's loads on
+                                                        its particle j (moment without
+                                                        the lever torque), sampled
+                                                        with the probes
+    /bond_probes/<row>/stress [Pa]                      (n, 2) tensile, shear stress
+    /broken/bond, step, mode (1 tensile, 2 shear)       (k,) bonds broken, in order
+    /broken/time [s], position [m] (k, 3)               when and where (midpoint)
+    /final_bonds/i, j, length, state, broken            the table after the last
+                                                        step (orientations rebased
+                                                        to identity: demwf.bonds)
+
 Samples and frames are appended to chunked datasets while the engine runs
 (:class:`ResultWriter`), so memory does not grow with the number of frames.
 The file is written as ``result.h5.part`` and renamed to ``result.h5`` only
@@ -83,6 +97,9 @@ class ResultWriter:
         g["group"] = P.group
         g.attrs["group_names"] = "|".join(P.group_names)
         self._probe_names = [pr.name for pr in scene.output.probes]
+        self._bond_rows = scene.bond_probe_rows
+        if scene.bonds is not None:
+            scene.bonds.write_h5(self.h5.create_group("scene_bonds"))
         self._buf: list = []
         self._last_step = None
         self._first_probe_pos = {}
@@ -111,14 +128,19 @@ class ResultWriter:
             for q in ("force", "position"):
                 make(f"walls/{w.name}/{q}", (3,))
         h5.require_group("walls")
+        for row in self._bond_rows:
+            make(f"bond_probes/{row}/force", (3,))
+            make(f"bond_probes/{row}/moment", (3,))
+            make(f"bond_probes/{row}/stress", (2,))
         return ds
 
-    def sample_probes(self, step: int, stage: int, probes: dict, walls: dict) -> None:
-        """One sample given per probe: name -> {position, velocity, omega, force}: (3,) each."""
+    def sample_probes(self, step: int, stage: int, probes: dict, walls: dict, bonds: dict | None = None) -> None:
+        """One sample given per probe: name -> {position, velocity, omega, force}: (3,) each; per wall (force,
+        position); per sampled bond row (force (3), moment (3), stress (2))."""
         if self._last_step is not None and step <= self._last_step:
             return  # a stage boundary: the earlier stage's sample stands
         self._last_step = step
-        self._buf.append((step, stage, probes, walls))
+        self._buf.append((step, stage, probes, walls, bonds or {}))
         if len(self._buf) >= _SAMPLE_BUFFER:
             self._flush()
 
@@ -149,7 +171,30 @@ class ResultWriter:
             p = np.array([b[3][w.name][1] if w.name in b[3] else (np.nan,) * 3 for b in self._buf], float)
             put(f"walls/{w.name}/force", f)
             put(f"walls/{w.name}/position", p)
+        for row in self._bond_rows:
+            for k, q in enumerate(("force", "moment", "stress")):
+                put(f"bond_probes/{row}/{q}", np.array([b[4][row][k] for b in self._buf], float))
         self._buf = []
+
+    def broken(self, rows, steps, modes, positions) -> None:
+        """Append broken bonds: rows of the bond table, the steps, modes (1 tensile, 2 shear), midpoints [m]."""
+        if not len(rows):
+            return
+        g = self.h5.require_group("broken")
+        new = {"bond": np.asarray(rows, np.int64), "step": np.asarray(steps, np.int64),
+               "mode": np.asarray(modes, np.int8), "time": np.asarray(steps, float) * self.scene.dt,
+               "position": np.asarray(positions, float).reshape(-1, 3)}
+        for k, v in new.items():
+            if k not in g:
+                g.create_dataset(k, data=v, maxshape=(None,) + v.shape[1:], chunks=True)
+            else:
+                d = g[k]
+                d.resize(d.shape[0] + len(v), axis=0)
+                d[-len(v):] = v
+
+    def final_bonds(self, table) -> None:
+        """The bond table after the last step (a :class:`~demwf.bonds.BondTable`)."""
+        table.write_h5(self.h5.create_group("final_bonds"))
 
     # -- frames ----------------------------------------------------------------
     def _make_frames(self, n):
@@ -292,9 +337,16 @@ class Result:
         from .particles import ParticleTable
         from .scene import Scene
 
+        from .bonds import BondTable
+
         with h5py.File(self.path, "r") as h5:
             table = ParticleTable.read_h5(h5["scene_particles"])
-        return Scene.from_json(self.attrs["scene"], particles=table)
+            bonds = BondTable.read_h5(h5["scene_bonds"]) if "scene_bonds" in h5 else None
+        data = json.loads(self.attrs["scene"])
+        data["particles"] = table
+        if bonds is not None:
+            data["bonds"] = bonds
+        return Scene.from_dict(data)
 
     @property
     def engine(self) -> str:
@@ -399,6 +451,36 @@ class Result:
         names = str(self._read_attr("particles", "group_names")).split("|")
         return ParticleTable(p["id"], p["type"], p["radius"], f["position"], f["velocity"], f["omega"], p["group"],
                              group_names=names)
+
+    @property
+    def bond_probe_rows(self) -> list[int]:
+        """Rows of the bond table whose loads were sampled."""
+        return self.scene.bond_probe_rows
+
+    def bond_probe(self, row: int) -> dict[str, np.ndarray]:
+        """force [N], moment [N m] (n, 3) and stress [Pa] (n, 2: tensile, shear) of bond ``row`` on its j."""
+        with h5py.File(self.path, "r") as h5:
+            key = f"bond_probes/{row}"
+            if key not in h5:
+                raise KeyError(f"bond row {row} was not sampled (sampled: {self.bond_probe_rows})")
+            return {q: h5[key][q][()] for q in ("force", "moment", "stress")}
+
+    @property
+    def broken(self) -> dict[str, np.ndarray]:
+        """The broken bonds in order: bond (row), step, time [s], mode (1 tensile, 2 shear), position [m]."""
+        with h5py.File(self.path, "r") as h5:
+            if "broken" not in h5:
+                return {"bond": np.zeros(0, np.int64), "step": np.zeros(0, np.int64), "time": np.zeros(0),
+                        "mode": np.zeros(0, np.int8), "position": np.zeros((0, 3))}
+            return {k: h5["broken"][k][()] for k in ("bond", "step", "time", "mode", "position")}
+
+    def bond_table(self, final: bool = True):
+        """The bond table after the last step (or at the start): a :class:`~demwf.bonds.BondTable`, or None."""
+        from .bonds import BondTable
+
+        with h5py.File(self.path, "r") as h5:
+            key = "final_bonds" if final else "scene_bonds"
+            return BondTable.read_h5(h5[key]) if key in h5 else None
 
     def _read_attr(self, group, name):
         with h5py.File(self.path, "r") as h5:

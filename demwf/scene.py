@@ -23,6 +23,7 @@ import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
 from . import analytic
+from .bonds import BondModel, BondTable
 from .errors import InputError
 from .particles import ParticleTable
 
@@ -64,10 +65,22 @@ class Material(_Model):
 
 
 class Motion(_Model):
-    """Prescribed motion of a particle group: free (integrated), fixed, or constant velocity [m/s]."""
+    """Prescribed motion of a particle group: free (integrated), fixed, or constant velocity [m/s].
+
+    ``angular_velocity`` [rad/s] prescribes the spin of a fixed or moving group as well (the reference engine
+    only; LIGGGHTS' ``fix move linear`` has none); without it the spin stays as it was.
+    """
 
     kind: Literal["free", "fixed", "velocity"] = "free"
     velocity: Vec3 = (0.0, 0.0, 0.0)
+    angular_velocity: Vec3 | None = None
+
+    @model_validator(mode="after")
+    def _spin(self):
+        if self.kind == "free" and self.angular_velocity is not None:
+            raise ValueError("angular_velocity: allowed only with kind 'fixed' or 'velocity' (a free group spins "
+                             "as its torques say)")
+        return self
 
 
 class ContactModel(_Model):
@@ -220,6 +233,8 @@ class Stage(_Model):
         "(LIGGGHTS fix viscous); 0 = off")
     motions: dict[str, Motion] = {}
     wall_motions: dict[str, Motion] = Field({}, description="new motion of walls (by name) from this stage on")
+    forces: dict[str, Vec3] = Field({}, description="constant force [N] on every particle of a group (by name) "
+                                    "from this stage on (LIGGGHTS fix addforce); (0, 0, 0) removes it")
 
     @model_validator(mode="after")
     def _frames(self):
@@ -239,6 +254,9 @@ class Output(_Model):
 
     every: int = Field(1000, ge=1, le=MAX_STEPS, description="probe and wall-force interval [steps]")
     probes: list[Probe] = []
+    bond_probes: list[int] | None = Field(
+        None, description="rows of the bond table whose loads are sampled with the probes (default: every bond "
+        "when there are at most 64)")
     particles_every: Frames = Field("end", description="particle frames: interval [steps], 'end' or 'none'")
 
     @model_validator(mode="after")
@@ -265,6 +283,35 @@ def _particles_before(value, info):
 ParticleField = Annotated[ParticleTable, BeforeValidator(_particles_before)]
 
 
+class _Pairs:
+    """Bond pairs given as ids; their lengths are taken from the particles once those are validated."""
+
+    def __init__(self, pairs):
+        self.pairs = pairs
+
+
+def _bonds_before(value, info):
+    """Accept a BondTable, a list of [i, j] id pairs or ``{file = "bonds.h5"}`` (a /bonds group)."""
+    if value is None or isinstance(value, (BondTable, _Pairs)):
+        return value
+    if isinstance(value, list):
+        return _Pairs(value)
+    if isinstance(value, dict) and set(value) == {"file"}:
+        import h5py
+
+        path = Path((info.context or {}).get("base", ".")) / value["file"]
+        if not path.exists():
+            raise InputError(f"bonds.file = {str(path)!r}: no such file")
+        with h5py.File(path, "r") as h5:
+            if "bonds" not in h5:
+                raise InputError(f"bonds.file = {str(path)!r}: holds no /bonds group")
+            return BondTable.read_h5(h5["bonds"])
+    raise InputError("bonds: expected a list of [i, j] particle id pairs or a table with file")
+
+
+BondField = Annotated[BondTable | _Pairs | None, BeforeValidator(_bonds_before)]
+
+
 class Scene(_Model):
     """A complete simulation description (see module docstring).
 
@@ -272,6 +319,9 @@ class Scene(_Model):
     given inline (a list of tables), as ``{file = "bed.csv"}`` (CSV or HDF5),
     ``{recipe = "lattice", ...}`` (see :mod:`demwf.specimens`) or
     ``{specimen = "RUN_DIR"}`` (the final state of a finished run).
+    ``bonds`` is a :class:`~demwf.bonds.BondTable` (ids of bonded pairs, the
+    length at bonding, the law's state) under ``bond_model``; in files a list
+    of ``[i, j]`` id pairs or ``{file = "bonds.h5"}``.
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
@@ -283,6 +333,8 @@ class Scene(_Model):
     motions: dict[str, Motion] = {}
     contact: ContactModel = ContactModel()
     interactions: Interactions
+    bond_model: BondModel | None = None
+    bonds: BondField = None
     gravity: Vec3 = (0.0, 0.0, 0.0)
     walls: list[Wall] = []
     box: Box
@@ -297,6 +349,16 @@ class Scene(_Model):
     def _consistent(self):
         ntypes = len(self.materials)
         P = self.particles
+        if isinstance(self.bonds, _Pairs):
+            object.__setattr__(self, "bonds", BondTable.from_pairs(self.bonds.pairs, P))
+        if (self.bonds is not None and len(self.bonds)) and self.bond_model is None:
+            raise ValueError("bonds: given without bond_model (the law and its parameters)")
+        if self.bonds is not None and len(self.bonds):
+            known = np.isin(np.concatenate([self.bonds.i, self.bonds.j]), P.id)
+            if not known.all():
+                k = int(np.nonzero(~known)[0][0]) % len(self.bonds)
+                raise ValueError(f"bonds row {k}: i = {self.bonds.i[k]}, j = {self.bonds.j[k]}: allowed: ids of the "
+                                 "particle table")
         if len(self.interactions.restitution) != ntypes:
             raise ValueError(f"interactions: matrices must be {ntypes}x{ntypes} (one row per material)")
         bad = P.type > ntypes
@@ -327,6 +389,11 @@ class Scene(_Model):
                 if g not in groups:
                     raise ValueError(f"{where}: unknown particle group {g!r} (groups: {sorted(groups)})")
         for st in self.stages:
+            for g, f in st.forces.items():
+                if g not in groups:
+                    raise ValueError(f"stages[{st.name}].forces: unknown particle group {g!r} (groups: {sorted(groups)})")
+                if not all(math.isfinite(c) for c in f):
+                    raise ValueError(f"stages[{st.name}].forces[{g}] = {f}: allowed: finite numbers (N)")
             for name, mo in st.wall_motions.items():
                 if name not in names:
                     raise ValueError(f"stages[{st.name}].wall_motions: unknown wall {name!r} (walls: {sorted(names)})")
@@ -336,6 +403,10 @@ class Scene(_Model):
         for pr in self.output.probes:
             if pr.particle not in ids:
                 raise ValueError(f"output.probes[{pr.name}].particle = {pr.particle}: no such particle id")
+        nb = len(self.bonds) if self.bonds is not None else 0
+        for k in self.output.bond_probes or ():
+            if not 0 <= k < nb:
+                raise ValueError(f"output.bond_probes: {k}: allowed range [0, {nb - 1}] (rows of the bond table)")
         if len({pr.name for pr in self.output.probes}) != len(self.output.probes):
             raise ValueError("output.probes: probe names must be unique")
         nt = len(self.materials)
@@ -391,6 +462,14 @@ class Scene(_Model):
         return self.timestep.rayleigh_fraction * self.rayleigh_step
 
     @property
+    def bond_probe_rows(self) -> list[int]:
+        """Rows of the bond table sampled with the probes (``output.bond_probes``, default every bond up to 64)."""
+        nb = len(self.bonds) if self.bonds is not None else 0
+        if self.output.bond_probes is not None:
+            return list(self.output.bond_probes)
+        return list(range(nb)) if nb <= 64 else []
+
+    @property
     def total_steps(self) -> int:
         return sum(s.steps for s in self.stages)
 
@@ -411,22 +490,29 @@ class Scene(_Model):
         data = self.header()
         data.update(fields)
         data.setdefault("particles", self.particles)
+        data.setdefault("bonds", self.bonds)
         return Scene.from_dict(data)
 
     # -- serialisation ------------------------------------------------------
     def header(self) -> dict:
-        """Everything but the particle table, as JSON-ready data."""
-        return self.model_dump(mode="json", exclude={"particles"})
+        """Everything but the particle and bond tables, as JSON-ready data."""
+        return self.model_dump(mode="json", exclude={"particles", "bonds"})
 
     def to_json(self, indent: int | None = 2) -> str:
         """The header as JSON (the particle table is stored apart: :meth:`save`)."""
         return json.dumps(self.header(), indent=indent, sort_keys=True)
 
     def save(self, directory) -> Path:
-        """Write ``scene.json`` (header) and ``particles.h5`` (table) into ``directory``; return the JSON path."""
+        """Write ``scene.json`` (header) and ``particles.h5`` (particle table, and the bond table under /bonds)
+        into ``directory``; return the JSON path."""
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
         self.particles.save(directory / PARTICLES_FILE)
+        if self.bonds is not None:
+            import h5py
+
+            with h5py.File(directory / PARTICLES_FILE, "a") as h5:
+                self.bonds.write_h5(h5.create_group("bonds"))
         path = directory / SCENE_FILE
         path.write_text(self.to_json() + "\n")
         return path
@@ -466,6 +552,7 @@ class Scene(_Model):
             data = json.loads((path / SCENE_FILE).read_text())
             if "particles" not in data and (path / PARTICLES_FILE).exists():
                 data["particles"] = ParticleTable.load(path / PARTICLES_FILE)
+                _load_bonds(data, path / PARTICLES_FILE)
             path = path / SCENE_FILE
         elif not path.exists():
             raise InputError(f"scene = {str(path)!r}: no such file")
@@ -478,6 +565,7 @@ class Scene(_Model):
                                  f"({exc})") from None
             if "particles" not in data and (path.parent / PARTICLES_FILE).exists() and path.name == SCENE_FILE:
                 data["particles"] = ParticleTable.load(path.parent / PARTICLES_FILE)
+                _load_bonds(data, path.parent / PARTICLES_FILE)
         for key, value in (overrides or {}).items():
             set_path(data, key, value)
         return cls.from_dict(data, base=path.parent)
@@ -485,12 +573,25 @@ class Scene(_Model):
     def digest(self, extra: dict | None = None) -> str:
         """Stable 16-hex-digit hash of the header, the particle table's content and ``extra``."""
         payload = {"scene": self.header(), "particles": self.particles.digest(), "extra": extra or {}}
+        if self.bonds is not None:
+            payload["bonds"] = self.bonds.digest()
         text = json.dumps(payload, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 SCENE_FILE = "scene.json"
 PARTICLES_FILE = "particles.h5"
+
+
+def _load_bonds(data: dict, path: Path) -> None:
+    """Put the bond table of a saved scene's ``particles.h5`` into ``data`` (when it holds one)."""
+    import h5py
+
+    if "bonds" in data:
+        return
+    with h5py.File(path, "r") as h5:
+        if "bonds" in h5:
+            data["bonds"] = BondTable.read_h5(h5["bonds"])
 
 
 def set_path(data: dict, dotted: str, value) -> None:

@@ -102,9 +102,9 @@ def critical_step(position, radius, density: float, youngs: float, poisson: floa
     kt = analytic.mindlin_stiffness(d, Gs, Rs)
     m = analytic.sphere_mass(r, density)
     ms = m[i] * m[j] / (m[i] + m[j])
-    K = _assemble(n, i, j, nrm, r, kn, kt)
+    K = _assemble(n, i, j, nrm, r[i], r[j], kn, kt)
     # the contact damping of LIGGGHTS' hertz model, along and across the normal
-    C = _assemble(n, i, j, nrm, r, analytic.normal_damping_coefficient(d, Es, Rs, ms, restitution),
+    C = _assemble(n, i, j, nrm, r[i], r[j], analytic.normal_damping_coefficient(d, Es, Rs, ms, restitution),
                   analytic.tangential_damping_coefficient(d, Gs, Rs, ms, restitution))
     inertia = 0.4 * m * r * r
     s = 1.0 / np.sqrt(np.column_stack([m, m, m, inertia, inertia, inertia]).ravel())
@@ -125,16 +125,88 @@ def critical_step(position, radius, density: float, youngs: float, poisson: floa
             "rayleigh_step": tr, "dt_critical_over_rayleigh": dt / tr, "dt_damped_over_rayleigh": float(limit[worst]) / tr}
 
 
-def _assemble(n, i, j, nrm, r, cn, ct):
-    """The 6N x 6N matrix of contacts with coefficient ``cn`` along the normal and ``ct`` across it (stiffness
-    [N/m] or damping [N s/m]) acting on the contact-point displacement
-    ``u_c = u_j - u_i + [r_i n]x th_i + [r_j n]x th_j``."""
+def bond_critical_step(scene, modes: int = 12) -> dict:
+    """``2 / omega_max`` of a scene's intact bonds (demwf.bonds), linearised at the bonded state.
+
+    Each bond contributes its axial and shear springs ``k_n, k_t`` on the displacement of the two material
+    points at the contact point (at ``r_i / (r_i + r_j)`` of the bond length from i) and its twisting and
+    bending springs ``k_tw, k_b`` on the relative rotation: the tangent stiffness of both the incremental
+    and the objective law at the bonded state (the harmonic law: ``k_n`` alone).  Particles held by a
+    prescribed motion at the start lose their degrees of freedom (a clamp).  Contacts are left out
+    (:func:`critical_step` has them).  Returns ``omega_max`` [rad/s], ``dt_critical`` [s], ``rayleigh_step``
+    [s] and ``dt_critical_over_rayleigh`` [-].
+    """
+    from scipy import sparse
+    from scipy.sparse.linalg import eigsh
+
+    P, B, bm = scene.particles, scene.bonds, scene.bond_model
+    tr = scene.rayleigh_step
+    intact = B.broken == 0 if B is not None else np.zeros(0, bool)
+    if B is None or not intact.any():
+        return {"omega_max": 0.0, "dt_critical": math.inf, "rayleigh_step": tr, "dt_critical_over_rayleigh": math.inf}
+    row = {int(v): k for k, v in enumerate(P.id)}
+    i = np.array([row[int(v)] for v in B.i[intact]])
+    j = np.array([row[int(v)] for v in B.j[intact]])
+    n = len(P)
+    dx = P.position[j] - P.position[i]
+    L = np.linalg.norm(dx, axis=1)
+    nrm = dx / L[:, None]
+    r = P.radius
+    li = L * r[i] / (r[i] + r[j])
+    k = bm.stiffnesses()
+    one = np.ones(len(i))
+    K = (_assemble(n, i, j, nrm, li, L - li, k["axial"] * one, k["shear"] * one)
+         + _assemble_rotation(n, i, j, nrm, k["twisting"] * one, k["bending"] * one))
+    m = scene.masses
+    inertia = 0.4 * m * r * r
+    free = np.ones(n, bool)
+    for g in P.group_names:
+        if scene.motion_of(g, 0).kind != "free":
+            free &= ~P.group_of(g)
+    keep = np.repeat(free, 6)
+    s = 1.0 / np.sqrt(np.column_stack([m, m, m, inertia, inertia, inertia]).ravel())
+    S = sparse.diags(s[keep])
+    A = S @ K[keep][:, keep] @ S
+    nd = int(keep.sum())
+    if nd <= 2 * modes + 2:
+        lam = np.linalg.eigvalsh(A.toarray())
+    else:
+        lam = eigsh(A, k=min(modes, nd - 2), which="LA", tol=1e-10, return_eigenvectors=False)
+    w = float(np.sqrt(max(lam.max(), 0.0)))
+    dt = 2.0 / w if w > 0 else math.inf
+    return {"omega_max": w, "dt_critical": dt, "rayleigh_step": tr, "dt_critical_over_rayleigh": dt / tr}
+
+
+def _assemble_rotation(n, i, j, nrm, ctw, cb):
+    """The 6N x 6N matrix of rotational springs ``ctw`` about the normal and ``cb`` across it [N m/rad] acting
+    on the relative rotation ``th_j - th_i``."""
+    from scipy import sparse
+
+    nn = nrm[:, :, None] * nrm[:, None, :]
+    Kr = ctw[:, None, None] * nn + cb[:, None, None] * (np.eye(3) - nn)
+    blocks = ((6 * i + 3, -1.0), (6 * j + 3, 1.0))
+    rows, cols, vals = [], [], []
+    a3 = np.arange(3)
+    for da, sa in blocks:
+        for db, sb in blocks:
+            rows.append((da[:, None, None] + a3[None, :, None]).repeat(3, 2).ravel())
+            cols.append((db[:, None, None] + a3[None, None, :]).repeat(3, 1).ravel())
+            vals.append((sa * sb * Kr).ravel())
+    return sparse.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                             shape=(6 * n, 6 * n)).tocsr()
+
+
+def _assemble(n, i, j, nrm, ai, aj, cn, ct):
+    """The 6N x 6N matrix of springs (or dashpots) with coefficient ``cn`` along the normal and ``ct`` across
+    it (stiffness [N/m] or damping [N s/m]) acting on the displacement of the two material points at the
+    contact point, ``ai`` from i and ``aj`` from j along the normal [m]:
+    ``u_c = u_j - u_i + [a_i n]x th_i + [a_j n]x th_j``."""
     from scipy import sparse
 
     nn = nrm[:, :, None] * nrm[:, None, :]
     Kc = cn[:, None, None] * nn + ct[:, None, None] * (np.eye(3) - nn)
     eye = np.broadcast_to(np.eye(3), (len(i), 3, 3))
-    blocks = (-eye, _skew(r[i, None] * nrm), eye, _skew(r[j, None] * nrm))  # u_c = B q, B = [-I, S_i, I, S_j]
+    blocks = (-eye, _skew(ai[:, None] * nrm), eye, _skew(aj[:, None] * nrm))  # u_c = B q, B = [-I, S_i, I, S_j]
     dof0 = (6 * i, 6 * i + 3, 6 * j, 6 * j + 3)
     rows, cols, vals = [], [], []
     a3 = np.arange(3)

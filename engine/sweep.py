@@ -39,6 +39,7 @@ import time
 import numpy as np
 from numba import njit, prange
 
+from . import bonds as BD
 from . import kernels as K
 from .kernels import FAST, FLAGS, _contact, _wall_gap
 
@@ -622,8 +623,9 @@ def periodic_lengths(lo, hi, per):
 
 
 @njit(**FLAGS)
-def rebuild(P, I, whist, L, box, Wt, threads, S):
-    """Neighbour rebuild (:func:`engine.kernels.rebuild`) and the new thread partition; lost id or -1."""
+def rebuild(P, I, whist, L, box, Wt, threads, S, Bd):
+    """Neighbour rebuild (:func:`engine.kernels.rebuild`), the bonds' rows (:func:`engine.bonds.update_rows`)
+    and the new thread partition; lost id or -1."""
     first, nbr, pk, hist, rollh, touch = L
     lo, hi, per, skin, cell = box
     W, wkind, wtyp = Wt
@@ -631,31 +633,40 @@ def rebuild(P, I, whist, L, box, Wt, threads, S):
         P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell, W, wkind)
     if lost >= 0:
         return (first, nbr, pk, hist, rollh, touch), S, lost
+    BD.update_rows(I, Bd, first, nbr, pk)
     S = partition(first, nbr, wfirst, wlist, P.shape[0], W.shape[1], threads, S[7], S[8], S[9], S[10])
     return (first, nbr, pk, hist, rollh, touch), S, -1.0
 
 
 @njit(**FLAGS)
-def setup_forces(P, I, L, S, box, Wt, whist, wforce, mats, model, reset_on_sep, gravity, dt):
-    """A run's setup force evaluation (no history update, no integration)."""
+def setup_forces(P, I, L, S, box, Wt, whist, wforce, mats, model, reset_on_sep, gravity, dt, Bd):
+    """A run's setup force evaluation (no history update, no integration); bond loads first."""
     first, nbr, pk, hist, rollh, touch = L
     lo, hi, per, skin, cell = box
     W, wkind, wtyp = Wt
     Lp, hL = periodic_lengths(lo, hi, per)
     P[:, 3:5] = 0.0
+    BD.external_forces(P)
+    BD.forces(P, I, Bd, Lp, hL, dt, False, 0, first, nbr, pk)
     sweep(S, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, reset_on_sep, gravity,
           W, wkind, wtyp, whist, wforce, False, dt, 0, 0, 6)
 
 
 @njit(**FLAGS)
-def advance(nsteps, step, dt, P, I, L, S, box, Wt, whist, wforce, mats, model, reset_on_sep, gravity, threads):
+def advance(nsteps, step, dt, P, I, L, S, box, Wt, whist, wforce, mats, model, reset_on_sep, gravity, threads, Bd):
     """Advance ``nsteps`` velocity-Verlet steps, one sweep per step (see the module docstring).
 
     The same step as :func:`engine.kernels.advance`: kick, drift, rebuild
     when a particle or a wall has moved half the skin, forces, kick; the
-    next step's kick and drift are done in the sweep.  Returns (step, L, S,
-    rebuilds, lost_id) with lost_id -1 unless a particle left the box.
+    next step's kick and drift are done in the sweep.  Bonds (``Bd``,
+    :mod:`engine.bonds`) add their loads before the sweep (the drifted
+    positions, the half-step velocities), after the orientations are
+    advanced (objective law), with the constant external forces
+    (``P[:, 10]``).  Returns (step, L, S, rebuilds, lost_id,
+    bonds broken) with lost_id -1 unless a particle left the box.
     """
+    nbroken = 0
+    quats = Bd[7][0] == 2 and Bd[0].shape[0] > 0
     lo, hi, per, skin, cell = box
     W, wkind, wtyp = Wt
     Lp, hL = periodic_lengths(lo, hi, per)
@@ -667,19 +678,23 @@ def advance(nsteps, step, dt, P, I, L, S, box, Wt, whist, wforce, mats, model, r
     d2 = K.max_disp_sq(P[:, 0], P[:, 7], lo, hi, per)
     for s in range(nsteps):
         if max(d2, wmove) > 0.25 * skin * skin:
-            L, S, lost = rebuild(P, I, whist, L, box, Wt, threads, S)
+            L, S, lost = rebuild(P, I, whist, L, box, Wt, threads, S, Bd)
             nreb += 1
             if lost >= 0:
-                return step, L, S, nreb, lost
+                return step, L, S, nreb, lost, nbroken
             wmove = 0.0
         first, nbr, pk, hist, rollh, touch = L
+        if quats:
+            BD.rotate_quaternions(P, dt)
+        BD.external_forces(P)
+        nbroken += BD.forces(P, I, Bd, Lp, hL, dt, True, step, first, nbr, pk)
         last = s == nsteps - 1
         d2 = sweep(S, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, reset_on_sep, gravity,
                    W, wkind, wtyp, whist, wforce, True, dt, 1 if last else 2, step + 1, 6)
         if not last:
             step += 1
             wmove = _move_walls(W, dt)
-    return step, L, S, nreb, -1.0
+    return step, L, S, nreb, -1.0, nbroken
 
 
 #: the parts :func:`profile` separates, in the order the sweep adds them

@@ -8,11 +8,13 @@ to stop for output.
 Arrays (``P`` and ``I`` are permuted in place at every neighbour rebuild;
 ``I[5]`` keeps the ids so the caller can read the state back in id order):
 
-``P`` (N, 8, 3)
+``P`` (N, 8, 3), (N, 10, 3) with bonds, (N, 11, 3) with external forces
     per particle: position, velocity, omega, force, torque, prescribed
     velocity, position at the start of the prescribed motion, position at the
     last rebuild (interleaved, so a contact's gather and scatter touch two
-    cache lines of each particle).
+    cache lines of each particle); then the orientation quaternion
+    (w, x, y, z) in rows 8 and 9 (:mod:`engine.bonds`) and a constant
+    external force [N] in row 10.
 ``I`` (6, N)
     radius [m], mass [kg], type index (0-based), mode (0 integrated, 1
     prescribed), step at which the prescribed motion started, id.
@@ -32,6 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import bonds as BD
 from . import kernels as K
 from . import sweep as B
 
@@ -60,6 +63,8 @@ class System:
         moved half of it.
     threads : int
         Numba threads the force loop uses.
+    bonds : tuple, optional
+        The bond group of :mod:`engine.bonds` (block kernel only).
     kernel : {"block", "scalar"}
         ``block``: the block sweep of :mod:`engine.sweep` (gather, vectorised
         law, scatter, one sweep per step, threads owning particle ranges);
@@ -67,8 +72,12 @@ class System:
         force buffers), kept as the reference the block sweep is tested against.
     """
 
-    def __init__(self, P, I, W, wkind, wtyp, lo, hi, per, skin, threads, kernel="block"):
+    def __init__(self, P, I, W, wkind, wtyp, lo, hi, per, skin, threads, kernel="block", bonds=None):
         n = P.shape[0]
+        self.bonds = BD.empty() if bonds is None else bonds
+        if len(self.bonds[0]) and kernel != "block":
+            raise ValueError("bonds run on the block kernel only")
+        self.broken = 0
         nw = W.shape[1]
         self.P, self.I, self.W, self.wkind, self.wtyp = P, I, W, wkind, wtyp
         self.lo, self.hi, self.per = lo, hi, per
@@ -100,10 +109,17 @@ class System:
         if lost >= 0:
             raise LostParticle(int(lost))
 
-    def set_motion(self, rows, prescribed: bool, velocity) -> None:
-        """Start a prescribed motion (or free integration) of the particles at ``rows`` from now."""
+    def set_force(self, rows, force) -> None:
+        """The constant external force [N] on the particles at ``rows`` from now (needs P's row 10)."""
+        self.P[rows, 10] = force
+
+    def set_motion(self, rows, prescribed: bool, velocity, omega=None) -> None:
+        """Start a prescribed motion (or free integration) of the particles at ``rows`` from now; ``omega``
+        [rad/s], when given, is their prescribed spin (kept: prescribed particles are not integrated)."""
         self.I[3, rows] = 1.0 if prescribed else 0.0
         self.P[rows, 5] = velocity
+        if omega is not None:
+            self.P[rows, 2] = omega
         self.P[rows, 6] = self.P[rows, 0]
         self.I[4, rows] = self.step
 
@@ -133,12 +149,13 @@ class System:
         box = (self.lo, self.hi, self.per, self.skin, self.cell)
         Wt = (self.W, self.wkind, self.wtyp)
         if self.kernel == "block":
-            L, self.S, lost = B.rebuild(self.P, self.I, self.whist, self._lists(), box, Wt, self.threads, self.S)
+            L, self.S, lost = B.rebuild(self.P, self.I, self.whist, self._lists(), box, Wt, self.threads, self.S,
+                                        self.bonds)
             self._set_lists(L)
             self.rebuilds += 1
             self._check(lost)
             B.setup_forces(self.P, self.I, L, self.S, box, Wt, self.whist, self.wforce, mats, model, reset,
-                           gravity, dt)
+                           gravity, dt, self.bonds)
             return
         (self.first, self.nbr, self.pk, self.hist, self.rollh, self.touch, self.wfirst, self.wlist,
          lost) = K.rebuild(
@@ -153,11 +170,13 @@ class System:
     def advance(self, n, dt, mats, model, reset, gravity) -> None:
         """``n`` velocity-Verlet steps."""
         if self.kernel == "block":
-            self.step, L, self.S, nreb, lost = B.advance(
+            self.step, L, self.S, nreb, lost, nbroken = B.advance(
                 n, self.step, dt, self.P, self.I, self._lists(), self.S, (self.lo, self.hi, self.per, self.skin,
                                                                             self.cell),
-                (self.W, self.wkind, self.wtyp), self.whist, self.wforce, mats, model, reset, gravity, self.threads)
+                (self.W, self.wkind, self.wtyp), self.whist, self.wforce, mats, model, reset, gravity, self.threads,
+                self.bonds)
             self._set_lists(L)
+            self.broken += nbroken
         else:
             (self.step, self.first, self.nbr, self.pk, self.hist, self.rollh, self.touch, self.wfirst, self.wlist,
              nreb, lost) = K.advance(
@@ -178,6 +197,26 @@ class System:
         """position/velocity/omega/force of the particles at ``rows`` (copies)."""
         P = self.P
         return {"position": P[rows, 0], "velocity": P[rows, 1], "omega": P[rows, 2], "force": P[rows, 3]}
+
+    def orientations(self) -> tuple[np.ndarray, np.ndarray]:
+        """(ids, quaternions (N, 4) as w, x, y, z) in id order; identity without bonds' orientation rows."""
+        order = self._order()
+        ids = self.I[5][order].astype(np.int64)
+        if self.P.shape[1] < 10:
+            q = np.zeros((len(ids), 4))
+            q[:, 0] = 1.0
+            return ids, q
+        P = self.P[order]
+        return ids, np.column_stack([P[:, 8, 0], P[:, 8, 1], P[:, 8, 2], P[:, 9, 0]])
+
+    def bond_positions(self, rows) -> np.ndarray:
+        """Midpoints [m] of the bonds at ``rows`` of the bond group (minimum image along periodic sides)."""
+        r = self.bonds[1][rows]
+        xi, xj = self.P[r[:, 0], 0], self.P[r[:, 1], 0]
+        span = self.hi - self.lo
+        d = xj - xi
+        d = d - np.where(self.per, span * np.round(d / span), 0.0)
+        return xi + 0.5 * d
 
     @property
     def contacts(self) -> int:

@@ -42,6 +42,9 @@ class Capabilities:
     moving_walls: bool
     wall_kinds: tuple[str, ...] = ("plane", "cylinder")
     insertion: bool = False
+    bond_laws: tuple[str, ...] = ()
+    bond_contact: tuple[str, ...] = ()
+    prescribed_spin: bool = False
     notes: tuple[str, ...] = field(default_factory=tuple)
 
 
@@ -101,4 +104,18 @@ def check(engine, scene, options: RunOptions) -> dict:
                              f"{', '.join(cap.wall_kinds)}")
     if not cap.moving_walls and moving_walls(scene):
         raise InputError(f"walls {sorted(moving_walls(scene))}: the {engine.name} engine cannot move walls")
+    bm = scene.bond_model
+    if bm is not None and scene.bonds is not None and len(scene.bonds):
+        if bm.law not in cap.bond_laws:
+            raise InputError(f"bond_model.law = {bm.law!r}: the {engine.name} engine offers "
+                             f"{', '.join(cap.bond_laws) or 'no bonds'} (use the reference engine)")
+        if bm.contact not in cap.bond_contact:
+            raise InputError(f"bond_model.contact = {bm.contact!r}: the {engine.name} engine offers "
+                             f"{', '.join(cap.bond_contact)}")
+    if not cap.prescribed_spin:
+        spun = [g for m in [scene.motions] + [s.motions for s in scene.stages] for g, mo in m.items()
+                if mo.angular_velocity is not None]
+        if spun:
+            raise InputError(f"motions[{spun[0]}].angular_velocity: the {engine.name} engine cannot prescribe a "
+                             "spin (use the reference engine)")
     return engine.check(scene, options)

@@ -124,7 +124,11 @@ class LiggghtsEngine:
         cohesion=("sjkr", "sjkr2"),
         restitution=f"({RESTITUTION_FLOOR}, 1] (others with substitute_restitution)",
         moving_walls=True,
-        notes=("moving walls as STL meshes; fixed walls as infinite axis-aligned primitives",),
+        bond_laws=("harmonic",),
+        bond_contact=("keep",),
+        notes=("moving walls as STL meshes; fixed walls as infinite axis-aligned primitives",
+               "bonds: bond_style harmonic only; bonded pairs keep their granular contact (special_bonds does not "
+               "remove it from the granular neighbour list: docs/bonds.md)"),
     )
 
     def check(self, scene, options: RunOptions) -> dict:
@@ -286,10 +290,27 @@ class _Stream:
         for name in self.meshes:
             walls[name] = (a[:, col:col + 3], a[:, col + 3:col + 6] - self.offset)
             col += 6
+        bonds = {}
+        for row, _li, _lj in self.layout.bond_probes:
+            bonds[row] = self._harmonic_load(row, a[:, col:col + 3], a[:, col + 3:col + 6])
+            col += 6
         for k in range(len(a)):
             self.writer.sample_probes(int(steps[k]), int(stages[k]),
                                       {n: {q: v[k] for q, v in d.items()} for n, d in probes.items()},
-                                      {n: (f[k], p[k]) for n, (f, p) in walls.items()})
+                                      {n: (f[k], p[k]) for n, (f, p) in walls.items()},
+                                      {r: (b[0][k], b[1][k], b[2][k]) for r, b in bonds.items()})
+
+    def _harmonic_load(self, row, xi, xj):
+        """The harmonic bond's load on its particle j, from both positions (n, 3): F = -k (L - L0) n, no
+        moment, no stresses (a central spring has no section)."""
+        sc = self.scene
+        d = xj - xi
+        per = np.array(sc.box.periodic)
+        span = np.array(sc.box.hi) - np.array(sc.box.lo)
+        d = d - np.where(per, span * np.round(d / span), 0.0)
+        L = np.linalg.norm(d, axis=1)
+        F = -(sc.bond_model.harmonic_stiffness * (L - sc.bonds.length[row]) / L)[:, None] * d
+        return F, np.zeros_like(F), np.full((len(F), 2), np.nan)
 
     def _read(self, path: Path):
         got = read_binary_dump(path)
@@ -342,6 +363,8 @@ class _Stream:
             raise EngineError(f"LIGGGHTS wrote no final state ({FINAL_FILE}); see the log in {self.run_dir}")
         step, state = got
         self.writer.final(step, self.scene.particles.id, state)
+        if self.scene.bonds is not None:
+            self.writer.final_bonds(self.scene.bonds)  # harmonic bonds never break and keep no state
         (self.run_dir / FINAL_FILE).unlink()
         if not any(self.frames.iterdir()):
             self.frames.rmdir()

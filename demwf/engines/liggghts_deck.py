@@ -134,6 +134,17 @@ class Layout:
                 self.groups.append((name, f"{idx[0] + 1}:{idx[-1] + 1}"))
         row_of_id = {int(i): r for r, i in enumerate(P.id)}
         self.probes = [(pr.name, int(lid[row_of_id[pr.particle]])) for pr in scene.output.probes]
+        B = scene.bonds
+        #: LIGGGHTS ids of every bond's two particles (bond table order)
+        self.bond_lids = (np.column_stack([lid[[row_of_id[int(v)] for v in B.i]], lid[[row_of_id[int(v)] for v in B.j]]])
+                          if B is not None and len(B) else np.zeros((0, 2), np.int64))
+        #: bond type of every bond: one per distinct length at bonding (harmonic r0 is a per-type coefficient)
+        if len(self.bond_lids):
+            self.bond_lengths, self.bond_type = np.unique(B.length, return_inverse=True)
+            self.bond_type = self.bond_type + 1
+        else:
+            self.bond_lengths, self.bond_type = np.zeros(0), np.zeros(0, np.int64)
+        self.bond_probes = [(row, *map(int, self.bond_lids[row])) for row in scene.bond_probe_rows]
 
     def to_scene_order(self, lids, values) -> np.ndarray:
         """Rows of ``values`` (one per LIGGGHTS id in ``lids``) in scene (id) order."""
@@ -163,6 +174,13 @@ def deck_context(scene, options: RunOptions, layout: Layout | None = None) -> tu
                 columns.append(f"v_{v}")
     for m in mesh_list:
         columns += [f"f_{m['name']}[{k}]" for k in (1, 2, 3, 7, 8, 9)]
+    # sampled bonds: both particles' positions (the harmonic law gives the load: liggghts.py)
+    for row, li, lj in layout.bond_probes:
+        for end, l_ in (("i", li), ("j", lj)):
+            for c in "xyz":
+                v = f"b{row}_{end}{c}"
+                probe_vars.append(f"variable {v} equal {c}[{l_}]")
+                columns.append(f"v_{v}")
     stages = []
     has_gravity = any(scene.gravity)
     has_viscous = False
@@ -189,6 +207,11 @@ def deck_context(scene, options: RunOptions, layout: Layout | None = None) -> tu
                 cmds.append(f"fix viscous all viscous {_num(sp.viscous_damping)}")
             has_viscous = sp.viscous_damping > 0
         for g, _range in layout.groups:
+            if f"force:{g}" in sp.changed:
+                if sp.index > 0 and any(plan[sp.index - 1].forces[g]):
+                    cmds.append(f"unfix addforce_{g}")
+                if any(sp.forces[g]):
+                    cmds.append(f"fix addforce_{g} {g} addforce {_vec(sp.forces[g])}")
             if f"motion:{g}" in sp.changed:
                 if sp.index > 0:
                     cmds.append(f"unfix mv_{g}")
@@ -212,6 +235,10 @@ def deck_context(scene, options: RunOptions, layout: Layout | None = None) -> tu
             f"{k} {v['requested']} -> {v['used']} (LIGGGHTS 3.8.0 accepts only 0.05 < e <= 1)" for k, v in subs.items()
         ],
         "boundary": " ".join("p" if per else "f" for per in scene.box.periodic),
+        # bonds: LIGGGHTS' E = K (L - r0)^2 is demwf's F = k (L - L0) with K = k / 2, one type per r0
+        "atom_style": "hybrid granular molecular" if len(layout.bond_lids) else "granular",
+        "bond_coeffs": [f"{t + 1} {_num(0.5 * scene.bond_model.harmonic_stiffness)} {_num(L0)}"
+                        for t, L0 in enumerate(layout.bond_lengths)],
         "data_file": DATA_FILE,
         "skin": _num(0.1 * float(scene.particles.radius.max())),
         "hard_particles": max(m.E for m in mats) > 1e9,
@@ -277,21 +304,32 @@ def render(template: str, ctx: dict) -> str:
 
 
 def write_data(scene, layout: Layout, path: Path) -> Path:
-    """The ``read_data`` file: header, Atoms (id type diameter density x y z), Velocities (id v omega)."""
+    """The ``read_data`` file: header, Atoms (id type diameter density x y z; with bonds, atom style hybrid
+    granular molecular: id type x y z diameter density molecule), Velocities (id v omega), Bonds (id type i j)."""
     P = scene.particles
     r = layout.scene_row
     dens = np.array([m.density for m in scene.materials])[P.type[r] - 1]
     lids = np.arange(1, len(P) + 1)
     lo, hi = scene.box.lo, scene.box.hi
+    nb = len(layout.bond_lids)
+    bonds_head = f"{nb} bonds\n{len(layout.bond_lengths)} bond types\n" if nb else ""
     head = (f"LIGGGHTS data file written by demwf {__version__} for scene '{scene.name}'\n\n"
-            f"{len(P)} atoms\n{len(scene.materials)} atom types\n\n"
+            f"{len(P)} atoms\n{len(scene.materials)} atom types\n{bonds_head}\n"
             f"{_num(lo[0])} {_num(hi[0])} xlo xhi\n{_num(lo[1])} {_num(hi[1])} ylo yhi\n"
             f"{_num(lo[2])} {_num(hi[2])} zlo zhi\n\nAtoms\n\n")
-    atoms = np.column_stack([lids, P.type[r], 2.0 * P.radius[r], dens, P.position[r]])
+    if nb:
+        atoms = np.column_stack([lids, P.type[r], P.position[r], 2.0 * P.radius[r], dens, np.ones(len(P))])
+        fmt = ["%d", "%d"] + ["%.17g"] * 5 + ["%d"]
+    else:
+        atoms = np.column_stack([lids, P.type[r], 2.0 * P.radius[r], dens, P.position[r]])
+        fmt = ["%d", "%d"] + ["%.17g"] * 5
     vel = np.column_stack([lids, P.velocity[r], P.omega[r]])
     with open(path, "w") as fh:
         fh.write(head)
-        np.savetxt(fh, atoms, fmt=["%d", "%d"] + ["%.17g"] * 5)
+        np.savetxt(fh, atoms, fmt=fmt)
         fh.write("\nVelocities\n\n")
         np.savetxt(fh, vel, fmt=["%d"] + ["%.17g"] * 6)
+        if nb:
+            fh.write("\nBonds\n\n")
+            np.savetxt(fh, np.column_stack([np.arange(1, nb + 1), layout.bond_type, layout.bond_lids]), fmt="%d")
     return Path(path)

@@ -32,6 +32,7 @@ import numpy as np  # noqa: E402
 from engine.system import LostParticle, System  # noqa: E402
 
 from .. import __version__, analytic  # noqa: E402
+from .. import bonds as bondlib  # noqa: E402
 from ..errors import EngineError, InputError  # noqa: E402
 from ..interrupts import deferred  # noqa: E402
 from ..plan import stage_plan  # noqa: E402
@@ -95,8 +96,12 @@ def system_of(scene, threads: int, kernel: str = "block") -> System:
     """The engine's arrays for ``scene`` at its initial state (see engine.system for the layout)."""
     P0 = scene.particles
     n = len(P0)
-    P = np.zeros((n, 8, 3))
+    bonded = scene.bonds is not None and len(scene.bonds) > 0
+    forced = any(any(f) for sp in stage_plan(scene) for f in sp.forces.values())
+    P = np.zeros((n, 11 if forced else 10 if bonded else 8, 3))
     P[:, 0], P[:, 1], P[:, 2] = P0.position, P0.velocity, P0.omega
+    if bonded:
+        P[:, 8, 0] = 1.0  # every run starts at the identity orientation (demwf.bonds.rebase_state)
     I = np.zeros((6, n))
     I[0] = P0.radius
     I[1] = scene.masses
@@ -104,8 +109,9 @@ def system_of(scene, threads: int, kernel: str = "block") -> System:
     I[5] = P0.id
     W, wkind, wtyp = _walls(scene)
     skin = 0.1 * float(P0.radius.max())
+    Bd = bondlib.kernel_arrays(scene.bond_model, scene.bonds, P0.id, P0.position) if bonded else None
     return System(P, I, W, wkind, wtyp, np.array(scene.box.lo, float), np.array(scene.box.hi, float),
-                  np.array(scene.box.periodic, np.bool_), skin, threads, kernel)
+                  np.array(scene.box.periodic, np.bool_), skin, threads, kernel, Bd)
 
 
 def model_codes(scene) -> np.ndarray:
@@ -138,6 +144,9 @@ class ReferenceEngine:
         cohesion=("sjkr", "sjkr2", "doubled"),
         restitution="(0, 1]",
         moving_walls=True,
+        bond_laws=bondlib.LAWS,
+        bond_contact=("exclude", "keep"),
+        prescribed_spin=True,
         notes=("exact planes and finite cylinders (no end caps)",),
     )
 
@@ -145,6 +154,8 @@ class ReferenceEngine:
         cores = numba.config.NUMBA_NUM_THREADS
         if options.threads is not None and not 1 <= options.threads <= cores:
             raise InputError(f"threads = {options.threads}: allowed range [1, {cores}] on this machine")
+        if scene.bonds is not None and len(scene.bonds) and options.kernel != "block":
+            raise InputError(f"kernel = {options.kernel!r}: bonds run on the 'block' kernel only")
         return {}
 
     def hash_options(self, options: RunOptions) -> dict:
@@ -172,6 +183,8 @@ class ReferenceEngine:
         probe_ids = np.array([pr.particle for pr in scene.output.probes], np.int64)
         wall_names = [w.name for w in scene.walls]
         plan = stage_plan(scene)
+        bond_rows = scene.bond_probe_rows
+        seen_broken = sysm.bonds[5] != 0
         chunk = max(1, CHUNK // max(n, 1))
         setup_time = None
         loop_time = 0.0
@@ -180,7 +193,18 @@ class ReferenceEngine:
             st = sysm.rows_state(sysm.rows_of(probe_ids)) if len(probe_ids) else None
             probes = {pr.name: {q: st[q][k] for q in st} for k, pr in enumerate(scene.output.probes)}
             walls = {name: (sysm.wforce[k].copy(), W[0, k].copy()) for k, name in enumerate(wall_names)}
-            writer.sample_probes(sysm.step, stage, probes, walls)
+            out, flag = sysm.bonds[4], sysm.bonds[5]
+            bonds = {r: (out[r, 0:3].copy(), out[r, 3:6].copy(), out[r, 6:8].copy()) if flag[r] == 0
+                     else (np.zeros(3), np.zeros(3), np.zeros(2)) for r in bond_rows}
+            writer.sample_probes(sysm.step, stage, probes, walls, bonds)
+
+        def record_breaks():
+            flag = sysm.bonds[5]
+            new = np.nonzero((flag != 0) & ~seen_broken)[0]
+            if len(new):
+                new = new[np.argsort(sysm.bonds[6][new], kind="stable")]
+                writer.broken(new, sysm.bonds[6][new], flag[new], sysm.bond_positions(new))
+                seen_broken[new] = True
 
         def frame(stage):
             ids, st = sysm.state()
@@ -201,7 +225,11 @@ class ReferenceEngine:
                     for g, mo in sp.motions.items():
                         if f"motion:{g}" in sp.changed and len(ids_by_group[g]):
                             sysm.set_motion(sysm.rows_of(ids_by_group[g]), mo.kind != "free",
-                                            mo.velocity if mo.kind == "velocity" else (0.0, 0.0, 0.0))
+                                            mo.velocity if mo.kind == "velocity" else (0.0, 0.0, 0.0),
+                                            mo.angular_velocity)
+                    for g, f in sp.forces.items():
+                        if f"force:{g}" in sp.changed and len(ids_by_group[g]):
+                            sysm.set_force(sysm.rows_of(ids_by_group[g]), f)
                     with deferred():
                         sysm.setup(mats, model, reset, gravity, dt)
                     for k, name in enumerate(wall_names):
@@ -222,6 +250,7 @@ class ReferenceEngine:
                         with deferred():
                             sysm.advance(nxt - sysm.step, dt, mats, model, reset, gravity)
                         loop_time += time.perf_counter() - t1
+                        record_breaks()
                         bar.update(sysm.step - bar.n)
                         if sysm.step % sp.output_every == 0 or sysm.step == sp.end:
                             sample(sp.index)
@@ -232,10 +261,13 @@ class ReferenceEngine:
                     if sp.particles_every == "end":
                         frame(sp.index)
         except LostParticle as exc:
-            raise EngineError(str(exc)) from None
+            raise EngineError(f"{exc} at step {sysm.step} (t = {sysm.step * dt:.6g} s; an unstable time step, or a "
+                              "box too small)") from None
         ids, st = sysm.state()
         _finite(st, sysm.step)
         writer.final(sysm.step, ids, st)
+        if scene.bonds is not None:
+            writer.final_bonds(_final_bonds(scene, sysm))
         return {
             "engine": self.name,
             "engine_version": f"demwf {__version__} (numba {numba.__version__})",
@@ -248,7 +280,20 @@ class ReferenceEngine:
             "rebuilds": sysm.rebuilds,
             "loop_time": loop_time,
             "contacts": sysm.contacts,
+            "bonds_broken": int((sysm.bonds[5] != 0).sum()),
         }
+
+
+def _final_bonds(scene, sysm):
+    """The bond table after the run: the state (rebased to identity orientations), the broken flags."""
+    if not len(scene.bonds):
+        return scene.bonds
+    ids_q, q = sysm.orientations()
+    q_of_id = dict(zip(ids_q.tolist(), q))
+    Bd = sysm.bonds
+    state = bondlib.rebase_state(scene.bond_model, Bd[0], Bd[3], q_of_id)
+    t = scene.bonds
+    return bondlib.BondTable(t.i, t.j, t.length, state, Bd[5])
 
 
 def _finite(state, step):

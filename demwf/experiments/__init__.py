@@ -130,10 +130,11 @@ class Experiment:
 
 
 def _registry() -> dict[str, Experiment]:
-    from . import bend_3pt, flatten, force_law, form_beam, impact, indent_bed, pair_shear, pair_tensile, pour
+    from . import (beam_bonded, bend_3pt, flatten, force_law, form_beam, impact, indent_bed, lattice_bonded,
+                   pair_bonded, pair_shear, pair_tensile, pour)
 
     return {m.EXPERIMENT.name: m.EXPERIMENT for m in (force_law, pair_tensile, pair_shear, impact, pour, flatten,
-                                                      indent_bed, form_beam, bend_3pt)}
+                                                      indent_bed, form_beam, bend_3pt, pair_bonded, beam_bonded, lattice_bonded)}
 
 
 def get(name: str) -> Experiment:

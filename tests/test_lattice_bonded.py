@@ -1,0 +1,42 @@
+"""E1's bonded lattice: harmonic bonds on both engines, the source's time step, the summary's criteria."""
+
+import pytest
+
+from demwf import experiments, runs
+from demwf.errors import EngineError
+
+EXP = experiments.get("lattice-bonded")
+#: a short test: 0.1 ms of settling, 2 um into the lattice, restitution LIGGGHTS accepts
+SHORT = {"t_settle": 1e-4, "depth": 2e-6, "restitution": 0.1, "frames": 10}
+
+
+def _run(tmp_path, engine="reference", **params):
+    return runs.run_experiment(EXP, EXP.resolve({**SHORT, **params}), engine=engine, root=tmp_path,
+                               force=True).summary
+
+
+def test_harmonic_lattice_agrees_on_both_engines(tmp_path):
+    """The small lattice (384 spheres, 992 harmonic bonds) indented 2 um: the largest indenter force within 2 %
+    (LIGGGHTS' indenter is a faceted mesh) and the top layer's height within 1e-6 relative."""
+    a = _run(tmp_path / "l", "liggghts", bond="harmonic")
+    b = _run(tmp_path / "r", "reference", bond="harmonic")
+    assert a["n_bonds"] == b["n_bonds"] == 992 and a["stable"] and b["stable"]
+    assert b["max_indenter_force"] > 0
+    assert abs(a["max_indenter_force"] / b["max_indenter_force"] - 1) < 2e-2
+    assert abs(a["height_end"] / b["height_end"] - 1) < 1e-6
+
+
+def test_source_step_is_numerically_unstable(tmp_path):
+    """At the source's 1e-6 s (13.5 T_R, 17 times the bonds' 2 / omega_max) the lattice flies apart in the
+    settling, before the indenter moves: a numerical collapse, on every bond law."""
+    with pytest.raises(EngineError, match="left the box|NaN"):
+        _run(tmp_path, dt=1e-6)
+
+
+def test_parallel_bonds_break_under_the_indenter(tmp_path):
+    """At 0.3 T_R the lattice is stable; the brittle bonds (they break at sigma_max / S_n = 1 nm of stretch)
+    break under the indenter only, none in the settling."""
+    s = _run(tmp_path)
+    assert s["stable"] and s["dt_over_critical"] < 1
+    assert s["bonds_broken"] > 0 and s["bonds_broken"] == s["bonds_broken_tensile"] + s["bonds_broken_shear"]
+    assert abs(s["height_loss"]) < 1e-2
