@@ -284,18 +284,30 @@ ParticleField = Annotated[ParticleTable, BeforeValidator(_particles_before)]
 
 
 class _Pairs:
-    """Bond pairs given as ids; their lengths are taken from the particles once those are validated."""
+    """Bond pairs given as ids (or a contact radius to find them); resolved once the particles are validated."""
 
-    def __init__(self, pairs):
-        self.pairs = pairs
+    def __init__(self, pairs=None, contact_radius=None):
+        self.pairs, self.contact_radius = pairs, contact_radius
 
 
 def _bonds_before(value, info):
-    """Accept a BondTable, a list of [i, j] id pairs or ``{file = "bonds.h5"}`` (a /bonds group)."""
+    """Accept a BondTable, a list of [i, j] id pairs, ``{file = "bonds.h5"}`` (a /bonds group) or
+    ``{specimen = "RUN_DIR"}`` (the bond table after a finished run) or ``{contact_radius = R}`` (a bond
+    between every pair of the scene's particles closer than 2 R [m], demwf.bonds.create)."""
     if value is None or isinstance(value, (BondTable, _Pairs)):
         return value
     if isinstance(value, list):
         return _Pairs(value)
+    if isinstance(value, dict) and set(value) == {"contact_radius"}:
+        r = value["contact_radius"]
+        if not (isinstance(r, (int, float)) and math.isfinite(r) and r > 0):
+            raise InputError(f"bonds.contact_radius = {r!r}: allowed range (0, inf) m")
+        return _Pairs(contact_radius=float(r))
+    if isinstance(value, dict) and set(value) == {"specimen"}:
+        from .specimens import bonds_from_run
+
+        p = Path(value["specimen"])
+        return bonds_from_run(p if p.is_absolute() else Path((info.context or {}).get("base", ".")) / p)
     if isinstance(value, dict) and set(value) == {"file"}:
         import h5py
 
@@ -306,7 +318,8 @@ def _bonds_before(value, info):
             if "bonds" not in h5:
                 raise InputError(f"bonds.file = {str(path)!r}: holds no /bonds group")
             return BondTable.read_h5(h5["bonds"])
-    raise InputError("bonds: expected a list of [i, j] particle id pairs or a table with file")
+    raise InputError("bonds: expected a list of [i, j] particle id pairs or a table with one of file, specimen, "
+                     "contact_radius")
 
 
 BondField = Annotated[BondTable | _Pairs | None, BeforeValidator(_bonds_before)]
@@ -321,7 +334,8 @@ class Scene(_Model):
     ``{specimen = "RUN_DIR"}`` (the final state of a finished run).
     ``bonds`` is a :class:`~demwf.bonds.BondTable` (ids of bonded pairs, the
     length at bonding, the law's state) under ``bond_model``; in files a list
-    of ``[i, j]`` id pairs or ``{file = "bonds.h5"}``.
+    of ``[i, j]`` id pairs, ``{file = "bonds.h5"}``, ``{specimen = "RUN_DIR"}``
+    or ``{contact_radius = R}`` (bonds made at the start of the run).
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
@@ -350,7 +364,11 @@ class Scene(_Model):
         ntypes = len(self.materials)
         P = self.particles
         if isinstance(self.bonds, _Pairs):
-            object.__setattr__(self, "bonds", BondTable.from_pairs(self.bonds.pairs, P))
+            from .bonds import create
+
+            b = self.bonds
+            object.__setattr__(self, "bonds", create(P, b.contact_radius, self.box) if b.contact_radius else
+                               BondTable.from_pairs(b.pairs, P))
         if (self.bonds is not None and len(self.bonds)) and self.bond_model is None:
             raise ValueError("bonds: given without bond_model (the law and its parameters)")
         if self.bonds is not None and len(self.bonds):

@@ -197,6 +197,21 @@ def from_run(run_dir) -> ParticleTable:
     return res.final_table()
 
 
+def bonds_from_run(run_dir):
+    """The bond table after a finished run (broken bonds flagged, the state carried on), or an InputError."""
+    from .result import Result
+
+    run_dir = Path(run_dir)
+    try:
+        table = Result(run_dir).bond_table(final=True)
+    except (FileNotFoundError, ValueError, OSError) as exc:
+        raise InputError(f"bonds.specimen = {str(run_dir)!r}: not a finished run with a complete result "
+                         f"({exc})") from None
+    if table is None:
+        raise InputError(f"bonds.specimen = {str(run_dir)!r}: the run had no bonds")
+    return table
+
+
 def check_compatible(specimen_scene, materials, where="specimen") -> None:
     """Refuse a specimen whose first materials differ from ``materials`` (by E, nu, density)."""
     for k, (a, b) in enumerate(zip(specimen_scene.materials, materials)):

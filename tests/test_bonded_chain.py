@@ -111,3 +111,44 @@ def test_stability_boundary_is_the_bonds_critical_step(tmp_path, law):
     sc, _ = _cluster(law, 1.03, 20_000, 1000)
     with pytest.raises(Exception, match="left the box|NaN"):
         run_on("reference", sc, tmp_path / "above")
+
+
+def test_bonds_follow_the_particles_through_rebuilds(tmp_path):
+    """The cantilever with a far wall moving fast (hundreds of neighbour rebuilds that reorder the rows) ends
+    where the one without rebuilds does (to the last bit)."""
+    sc = EXP.build_scene(EXP.resolve({"settle_periods": 2}))
+    h = sc.header()
+    h.update(particles=sc.particles, bonds=sc.bonds)
+    h["box"] = dict(h["box"], lo=[h["box"]["lo"][0], h["box"]["lo"][1], h["box"]["lo"][2] - 0.1])
+    wall = dict(name="far", kind="plane", type=1, point=[0, 0, h["box"]["lo"][2] + 0.01], direction=[0, 0, 1])
+    ends = []
+    for k, motion in enumerate((dict(kind="fixed"), dict(kind="velocity", velocity=[0, 0, 5.0]))):
+        res = run_on("reference", Scene.from_dict({**h, "walls": [dict(wall, motion=motion)]}), tmp_path / str(k))
+        ends.append((res.engine_info["rebuilds"], res.final["position"]))
+    assert ends[1][0] > 100 * ends[0][0]
+    assert np.array_equal(ends[0][1], ends[1][1])
+
+
+@pytest.mark.parametrize("law", ["parallel", "objective"])
+def test_chain_stability_boundary(tmp_path, law):
+    """The clamped chain (N = 10), every sphere kicked at random, undamped: bounded at 0.97 of the bonds'
+    2 / omega_max (9.1e-8 s = 1.23 T_R), flies apart at 1.03."""
+    base = EXP.build_scene(EXP.resolve({"law": law}))
+    dc = bond_critical_step(base)["dt_critical"]
+    rng = np.random.default_rng(2)
+    P = base.particles
+    v = rng.normal(size=(len(P), 3)) * 1e-4
+    v[0] = 0.0
+    P = ParticleTable(P.id, P.type, P.radius, P.position, v, rng.normal(size=(len(P), 3)) * v[:, :1] / 1e-4,
+                      P.group, group_names=P.group_names)
+    for frac, ok in ((0.97, True), (1.03, False)):
+        sc = base.replace(particles=P, timestep=dict(value=frac * dc, allow_above_rayleigh=True),
+                          stages=[dict(name="free", steps=20_000, particles_every=2000)],
+                          output=dict(every=2000, particles_every=2000, bond_probes=[]))
+        if ok:
+            res = run_on("reference", sc, tmp_path / str(frac))
+            vmax = max(np.abs(res.frame(k)["velocity"]).max() for k in range(res.n_frames))
+            assert vmax < 1e-2
+        else:
+            with pytest.raises(Exception, match="left the box|NaN"):
+                run_on("reference", sc, tmp_path / str(frac))

@@ -208,3 +208,43 @@ def test_external_forces_agree_on_both_engines(tmp_path):
             assert np.abs(x - y).max() <= 1e-6 * np.abs(x).max(), (name, q)
     pulled = b.stage == 1
     assert b.probe("p3")["displacement"][pulled, 2].max() > 1e-8  # the force moved the tip along +z
+
+
+def test_a_bonded_specimen_starts_the_next_run_with_its_bonds(tmp_path):
+    """The final state and the bond table of a run (a broken bond flagged) start a new scene: particles and
+    bonds = {specimen = RUN_DIR}; the broken bond stays broken and carries nothing."""
+    out = runs.run_experiment(EXP, EXP.resolve({"mode": "tension"}), engine="reference", root=tmp_path, force=True)
+    from demwf.result import Result
+
+    first = Result(out.path).scene
+    data = first.header()
+    data.update(particles={"specimen": str(out.path)}, bonds={"specimen": str(out.path)},
+                stages=[dict(name="again", steps=100)], motions={})
+    sc = Scene.from_dict(data)
+    assert sc.bonds.broken.tolist() == [1]
+    res = run_on("reference", sc, tmp_path / "again")
+    assert not np.abs(res.bond_probe(0)["force"]).any()
+    with pytest.raises(InputError, match="bonds.specimen"):
+        Scene.from_dict({**data, "bonds": {"specimen": str(tmp_path / "nowhere")}})
+
+
+def test_bonds_from_a_contact_radius_in_a_scene_file(tmp_path):
+    """bonds = {contact_radius = R} in a TOML scene: every pair closer than 2 R gets a bond at the start."""
+    toml = '''
+name = "grid"
+experiment = "custom"
+materials = [{shear_modulus = 9e10, poisson = 0.28, density = 4240.0}]
+particles = {recipe = "lattice", nx = 3, ny = 3, nz = 2, radius = 1e-4, spacing = 2.2e-4}
+interactions = {restitution = [[0.5]], friction = [[0.1]]}
+box = {lo = [-1e-3, -1e-3, -1e-3], hi = [2e-3, 2e-3, 2e-3]}
+timestep = {rayleigh_fraction = 0.1}
+stages = [{name = "run", steps = 10}]
+bond_model = {law = "parallel", normal_stiffness_per_area = 1e14, shear_stiffness_per_area = 1e14, radius = 5e-5}
+bonds = {contact_radius = 1.3e-4}
+'''
+    f = tmp_path / "grid.toml"
+    f.write_text(toml)
+    sc = Scene.load(f)
+    assert len(sc.bonds) == 2 * (2 * 3 + 3 * 2) + 3 * 3  # 12 per layer along x and y, 9 between the layers
+    with pytest.raises(InputError, match="bonds.contact_radius = -1"):
+        Scene.load(f, {"bonds.contact_radius": -1})

@@ -8,8 +8,9 @@ contact radius 1.3e-4 m (the six neighbours of a simple cubic stack);
 S_n = S_t = 1e5 (read as N/mm^3 by default, ``normal_stiffness_per_area``
 1e14 N/m^3; 1e5 N/m^3 is the other reading), sigma_max = tau_max = 1e5 Pa,
 r_b = 5e-5 m.  A cylinder r = 5e-4 m (axis along y, the tool material =
-the particle material) moves down at 0.05 m/s by ``depth`` (the source: from
-t = 0.1015 s to 0.11 s, 0.425 mm), then up at 0.3 m/s to where it started.
+the particle material), ``gap`` above its first touch, moves down at
+0.05 m/s to ``depth`` beyond that touch (the source: from t = 0.1015 s to
+0.11 s, 0.425 mm), then up at 0.3 m/s to where it started.
 
 Simplified from the source, and why: the source placed 2457 spheres on a
 lattice with 20 % gaps and let gravity sag the layers into a simple cubic
@@ -69,7 +70,8 @@ PARAMS = (
     Param("dt_fraction", 0.3, "-", "time step / Rayleigh step when dt is not given", lo=0.0),
     Param("t_settle", 5e-4, "s", "bonded settling under gravity before the indenter moves", lo=0.0,
           lo_open=False),
-    Param("depth", 4.25e-4, "m", "indenter travel below its start (0.05 m/s from 0.1015 s to 0.11 s)", lo=0.0),
+    Param("depth", 4.25e-4, "m", "indenter travel beyond the first touch (the source: 0.05 m/s from 0.1015 s to "
+          "0.11 s)", lo=0.0),
     Param("gap", 1e-5, "m", "start gap between the indenter and the first sphere it will touch", lo=0.0,
           lo_open=False),
     Param("stable_speed", 3.0, "m/s", "a sphere faster than this marks the run unstable", lo=0.0),
