@@ -6,6 +6,8 @@
     demwf run EXPERIMENT|SCENE_FILE [--engine liggghts|reference] [--set NAME=VALUE ...] [--np N]
               [--threads N] [--json] [--force] [--vtk]
     demwf show RUN_DIR                    (several: mean and spread per engine, --keys k1,k2)
+    demwf sweep EXPERIMENT|SCENE_FILE --grid NAME=V1,V2 [--grid ...] [--engine E ...] [--workers N]
+                [--executor local|dask] [--scheduler ADDRESS] [--retry-failed]
     demwf export vtk RUN_DIR [-o DIR] [--every K]
     demwf analyse indentation FILE --radius R --width W [--depth-column C --force-column C]
     demwf analyse bending FILE --span L --width W --height H [--deflection-column C --force-column C]
@@ -212,6 +214,28 @@ def _print_summary(s: dict) -> None:
         print(f"  WARNING: {s['warning']}")
 
 
+def cmd_sweep(args) -> int:
+    from . import sweeps
+
+    grid = sweeps.parse_grid(args.grid)
+    opts = RunOptions(np_ranks=args.np, threads=args.threads, substitute_restitution=args.substitute_restitution,
+                      timeout=args.timeout, progress=False)
+    table, out_dir = sweeps.run(args.experiment, grid, args.engine or ["liggghts"], root=args.runs,
+                                workers=args.workers, executor=args.executor, scheduler=args.scheduler,
+                                options=opts, retry_failed=args.retry_failed, progress=not args.json)
+    if args.json:
+        print(table.to_json(orient="records", default_handler=str))
+        return 0
+    counts = table["status"].value_counts().to_dict() if len(table) else {}
+    reused = int(table["reused"].fillna(False).astype(bool).sum()) if len(table) else 0
+    print(f"sweep {args.experiment}: {len(table)} points ({', '.join(f'{v} {k}' for k, v in counts.items())}; "
+          f"{reused} taken from earlier runs)")
+    print(f"table: {out_dir / 'results.csv'} and {out_dir / 'results.parquet'}")
+    for _, r in table[table["status"] == "failed"].iterrows():
+        print(f"  failed point {r['point']}: {r['reason']}")
+    return 0
+
+
 def cmd_show(args) -> int:
     from . import summaries
 
@@ -360,6 +384,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", default=None, metavar="DIR", help="output directory (default RUN_DIR/vtk)")
     p.add_argument("--every", type=int, default=1, help="every K-th frame (default 1)")
     p.set_defaults(func=cmd_export)
+    p = sub.add_parser("sweep", help="every combination of a grid, one run each (resumable); a results table")
+    p.add_argument("experiment", metavar="EXPERIMENT|SCENE_FILE")
+    p.add_argument("--grid", action="append", required=True, metavar="NAME=V1,V2,...",
+                   help="values of one parameter (an experiment's, or a dotted path of a scene file)")
+    p.add_argument("--engine", action="append", default=None, help="engine(s) (repeat for several; default liggghts)")
+    p.add_argument("--workers", type=int, default=1, help="points run at once (default 1)")
+    p.add_argument("--executor", default="local", choices=("local", "dask"),
+                   help="local processes, or a dask.distributed cluster (default local)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="dask: the scheduler's address (default: start a local cluster of --workers processes)")
+    p.add_argument("--retry-failed", action="store_true", help="run the points that failed before again")
+    p.add_argument("--np", type=int, default=1, help="MPI ranks per LIGGGHTS point (default 1)")
+    p.add_argument("--threads", type=int, default=None, help="threads per reference-engine point")
+    p.add_argument("--substitute-restitution", type=float, metavar="E", help="as for demwf run")
+    p.add_argument("--timeout", type=float, default=None, metavar="S", help="time limit of one point [s]")
+    p.add_argument("--runs", default="runs", metavar="DIR", help="root of the run directories (default runs)")
+    p.add_argument("--json", action="store_true", help="print the table as JSON records")
+    p.set_defaults(func=cmd_sweep)
     p = sub.add_parser("show", help="print the summary of a finished run; of several: mean, standard deviation, "
                        "min and max of every property per experiment and engine")
     p.add_argument("run_dir", nargs="+")
