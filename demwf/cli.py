@@ -8,6 +8,7 @@
     demwf show RUN_DIR                    (several: mean and spread per engine, --keys k1,k2)
     demwf sweep EXPERIMENT|SCENE_FILE --grid NAME=V1,V2 [--grid ...] [--engine E ...] [--workers N]
                 [--executor local|dask] [--scheduler ADDRESS] [--retry-failed]
+    demwf chart speed-accuracy EXPERIMENT [--knob NAME=V1,V2,...] [--set NAME=V] [--engine E ...]
     demwf export vtk RUN_DIR [-o DIR] [--every K]
     demwf analyse indentation FILE --radius R --width W [--depth-column C --force-column C]
     demwf analyse bending FILE --span L --width W --height H [--deflection-column C --force-column C]
@@ -236,6 +237,25 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_chart(args) -> int:
+    from . import charts, sweeps
+
+    knob, values = None, None
+    if args.knob:
+        (knob, values), = sweeps.parse_grid([args.knob]).items()
+    fixed = {k: v[0] for k, v in sweeps.parse_grid(args.set).items()} if args.set else {}
+    opts = RunOptions(np_ranks=args.np, threads=args.threads, substitute_restitution=args.substitute_restitution,
+                      progress=False)
+    out = charts.speed_accuracy(args.experiment, knob, values, args.engine or ["reference"], fixed, args.runs,
+                                args.workers, args.output, opts)
+    print(f"chart: {out['png']}\ntable: {out['csv']}")
+    for k, v in out["orders"].items():
+        print(f"  measured order {k}: {v:.3f}")
+    for f in out["failed"]:
+        print(f"  failed point {f['point']}: {f['reason']}")
+    return 0
+
+
 def cmd_show(args) -> int:
     from . import summaries
 
@@ -402,6 +422,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--runs", default="runs", metavar="DIR", help="root of the run directories (default runs)")
     p.add_argument("--json", action="store_true", help="print the table as JSON records")
     p.set_defaults(func=cmd_sweep)
+    p = sub.add_parser("chart", help="speed against accuracy: a knob swept, each property's error against its cost")
+    p.add_argument("kind", choices=("speed-accuracy",))
+    p.add_argument("experiment")
+    p.add_argument("--knob", default=None, metavar="NAME=V1,V2,...",
+                   help="the knob and its values (default per experiment: dt_fraction 0.02 to 1)")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="a fixed parameter")
+    p.add_argument("--engine", action="append", default=None, help="engine(s) (default reference)")
+    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--np", type=int, default=1)
+    p.add_argument("--threads", type=int, default=None)
+    p.add_argument("--substitute-restitution", type=float, metavar="E")
+    p.add_argument("--runs", default="runs", metavar="DIR")
+    p.add_argument("-o", "--output", default=None, metavar="DIR", help="where the PNG and CSV go (default: the "
+                   "sweep's directory)")
+    p.set_defaults(func=cmd_chart)
     p = sub.add_parser("show", help="print the summary of a finished run; of several: mean, standard deviation, "
                        "min and max of every property per experiment and engine")
     p.add_argument("run_dir", nargs="+")

@@ -12,8 +12,8 @@ disk (``<hash>.failed-*/error.txt``) and is not run again unless
 with ``status = "unstable"``.
 
 The table (pandas) has one row per point: ``point`` (index in the grid),
-``engine``, every grid parameter under its name, every scalar summary
-value, ``wall_time`` [s], ``particle_steps``, ``status``, ``reason``,
+``engine``, every parameter of the experiment under its name (typed; for a
+scene file the grid's dotted paths), every scalar summary value, ``wall_time`` [s], ``particle_steps``, ``status``, ``reason``,
 ``reused`` and ``run_dir``; :func:`run` writes it as ``results.csv`` and
 ``results.parquet`` into ``ROOT/sweeps/<sweep hash>/`` with the sweep's
 definition (``sweep.json``), rewritten as points finish.
@@ -118,6 +118,7 @@ def run_point(point: Point, root: str, options: dict, retry_failed: bool = False
         else:
             exp = experiments.get(point.target)
             params = exp.resolve(point.overrides)
+            row.update({k: v for k, v in params.items() if _scalar(v)})  # every parameter, typed
             label = exp.name
             build = lambda: runs.run_experiment(exp, params, engine=point.engine, root=root,  # noqa: E731
                                                 options=opts)

@@ -666,7 +666,9 @@ def advance(nsteps, step, dt, P, I, L, S, box, Wt, whist, wforce, mats, model, r
     bonds broken) with lost_id -1 unless a particle left the box.
     """
     nbroken = 0
-    quats = Bd[7][0] == 2 and Bd[0].shape[0] > 0
+    bonded = Bd[0].shape[0] > 0
+    quats = bonded and Bd[7][0] == 2
+    external = P.shape[1] > 10
     lo, hi, per, skin, cell = box
     W, wkind, wtyp = Wt
     Lp, hL = periodic_lengths(lo, hi, per)
@@ -686,8 +688,10 @@ def advance(nsteps, step, dt, P, I, L, S, box, Wt, whist, wforce, mats, model, r
         first, nbr, pk, hist, rollh, touch = L
         if quats:
             BD.rotate_quaternions(P, dt)
-        BD.external_forces(P)
-        nbroken += BD.forces(P, I, Bd, Lp, hL, dt, True, step, first, nbr, pk)
+        if external:
+            BD.external_forces(P)
+        if bonded:  # (skipped calls: a two-sphere scene spends 2 us a step, a call costs 0.2 us)
+            nbroken += BD.forces(P, I, Bd, Lp, hL, dt, True, step, first, nbr, pk)
         last = s == nsteps - 1
         d2 = sweep(S, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, reset_on_sep, gravity,
                    W, wkind, wtyp, whist, wforce, True, dt, 1 if last else 2, step + 1, 6)

@@ -40,3 +40,30 @@ def test_parallel_bonds_break_under_the_indenter(tmp_path):
     assert s["stable"] and s["dt_over_critical"] < 1
     assert s["bonds_broken"] > 0 and s["bonds_broken"] == s["bonds_broken_tensile"] + s["bonds_broken_shear"]
     assert abs(s["height_loss"]) < 1e-2
+
+
+@pytest.mark.parametrize("frac,broken", [(0.7, False), (0.9, True)])
+def test_bond_instability_shows_as_breakage(tmp_path, frac, broken):
+    """The small lattice without gravity, every sphere kicked at 1e-6 m/s, 5000 steps: at 0.89 of the bonds'
+    2 / omega_max no bond breaks; at 1.15 of it the unstable bond modes grow until the brittle bonds break
+    (915 of 992 measured) while no sphere moves faster than 5 mm/s: a numerical collapse that a speed
+    criterion does not see."""
+    import numpy as np
+
+    from demwf.particles import ParticleTable
+    from demwf.stability import bond_critical_step
+    from helpers import run_on
+
+    sc = EXP.build_scene(EXP.resolve({**SHORT, "dt_fraction": frac}))
+    P = sc.particles
+    rng = np.random.default_rng(3)
+    v = rng.normal(size=(len(P), 3)) * 1e-6
+    P = ParticleTable(P.id, P.type, P.radius, P.position, v, v / 1e-4, P.group, group_names=P.group_names)
+    sc = sc.replace(particles=P, gravity=(0.0, 0.0, 0.0), stages=[dict(name="s", steps=5000, particles_every=1000)],
+                    output=dict(every=1000, particles_every=1000, bond_probes=[]))
+    ratio = sc.dt / bond_critical_step(sc)["dt_critical"]
+    assert (ratio > 1) == broken
+    res = run_on("reference", sc, tmp_path)
+    n = len(res.broken["bond"])
+    assert (n > 0.5 * len(sc.bonds)) if broken else n == 0
+    assert max(np.abs(res.frame(k)["velocity"]).max() for k in range(res.n_frames)) < 1e-2

@@ -25,7 +25,7 @@ def test_a_bad_point_is_a_row_and_the_table_has_every_parameter(tmp_path):
     assert "allowed range" in table["reason"][1] and table["pull_off_force"][0] > 0
     assert {"gamma", "mu", "engine", "wall_time", "particle_steps", "run_dir"} <= set(table.columns)
     back = pd.read_parquet(out / "results.parquet")
-    assert len(back) == 2 and back["gamma"].tolist() == ["5e9", "1e12"]
+    assert len(back) == 2 and back["gamma"].tolist() == [5e9, 1e12] and back["velocity"].tolist() == [1e-4] * 2
     assert pd.read_csv(out / "results.csv")["status"].tolist() == ["ok", "failed"]
 
 

@@ -1,0 +1,29 @@
+"""Speed-accuracy charts: the Pareto front and the order fit on known data, and the impact chart end to end."""
+
+import numpy as np
+
+from demwf import charts
+
+
+def test_pareto_front_and_order_on_known_points():
+    cost = np.array([1.0, 2.0, 3.0, 4.0, 2.5])
+    err = np.array([1e-1, 1e-2, 1e-3, 1e-3, 5e-2])
+    assert charts.pareto(cost, err).tolist() == [True, True, True, False, False]
+    dt = np.array([0.01, 0.02, 0.05, 0.1, 0.2])
+    assert charts.order(dt, 3.0 * dt ** 2) == __import__("pytest").approx(2.0, abs=1e-12)
+    noisy = 3.0 * dt ** 2
+    noisy[0] = 1e-3 * noisy[1]  # below 10 x the smallest: a floor, left out of the fit
+    assert abs(charts.order(dt[1:], noisy[1:]) - 2.0) < 1e-9
+
+
+def test_impact_chart_measures_the_integrators_order(tmp_path):
+    """Hertz impact (the elastic, normal case): the peak force's error against the analytic Hertz value falls as
+    dt^2 (velocity Verlet) between 0.05 and 0.2 T_R (measured 2.18; below 0.02 T_R the error stops at the
+    1e-5 of the sampled peak); the PNG and the table are written."""
+    out = charts.speed_accuracy("impact", "dt_fraction", ["0.05", "0.1", "0.2"], ["reference"],
+                                root=tmp_path / "runs", out_dir=tmp_path)
+    assert out["png"].exists() and out["csv"].exists()
+    assert 1.8 < out["orders"]["reference:max_force"] < 2.5
+    t = out["table"]
+    assert set(t["reference_from"]) <= {"analytic", "input"}
+    assert t[t["property"] == "max_force"]["pareto_particle_steps"].all()  # cheaper is always worse here
