@@ -248,3 +248,20 @@ bonds = {contact_radius = 1.3e-4}
     assert len(sc.bonds) == 2 * (2 * 3 + 3 * 2) + 3 * 3  # 12 per layer along x and y, 9 between the layers
     with pytest.raises(InputError, match="bonds.contact_radius = -1"):
         Scene.load(f, {"bonds.contact_radius": -1})
+
+
+@pytest.mark.parametrize("law", ["parallel", "objective"])
+def test_a_run_continued_from_its_specimen_carries_the_bond_loads(tmp_path, law):
+    """The tumbling, loaded chain run for 3000 steps; a second run starts from its final state and bond table
+    (the objective state rebased to identity orientations): the bond loads at its start equal those at the
+    end of the first run."""
+    a = run_on("reference", _chain([[1, 2], [2, 3]], law=law), tmp_path / "a")
+    data = a.scene.header()
+    data.update(particles=a.final_table(), bonds=a.bond_table(), stages=[dict(name="more", steps=10)])
+    b = run_on("reference", Scene.from_dict(data), tmp_path / "b")
+    for row in (0, 1):
+        end, start = a.bond_probe(row), b.bond_probe(row)
+        for q in ("force", "moment"):
+            x, y = end[q][-1], start[q][0]
+            assert np.abs(x).max() > 0
+            assert np.abs(x - y).max() <= 1e-9 * np.abs(x).max(), (row, q)
