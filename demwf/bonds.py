@@ -268,13 +268,15 @@ def kernel_arrays(model: BondModel, table: BondTable, scene_ids, positions):
             state[fresh, 3:6] = n0
             state[fresh, 6] = 1.0
             state[fresh, 7:10] = 0.0
+    from engine.bonds import group
+
     ids = np.column_stack([table.i, table.j]).astype(np.int64)
     flag = table.broken.astype(np.int64)
     opts = np.array([law, 1 if model.contact == "exclude" else 0], np.int64)
     out = np.zeros((nb, 8))
     if model.law == "harmonic":
         out[:, 6:8] = np.nan  # a central spring has no section: no stresses
-    return (ids, np.zeros((nb, 2), np.int64), par, state, out, flag, np.full(nb, -1, np.int64), opts)
+    return group(ids, par, state, out, flag, opts, len(scene_ids))
 
 
 # ------------------------------------------------------------------ quaternions (w, x, y, z)

@@ -42,7 +42,7 @@ chose) and ``tau = |F_t| / A + c_tw |M_n| r_b / J``; the bond breaks at the
 first step where ``sigma >= sigma_max`` (mode 1, tensile) or ``tau >=
 tau_max`` (mode 2, shear; the larger ratio wins when both).
 
-Arrays (grouped as ``Bd = (ids, rows, par, state, out, flag, step, opts)``):
+Arrays (grouped as ``Bd = (ids, rows, par, state, out, flag, step, opts, acc, pfirst, plist)``):
 
 ``ids`` (nb, 2) int64
     particle ids of i and j (rows follow the particles through rebuilds).
@@ -64,6 +64,15 @@ Arrays (grouped as ``Bd = (ids, rows, par, state, out, flag, step, opts)``):
 ``opts`` (2,) int64
     law, exclude (1: bonded pairs have no granular contact while the bond
     holds; 0: the contact acts beside the bond, as on LIGGGHTS).
+``acc`` (nb, 9)
+    the last evaluation's force on i, torque on i and torque on j (lever
+    included) [N, N m]: the first pass writes them (threads over bonds, each
+    bond its own row), the second adds them to the particles (threads over
+    particles, each particle its own bonds in ``plist`` order), so no two
+    threads write one particle and the sums do not depend on the threads.
+``pfirst`` (N + 1,), ``plist`` (2 nb,) int64
+    each particle row's bonds (CSR, rebuilt with the rows): ``2 q + 0`` when
+    it is bond q's i, ``2 q + 1`` when its j.
 
 Orientations (law 2 only) are quaternions (w, x, y, z) in ``P[:, 8, 0:3]``
 and ``P[:, 9, 0]``, advanced each step by :func:`rotate_quaternions` with
@@ -75,7 +84,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .kernels import FLAGS
 
@@ -86,15 +95,23 @@ NOUT = 8
 
 def empty():
     """A bond group with no bonds (the arrays' shapes for runs without bonds)."""
-    return (np.zeros((0, 2), np.int64), np.zeros((0, 2), np.int64), np.zeros((0, NPAR)), np.zeros((0, NSTATE)),
-            np.zeros((0, NOUT)), np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(2, np.int64))
+    return group(np.zeros((0, 2), np.int64), np.zeros((0, NPAR)), np.zeros((0, NSTATE)), np.zeros((0, NOUT)),
+                 np.zeros(0, np.int64), np.zeros(2, np.int64), 0)
+
+
+def group(ids, par, state, out, flag, opts, n: int):
+    """The bond group of ``ids`` (nb, 2) with its parameters, state, output and broken flags, for ``n``
+    particles (the rows, the accumulators and the particle-to-bond lists are allocated here)."""
+    nb = ids.shape[0]
+    return (ids, np.zeros((nb, 2), np.int64), par, state, out, flag, np.full(nb, -1, np.int64), opts,
+            np.zeros((nb, 9)), np.zeros(n + 1, np.int64), np.zeros(2 * nb, np.int64))
 
 
 @njit(**FLAGS)
 def update_rows(I, Bd, first, nbr, pk):
     """After a rebuild: the bonds' current rows; with ``exclude`` the list entries of intact bonded pairs
     get a touch distance of 0 (never touching)."""
-    ids, rows, par, state, out, flag, bstep, opts = Bd
+    ids, rows, par, state, out, flag, bstep, opts, acc, pfirst, plist = Bd
     nb = ids.shape[0]
     if nb == 0:
         return
@@ -108,6 +125,19 @@ def update_rows(I, Bd, first, nbr, pk):
     for q in range(nb):
         rows[q, 0] = rowmap[ids[q, 0]]
         rows[q, 1] = rowmap[ids[q, 1]]
+    # each row's bonds (CSR), in bond order
+    pfirst[:] = 0
+    for q in range(nb):
+        pfirst[rows[q, 0] + 1] += 1
+        pfirst[rows[q, 1] + 1] += 1
+    for k in range(n):
+        pfirst[k + 1] += pfirst[k]
+    fill = pfirst[:-1].copy()
+    for q in range(nb):
+        for e in range(2):
+            r = rows[q, e]
+            plist[fill[r]] = 2 * q + e
+            fill[r] += 1
     if opts[1] == 1:
         for q in range(nb):
             if flag[q] == 0:
@@ -134,10 +164,10 @@ def external_forces(P):
             P[i, 3, q] += P[i, 10, q]
 
 
-@njit(**FLAGS)
+@njit(parallel=True, **FLAGS)
 def rotate_quaternions(P, dt):
     """q <- exp(w dt / 2) q for every particle (w the lab-frame angular velocity at the half step)."""
-    for i in range(P.shape[0]):
+    for i in prange(P.shape[0]):
         wx, wy, wz = P[i, 2, 0], P[i, 2, 1], P[i, 2, 2]
         th = math.sqrt(wx * wx + wy * wy + wz * wz) * dt
         if th == 0.0:
@@ -187,14 +217,44 @@ def forces(P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk):
 
     ``update`` false (a run's setup): the incremental law applies its stored loads without an increment and no
     bond breaks.  ``first, nbr, pk``: the pair list, to restore the contact of a pair whose bond breaks when
-    bonded pairs are excluded from contact.
+    bonded pairs are excluded from contact.  Two passes (see ``acc``): the loads bond by bond, then the sums
+    particle by particle, each over threads.
     """
-    ids, rows, par, state, out, flag, bstep, opts = Bd
+    if Bd[0].shape[0] == 0:
+        return 0
+    nbroken = _loads(P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk)
+    _gather(P, Bd)
+    return nbroken
+
+
+@njit(parallel=True, **FLAGS)
+def _gather(P, Bd):
+    acc, pfirst, plist = Bd[8], Bd[9], Bd[10]
+    for i in prange(P.shape[0]):
+        for k in range(pfirst[i], pfirst[i + 1]):
+            e = plist[k]
+            q = e >> 1
+            if e & 1:
+                for c in range(3):
+                    P[i, 3, c] -= acc[q, c]
+                    P[i, 4, c] += acc[q, 6 + c]
+            else:
+                for c in range(3):
+                    P[i, 3, c] += acc[q, c]
+                    P[i, 4, c] += acc[q, 3 + c]
+
+
+@njit(parallel=True, **FLAGS)
+def _loads(P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk):
+    """The first pass: every bond's loads into ``acc`` (zeros for a broken bond); the number broken now."""
+    ids, rows, par, state, out, flag, bstep, opts, acc = Bd[0], Bd[1], Bd[2], Bd[3], Bd[4], Bd[5], Bd[6], Bd[7], Bd[8]
     law = opts[0]
     nbroken = 0
     rad = I[0]
-    for q in range(ids.shape[0]):
+    for q in prange(ids.shape[0]):
         if flag[q] != 0:
+            for c in range(9):
+                acc[q, c] = 0.0
             continue
         a, b = rows[q, 0], rows[q, 1]
         dx = P[b, 0, 0] - P[a, 0, 0]
@@ -285,19 +345,16 @@ def forces(P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk):
                     if opts[1] == 1:
                         rsum = rad[a] + rad[b]
                         _set_touch(a, b, first, nbr, pk, rsum * rsum)
+                    for c in range(9):
+                        acc[q, c] = 0.0
                     continue
         out[q, 0], out[q, 1], out[q, 2] = -Fx, -Fy, -Fz
         out[q, 3], out[q, 4], out[q, 5] = -Mx, -My, -Mz
-        P[a, 3, 0] += Fx
-        P[a, 3, 1] += Fy
-        P[a, 3, 2] += Fz
-        P[b, 3, 0] -= Fx
-        P[b, 3, 1] -= Fy
-        P[b, 3, 2] -= Fz
-        P[a, 4, 0] += Mx + ciy * Fz - ciz * Fy
-        P[a, 4, 1] += My + ciz * Fx - cix * Fz
-        P[a, 4, 2] += Mz + cix * Fy - ciy * Fx
-        P[b, 4, 0] += -Mx - (cjy * Fz - cjz * Fy)
-        P[b, 4, 1] += -My - (cjz * Fx - cjx * Fz)
-        P[b, 4, 2] += -Mz - (cjx * Fy - cjy * Fx)
+        acc[q, 0], acc[q, 1], acc[q, 2] = Fx, Fy, Fz
+        acc[q, 3] = Mx + ciy * Fz - ciz * Fy
+        acc[q, 4] = My + ciz * Fx - cix * Fz
+        acc[q, 5] = Mz + cix * Fy - ciy * Fx
+        acc[q, 6] = -Mx - (cjy * Fz - cjz * Fy)
+        acc[q, 7] = -My - (cjz * Fx - cjx * Fz)
+        acc[q, 8] = -Mz - (cjx * Fy - cjy * Fx)
     return nbroken
