@@ -164,3 +164,100 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
     t.to_csv(csv, index=False)
     return {"png": png, "csv": csv, "orders": orders, "failed": bad[["point", "reason"]].to_dict("records"),
             "table": t}
+
+
+# ------------------------------------------------------------------ stability maps
+def time_step_limit(scene) -> dict:
+    """``2 / omega_max`` [s] of the stiffest linearised interaction present at the scene's start: its bonds
+    (demwf.stability.bond_critical_step) and its touching contacts (critical_step, one material), and which
+    one sets it."""
+    from .stability import bond_critical_step, critical_step
+
+    out = {"rayleigh_step": scene.rayleigh_step, "bonds": math.inf, "contacts": math.inf}
+    if scene.bonds is not None and len(scene.bonds):
+        out["bonds"] = bond_critical_step(scene)["dt_critical"]
+    P = scene.particles
+    if len(scene.materials) == 1 and len(P) > 1:
+        m = scene.materials[0]
+        it = scene.interactions
+        g = it.cohesion_energy_density[0][0] if it.cohesion_energy_density else 0.0
+        c = critical_step(P.position, P.radius, m.density, m.E, m.poisson, g if scene.contact.cohesion != "none"
+                          else 0.0, scene.contact.cohesion if scene.contact.cohesion != "none" else "sjkr2",
+                          it.restitution[0][0])
+        out["contacts"] = c["dt_critical"]
+    out["dt_critical"] = min(out["bonds"], out["contacts"])
+    out["set_by"] = "bonds" if out["bonds"] <= out["contacts"] else "contacts"
+    return out
+
+
+def stability_map(experiment: str, dt_values, stiffness: str, stiffness_values, engines=("reference",),
+                  fixed=None, root="runs", workers: int = 1, out_dir=None, options=None):
+    """A sweep over the time step (as a fraction of the Rayleigh step) and one stiffness parameter: every point
+    stable or not by the engines' detectors (a run fails on NaN or a particle leaving the box; ``stable =
+    False`` in the summary), with each stiffness's ``2 / omega_max`` (:func:`time_step_limit`) and the
+    Rayleigh step drawn; returns the paths and the boundaries per engine and stiffness."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pandas as pd
+
+    from . import runs, sweeps
+    from .engines import RunOptions
+    from .experiments import get
+
+    exp = get(experiment)
+    exp.param("dt_fraction")
+    exp.param(stiffness)
+    fixed = dict(fixed or {})
+    grid = {"dt_fraction": list(dt_values), stiffness: list(stiffness_values), **{k: [v] for k, v in fixed.items()}}
+    table, sweep_dir = sweeps.run(experiment, grid, list(engines), root=root, workers=workers,
+                                  options=options or RunOptions(progress=False), progress=True)
+    table["stable_point"] = (table["status"] == "ok")
+    limits = {}
+    for s in stiffness_values:
+        sc = runs.build(exp, exp.resolve({**fixed, stiffness: s, "dt_fraction": dt_values[0]}))
+        lim = time_step_limit(sc)
+        limits[float(s)] = {"limit_over_rayleigh": lim["dt_critical"] / lim["rayleigh_step"], "set_by": lim["set_by"]}
+    rows = []
+    for (eng, s), g in table.groupby(["engine", stiffness]):
+        g = g.sort_values("dt_fraction")
+        ok = g[g["stable_point"]]["dt_fraction"].astype(float)
+        bad = g[~g["stable_point"]]["dt_fraction"].astype(float)
+        rows.append({"engine": eng, stiffness: float(s), "largest_stable": float(ok.max()) if len(ok) else math.nan,
+                     "smallest_failed": float(bad.min()) if len(bad) else math.nan,
+                     "limit_2_over_omega_max": limits[float(s)]["limit_over_rayleigh"],
+                     "limit_set_by": limits[float(s)]["set_by"]})
+    bounds = pd.DataFrame(rows)
+    from pathlib import Path
+
+    out_dir = Path(out_dir or sweep_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    stem = f"stability-{experiment}-{stiffness}"
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    marks = {0: ("o", "C0"), 1: ("s", "C1"), 2: ("^", "C2")}
+    for k, eng in enumerate(engines):
+        g = table[table["engine"] == eng]
+        mk, col = marks.get(k, ("o", f"C{k}"))
+        y = g[stiffness].astype(float) * (1.0 + 0.04 * k)
+        st = g["stable_point"].to_numpy()
+        ax.scatter(g["dt_fraction"].astype(float)[st], y[st], marker=mk, facecolors="none", edgecolors=col,
+                   label=f"{eng}: stable")
+        ax.scatter(g["dt_fraction"].astype(float)[~st], y[~st], marker="x", color=col, label=f"{eng}: failed")
+    sv = sorted(limits)
+    ax.plot([limits[s]["limit_over_rayleigh"] for s in sv], sv, "k-", label="2 / omega_max (linearised)")
+    ax.axvline(1.0, color="r", ls="--", label="Rayleigh step")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("time step / Rayleigh step")
+    ax.set_ylabel(stiffness)
+    ax.set_title(f"{experiment}: stability over the time step and {stiffness}", fontsize=10)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    png = out_dir / f"{stem}.png"
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+    csv = out_dir / f"{stem}.csv"
+    table.to_csv(csv, index=False)
+    bounds.to_csv(out_dir / f"{stem}-boundaries.csv", index=False)
+    return {"png": png, "csv": csv, "boundaries": bounds, "table": table}

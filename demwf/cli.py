@@ -9,6 +9,7 @@
     demwf sweep EXPERIMENT|SCENE_FILE --grid NAME=V1,V2 [--grid ...] [--engine E ...] [--workers N]
                 [--executor local|dask] [--scheduler ADDRESS] [--retry-failed]
     demwf chart speed-accuracy EXPERIMENT [--knob NAME=V1,V2,...] [--set NAME=V] [--engine E ...]
+    demwf chart stability EXPERIMENT --stiffness NAME=V1,V2 [--dt F1,F2,...] [--set NAME=V] [--engine E ...]
     demwf export vtk RUN_DIR [-o DIR] [--every K]
     demwf analyse indentation FILE --radius R --width W [--depth-column C --force-column C]
     demwf analyse bending FILE --span L --width W --height H [--deflection-column C --force-column C]
@@ -246,6 +247,16 @@ def cmd_chart(args) -> int:
     fixed = {k: v[0] for k, v in sweeps.parse_grid(args.set).items()} if args.set else {}
     opts = RunOptions(np_ranks=args.np, threads=args.threads, substitute_restitution=args.substitute_restitution,
                       progress=False)
+    if args.kind == "stability":
+        if not args.stiffness:
+            raise InputError("chart stability: give --stiffness NAME=V1,V2,... (e.g. harmonic_stiffness=1e5,1e6)")
+        (name, vals), = sweeps.parse_grid([args.stiffness]).items()
+        dts = [v.strip() for v in args.dt.split(",") if v.strip()]
+        out = charts.stability_map(args.experiment, dts, name, vals, args.engine or ["reference"], fixed, args.runs,
+                                   args.workers, args.output, opts)
+        print(f"chart: {out['png']}\ntable: {out['csv']}")
+        print(out["boundaries"].to_string(index=False))
+        return 0
     out = charts.speed_accuracy(args.experiment, knob, values, args.engine or ["reference"], fixed, args.runs,
                                 args.workers, args.output, opts)
     print(f"chart: {out['png']}\ntable: {out['csv']}")
@@ -423,10 +434,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the table as JSON records")
     p.set_defaults(func=cmd_sweep)
     p = sub.add_parser("chart", help="speed against accuracy: a knob swept, each property's error against its cost")
-    p.add_argument("kind", choices=("speed-accuracy",))
+    p.add_argument("kind", choices=("speed-accuracy", "stability"))
     p.add_argument("experiment")
     p.add_argument("--knob", default=None, metavar="NAME=V1,V2,...",
                    help="the knob and its values (default per experiment: dt_fraction 0.02 to 1)")
+    p.add_argument("--dt", default="0.25,0.5,1,1.5,2,3", metavar="F1,F2,...",
+                   help="stability: time steps as fractions of the Rayleigh step")
+    p.add_argument("--stiffness", default=None, metavar="NAME=V1,V2,...",
+                   help="stability: the stiffness parameter and its values")
     p.add_argument("--set", action="append", metavar="NAME=VALUE", help="a fixed parameter")
     p.add_argument("--engine", action="append", default=None, help="engine(s) (default reference)")
     p.add_argument("--workers", type=int, default=1)

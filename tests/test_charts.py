@@ -27,3 +27,19 @@ def test_impact_chart_measures_the_integrators_order(tmp_path):
     t = out["table"]
     assert set(t["reference_from"]) <= {"analytic", "input"}
     assert t[t["property"] == "max_force"]["pareto_particle_steps"].all()  # cheaper is always worse here
+
+
+def test_stability_map_both_engines_fail_at_the_bonds_limit(tmp_path):
+    """A driven harmonic chain (30 bonds): on both engines the last stable and the first failing step bracket
+    the linearised 2 / omega_max of the bonds (2.04 T_R at k = 7.85e5 N/m; 0.81 T_R at 5e6 N/m, where the
+    Rayleigh step itself is unstable), at the same grid step."""
+    out = charts.stability_map("beam-bonded", ["0.75", "1", "2", "2.25"], "harmonic_stiffness", ["7.85e5", "5e6"],
+                               ["reference", "liggghts"], {"test": "wave", "law": "harmonic", "n_bonds": "30"},
+                               root=tmp_path / "runs", out_dir=tmp_path)
+    b = out["boundaries"]
+    assert out["png"].exists() and len(b) == 4
+    for _, r in b.iterrows():
+        assert r["largest_stable"] <= r["limit_2_over_omega_max"] < r["smallest_failed"], dict(r)
+    for k, g in b.groupby("harmonic_stiffness"):
+        assert g["smallest_failed"].nunique() == 1 and g["largest_stable"].nunique() == 1
+    assert b[b["harmonic_stiffness"] == 5e6]["smallest_failed"].iloc[0] == 1.0  # the Rayleigh step fails

@@ -47,7 +47,7 @@ from .pair_bonded import PARAMS as PAIR_PARAMS
 from .pair_bonded import bond_model  # no strengths among this experiment's parameters: unbreakable
 
 _SHARED = ("law", "bending", "radius", "gap", "shear_modulus", "poisson", "density", "normal_stiffness_per_area",
-           "shear_stiffness_per_area", "bond_radius", "harmonic_stiffness", "dt_fraction")
+           "shear_stiffness_per_area", "bond_radius", "harmonic_stiffness")
 
 PARAMS = (
     Param("test", "cantilever", "-", "cantilever (tip load) or wave (axial pulse)", kind=str,
@@ -60,6 +60,8 @@ PARAMS = (
           lo=0.0),
     Param("settle_periods", 8.0, "-", "cantilever run time in periods of the fundamental mode", lo=0.0),
     Param("speed", 1e-3, "m/s", "driving speed of the wave test", lo=0.0),
+    Param("dt_fraction", 0.1, "-", "time step / Rayleigh step (above 1 allowed: the chain's own limit is "
+          "2 / omega_max of its bonds, reported)", lo=0.0, hi=100.0),
 ) + tuple(p for p in PAIR_PARAMS if p.name in _SHARED)
 
 
@@ -104,7 +106,8 @@ def build_scene(p):
     bonds = BondTable(np.arange(1, N + 1), np.arange(2, N + 2), np.full(N, L))
     base = dict(name=f"beam-bonded-{p['test']}-{p['law']}", experiment="beam-bonded", materials=[mat],
                 particles=P, interactions=dict(restitution=[[0.5]], friction=[[0.0]]), box=box,
-                timestep=TimeStep(rayleigh_fraction=p["dt_fraction"]), bond_model=bond_model(p).model_dump(),
+                timestep=TimeStep(rayleigh_fraction=p["dt_fraction"], allow_above_rayleigh=True),
+                bond_model=bond_model(p).model_dump(),
                 bonds=bonds, stages=[Stage(name="probe", steps=1)])
     probe = Scene.from_dict(base)
     dt = probe.dt
@@ -128,8 +131,9 @@ def build_scene(p):
         t_end = 0.9 * N * L / a["wave_speed"]
         steps = int(math.ceil(t_end / dt))
         stage = Stage(name="pulse", steps=steps, output_every=1, particles_every="end")
-        motions = {"driver": Motion(kind="velocity", velocity=(p["speed"], 0.0, 0.0),
-                                    angular_velocity=(0.0, 0.0, 0.0))}
+        # the driver's spin is held where it matters (a central spring exerts no torque: harmonic runs on LIGGGHTS)
+        spin = None if p["law"] == "harmonic" else (0.0, 0.0, 0.0)
+        motions = {"driver": Motion(kind="velocity", velocity=(p["speed"], 0.0, 0.0), angular_velocity=spin)}
         k1, k2 = N // 4, (3 * N) // 4
         probes = [Probe(name="near", particle=k1 + 1), Probe(name="far", particle=k2 + 1)]
         meta = {"test": "wave", "near": k1, "far": k2, "speed": p["speed"]}
