@@ -40,6 +40,18 @@ CHARTS = {
 DT_KNOBS = ("dt_fraction", "dt")
 
 
+def _save(fig, table, out_dir, stem):
+    """``stem.png`` and ``stem.csv`` (the chart's table) into ``out_dir``."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    png, csv = out_dir / f"{stem}.png", out_dir / f"{stem}.csv"
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+    table.to_csv(csv, index=False)
+    return png, csv
+
+
 def reference_values(table, props) -> dict:
     """{(engine, property): (reference value, how)} (see the module docstring)."""
     out = {}
@@ -156,12 +168,7 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
     axes[0].set_ylabel("relative error against the reference")
     axes[0].legend(fontsize=7)
     fig.suptitle(f"{experiment}: speed against accuracy over {knob} = {', '.join(values)} (black rings: Pareto front)")
-    fig.tight_layout()
-    png = out_dir / f"{stem}.png"
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
-    csv = out_dir / f"{stem}.csv"
-    t.to_csv(csv, index=False)
+    png, csv = _save(fig, t, out_dir, stem)
     return {"png": png, "csv": csv, "orders": orders, "failed": bad[["point", "reason"]].to_dict("records"),
             "table": t}
 
@@ -253,11 +260,6 @@ def stability_map(experiment: str, dt_values, stiffness: str, stiffness_values, 
     ax.set_ylabel(stiffness)
     ax.set_title(f"{experiment}: stability over the time step and {stiffness}", fontsize=10)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    png = out_dir / f"{stem}.png"
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
-    csv = out_dir / f"{stem}.csv"
-    table.to_csv(csv, index=False)
+    png, csv = _save(fig, table, out_dir, stem)
     bounds.to_csv(out_dir / f"{stem}-boundaries.csv", index=False)
     return {"png": png, "csv": csv, "boundaries": bounds, "table": table}
