@@ -513,8 +513,27 @@ class Scene(_Model):
 
     # -- serialisation ------------------------------------------------------
     def header(self) -> dict:
-        """Everything but the particle and bond tables, as JSON-ready data."""
-        return self.model_dump(mode="json", exclude={"particles", "bonds"})
+        """Everything but the particle and bond tables, as JSON-ready data.
+
+        Fields added to the schema later are left out while they hold their defaults (no bonds, no stage
+        forces, no prescribed spin, default bond probes), so a scene that uses none of them keeps the hash
+        (and the finished runs and specimens) it had before they existed.
+        """
+        data = self.model_dump(mode="json", exclude={"particles", "bonds"})
+        if data.get("bond_model") is None:
+            data.pop("bond_model", None)
+        if data["output"].get("bond_probes") is None:
+            data["output"].pop("bond_probes", None)
+        motions = list(data["motions"].values()) + [w["motion"] for w in data["walls"]]
+        for st in data["stages"]:
+            motions += list(st["motions"].values()) + list(st["wall_motions"].values())
+        for mo in motions:
+            if mo.get("angular_velocity") is None:
+                mo.pop("angular_velocity", None)
+        for st in data["stages"]:
+            if not st.get("forces"):
+                st.pop("forces", None)
+        return data
 
     def to_json(self, indent: int | None = 2) -> str:
         """The header as JSON (the particle table is stored apart: :meth:`save`)."""

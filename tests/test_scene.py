@@ -1,5 +1,6 @@
 """Scene validation, serialisation and hashing."""
 
+import json
 import subprocess
 import sys
 
@@ -124,3 +125,21 @@ def test_unknown_field_rejected():
     d["particles"][0]["radiuss"] = 1.0
     with pytest.raises(InputError, match="unknown field 'radiuss'"):
         Scene.from_dict(d)
+
+
+def test_fields_added_later_leave_old_hashes_alone():
+    """A scene that uses no bond, stage force, prescribed spin or bond probe has the header (and the hash, so
+    the finished runs and specimens) it had before those fields existed: pair-tensile's default scene hashed
+    04b403277c8b23fd on the reference engine with demwf at commit 6dcdcbd."""
+    from demwf import engines, experiments, runs
+    from demwf.engines import RunOptions
+
+    exp = experiments.get("pair-tensile")
+    p = exp.resolve({})
+    sc = runs.build(exp, p)
+    text = json.dumps(sc.header())
+    for key in ("bond_model", "forces", "angular_velocity", "bond_probes"):
+        assert key not in text
+    digest = runs.scene_digest(sc, engines.get("reference"), RunOptions(template=exp.template),
+                               {k: p[k] for k in exp.analysis_params})
+    assert digest == "04b403277c8b23fd"
