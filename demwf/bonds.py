@@ -166,12 +166,6 @@ class BondTable:
             h.update(getattr(self, k).tobytes())
         return h.hexdigest()
 
-    def swapped(self) -> "BondTable":
-        """The same bonds with i and j exchanged (a test of the laws' symmetry; fresh states only)."""
-        if self.state.any():
-            raise ValueError("swapped() needs fresh bonds (the state is stated for the i, j order)")
-        return BondTable(self.j, self.i, self.length, broken=self.broken)
-
     # -- HDF5 ---------------------------------------------------------------------
     def write_h5(self, group) -> None:
         for k in self.__slots__:

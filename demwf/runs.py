@@ -210,11 +210,28 @@ def run_experiment(exp, params: dict, engine: str = "liggghts", root="runs", for
         base = {"experiment": exp.name, "parameters": params}
     t0 = time.perf_counter()
     scene = build(exp, params)
-    options = RunOptions(**{**options.__dict__, "template": exp.template or "base.in.j2"})
+    options = _with_template(exp, options)
     return run_scene(scene, exp.name, engine, options, root, force,
                      analyse=(lambda r: exp.analyse(r, params)) if exp.analyse else None,
                      plot=(lambda r, v, d: exp.plot(r, v, params, d)) if exp.plot else None,
                      analysis=analysis, summary=base, t_start=t0, vtk=vtk)
+
+
+def _with_template(exp, options: RunOptions) -> RunOptions:
+    return RunOptions(**{**options.__dict__, "template": exp.template or "base.in.j2"})
+
+
+def experiment_digest(exp, params: dict, engine: str, options: RunOptions = RunOptions()) -> str | None:
+    """The hash :func:`run_experiment` will give this run, or None when it cannot be known before running
+    (an engine-free experiment, prerequisite runs, a scene that cannot be built)."""
+    if exp.compute is not None or exp.prepare is not None:
+        return None
+    try:
+        scene = build(exp, params)
+    except DemwfError:
+        return None
+    return scene_digest(scene, engines.get(engine), _with_template(exp, options),
+                        {k: params[k] for k in exp.analysis_params})
 
 
 def build(exp, params: dict):

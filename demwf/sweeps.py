@@ -122,7 +122,7 @@ def run_point(point: Point, root: str, options: dict, retry_failed: bool = False
             label = exp.name
             build = lambda: runs.run_experiment(exp, params, engine=point.engine, root=root,  # noqa: E731
                                                 options=opts)
-            digest = _experiment_digest(exp, params, point.engine, opts)
+            digest = runs.experiment_digest(exp, params, point.engine, opts)
         if digest and not retry_failed:
             failed = _recorded_failure(Path(root) / label, digest)
             if failed is not None:
@@ -141,21 +141,6 @@ def run_point(point: Point, root: str, options: dict, retry_failed: bool = False
 
 def _scalar(v) -> bool:
     return isinstance(v, (bool, int, float, str)) or v is None
-
-
-def _experiment_digest(exp, params, engine, opts) -> str | None:
-    """The run hash of an experiment point, when it can be known before the run (no prerequisite runs)."""
-    from . import runs
-
-    if exp.compute is not None or exp.prepare is not None:
-        return None
-    try:
-        scene = runs.build(exp, params)
-    except DemwfError:
-        return None
-    analysis = {k: params[k] for k in exp.analysis_params}
-    return _digest_of(scene, engine, RunOptions(**{**opts.__dict__, "template": exp.template or "base.in.j2"}),
-                      analysis)
 
 
 def _digest_of(scene, engine, opts, analysis) -> str:

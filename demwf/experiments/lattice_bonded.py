@@ -42,7 +42,8 @@ import numpy as np
 
 from .. import plotting
 from ..bonds import BondModel, create, model_of
-from ..specimens import lattice
+from ..particles import ParticleTable
+from ..scene import Scene
 from . import Experiment, Param
 
 PRESETS = {"small": (8, 8, 6), "full": (16, 16, 10)}
@@ -85,17 +86,13 @@ def bond_model(p) -> BondModel:
 
 
 def build_scene(p):
-    from ..scene import Scene
-
     r = E1["radius"]
     nx, ny, nz = PRESETS[p["preset"]]
     a = p["spacing"]
-    P = lattice(nx, ny, nz, r, origin=(0.0, 0.0, r))
-    pos = P.position * np.array([a / (2 * r), a / (2 * r), 1.0]) + np.array([r + 0.5 * (a - 2 * r), r + 0.5 * (a - 2 * r),
-                                                                             0.0])
-    from ..particles import ParticleTable
-
-    P = ParticleTable(P.id, P.type, P.radius, pos)
+    # columns a apart (the first a/2 from the walls), layers touching (2 r apart, the lowest on the floor)
+    i, j, k = (g.ravel() for g in np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nz), indexing="ij"))
+    pos = np.column_stack([(i + 0.5) * a, (j + 0.5) * a, r + 2.0 * r * k])
+    P = ParticleTable(np.arange(1, len(pos) + 1), np.ones(len(pos)), np.full(len(pos), r), pos)
     W, D = nx * a, ny * a
     if p["preset"] == "full":
         W, D = max(W, E1["box"][0]), max(D, E1["box"][1])
