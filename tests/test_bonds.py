@@ -265,3 +265,20 @@ def test_a_run_continued_from_its_specimen_carries_the_bond_loads(tmp_path, law)
             x, y = end[q][-1], start[q][0]
             assert np.abs(x).max() > 0
             assert np.abs(x - y).max() <= 1e-9 * np.abs(x).max(), (row, q)
+
+
+def test_a_broken_bond_is_not_written_for_liggghts(tmp_path):
+    """A bond flagged broken (by an earlier run) is left out of LIGGGHTS' data file and carries nothing on
+    either engine: the same trajectories as the chain without it."""
+    from demwf.bonds import BondTable
+
+    sc = _chain([[1, 2], [2, 3]])
+    t = sc.bonds
+    broken = sc.replace(bonds=BondTable(t.i, t.j, t.length, broken=[0, 1]))
+    a = run_on("liggghts", broken, tmp_path / "l")
+    b = run_on("reference", broken, tmp_path / "r")
+    assert "1 bonds" in (tmp_path / "l" / "data.txt").read_text()
+    for name in ("p2", "p3"):
+        x, y = a.probe(name)["position"], b.probe(name)["position"]
+        assert np.abs(x - y).max() <= 1e-6 * np.abs(x).max()
+    assert not np.abs(a.bond_probe(1)["force"]).any() and not np.abs(b.bond_probe(1)["force"]).any()

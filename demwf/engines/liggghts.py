@@ -309,7 +309,8 @@ class _Stream:
         span = np.array(sc.box.hi) - np.array(sc.box.lo)
         d = d - np.where(per, span * np.round(d / span), 0.0)
         L = np.linalg.norm(d, axis=1)
-        F = -(sc.bond_model.harmonic_stiffness * (L - sc.bonds.length[row]) / L)[:, None] * d
+        k = sc.bond_model.harmonic_stiffness if sc.bonds.broken[row] == 0 else 0.0  # a broken bond carries nothing
+        F = -(k * (L - sc.bonds.length[row]) / L)[:, None] * d
         return F, np.zeros_like(F), np.full((len(F), 2), np.nan)
 
     def _read(self, path: Path):

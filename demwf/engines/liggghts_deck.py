@@ -138,9 +138,11 @@ class Layout:
         #: LIGGGHTS ids of every bond's two particles (bond table order)
         self.bond_lids = (np.column_stack([lid[[row_of_id[int(v)] for v in B.i]], lid[[row_of_id[int(v)] for v in B.j]]])
                           if B is not None and len(B) else np.zeros((0, 2), np.int64))
-        #: bond type of every bond: one per distinct length at bonding (harmonic r0 is a per-type coefficient)
-        if len(self.bond_lids):
-            self.bond_lengths, self.bond_type = np.unique(B.length, return_inverse=True)
+        #: the intact bonds (a bond broken in an earlier run is not written) and their types: one per distinct
+        #: length at bonding (harmonic r0 is a per-type coefficient)
+        self.bond_intact = B.broken == 0 if len(self.bond_lids) else np.zeros(0, bool)
+        if self.bond_intact.any():
+            self.bond_lengths, self.bond_type = np.unique(B.length[self.bond_intact], return_inverse=True)
             self.bond_type = self.bond_type + 1
         else:
             self.bond_lengths, self.bond_type = np.zeros(0), np.zeros(0, np.int64)
@@ -236,7 +238,7 @@ def deck_context(scene, options: RunOptions, layout: Layout | None = None) -> tu
         ],
         "boundary": " ".join("p" if per else "f" for per in scene.box.periodic),
         # bonds: LIGGGHTS' E = K (L - r0)^2 is demwf's F = k (L - L0) with K = k / 2, one type per r0
-        "atom_style": "hybrid granular molecular" if len(layout.bond_lids) else "granular",
+        "atom_style": "hybrid granular molecular" if layout.bond_intact.any() else "granular",
         "bond_coeffs": [f"{t + 1} {_num(0.5 * scene.bond_model.harmonic_stiffness)} {_num(L0)}"
                         for t, L0 in enumerate(layout.bond_lengths)],
         "data_file": DATA_FILE,
@@ -311,7 +313,7 @@ def write_data(scene, layout: Layout, path: Path) -> Path:
     dens = np.array([m.density for m in scene.materials])[P.type[r] - 1]
     lids = np.arange(1, len(P) + 1)
     lo, hi = scene.box.lo, scene.box.hi
-    nb = len(layout.bond_lids)
+    nb = int(layout.bond_intact.sum())
     bonds_head = f"{nb} bonds\n{len(layout.bond_lengths)} bond types\n" if nb else ""
     head = (f"LIGGGHTS data file written by demwf {__version__} for scene '{scene.name}'\n\n"
             f"{len(P)} atoms\n{len(scene.materials)} atom types\n{bonds_head}\n"
@@ -331,5 +333,6 @@ def write_data(scene, layout: Layout, path: Path) -> Path:
         np.savetxt(fh, vel, fmt=["%d"] + ["%.17g"] * 6)
         if nb:
             fh.write("\nBonds\n\n")
-            np.savetxt(fh, np.column_stack([np.arange(1, nb + 1), layout.bond_type, layout.bond_lids]), fmt="%d")
+            np.savetxt(fh, np.column_stack([np.arange(1, nb + 1), layout.bond_type,
+                                            layout.bond_lids[layout.bond_intact]]), fmt="%d")
     return Path(path)
