@@ -36,6 +36,12 @@ CHARTS = {
                    ("tangential_stiffness", "shear_plateau_force")),
     "pair-bonded": ("dt_fraction", ["0.02", "0.1", "0.5", "1"], ("axial_stiffness", "break_force")),
     "beam-bonded": ("dt_fraction", ["0.02", "0.05", "0.1", "0.3", "0.6"], ("tip_deflection",)),
+    "lattice-bonded": ("dt_fraction", ["0.05", "0.1", "0.2", "0.3", "0.5"],
+                       ("max_indenter_force", "height_loss", "bonds_broken")),
+    "indent-bed": ("dt", ["2.5e-7", "5e-7", "1e-6", "2e-6"],
+                   ("indentation_stiffness", "elastic_limit_depth", "indentation_modulus", "max_force")),
+    "bend-3pt": ("dt", ["1.5e-11", "3e-11", "6e-11"],
+                 ("flexural_modulus", "flexural_modulus_chord", "max_force", "first_drop_deflection")),
 }
 DT_KNOBS = ("dt_fraction", "dt")
 

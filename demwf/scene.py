@@ -68,18 +68,23 @@ class Motion(_Model):
     """Prescribed motion of a particle group: free (integrated), fixed, or constant velocity [m/s].
 
     ``angular_velocity`` [rad/s] prescribes the spin of a fixed or moving group as well (the reference engine
-    only; LIGGGHTS' ``fix move linear`` has none); without it the spin stays as it was.
+    only; LIGGGHTS' ``fix move linear`` has none); without it the spin stays as it was.  ``spin = False``
+    integrates a free group's translation only: its spin stays as it was (rotation suppressed; LIGGGHTS
+    ``fix nve`` instead of ``nve/sphere``).
     """
 
     kind: Literal["free", "fixed", "velocity"] = "free"
     velocity: Vec3 = (0.0, 0.0, 0.0)
     angular_velocity: Vec3 | None = None
+    spin: bool = True
 
     @model_validator(mode="after")
     def _spin(self):
         if self.kind == "free" and self.angular_velocity is not None:
             raise ValueError("angular_velocity: allowed only with kind 'fixed' or 'velocity' (a free group spins "
                              "as its torques say)")
+        if self.kind != "free" and not self.spin:
+            raise ValueError("spin: false is allowed only with kind 'free' (a prescribed group is not integrated)")
         return self
 
 
@@ -530,6 +535,8 @@ class Scene(_Model):
         for mo in motions:
             if mo.get("angular_velocity") is None:
                 mo.pop("angular_velocity", None)
+            if mo.get("spin", True):
+                mo.pop("spin", None)
         for st in data["stages"]:
             if not st.get("forces"):
                 st.pop("forces", None)

@@ -541,15 +541,16 @@ def wall_forces(x, v, om, rad, mass, typ, wkind, wpt, wdir, wrad, wlen, wvel, wt
 # ------------------------------------------------------------ integration
 @njit(**FLAGS)
 def initial_integrate(x, v, om, f, tq, rad, mass, mode, pvel, x0, step0, step, dt):
-    """nve/sphere first half (kick, drift, spin kick); fix move linear for prescribed particles."""
+    """nve/sphere first half (kick, drift, spin kick); fix move linear for prescribed particles (mode 1); mode 2:
+    free without spin (nve: the spin is kept)."""
     dtf = 0.5 * dt
     for i in range(x.shape[0]):
-        if mode[i] == 0:
+        if mode[i] != 1:
             dtfm = dtf / mass[i]
             for q in range(3):
                 v[i, q] += dtfm * f[i, q]
                 x[i, q] += dt * v[i, q]
-            dtir = dtf / 0.4 / (rad[i] * rad[i] * mass[i])
+            dtir = dtf / 0.4 / (rad[i] * rad[i] * mass[i]) if mode[i] == 0 else 0.0
             for q in range(3):
                 om[i, q] += dtir * tq[i, q]
         else:
@@ -563,9 +564,9 @@ def initial_integrate(x, v, om, f, tq, rad, mass, mode, pvel, x0, step0, step, d
 def final_integrate(v, om, f, tq, rad, mass, mode, dt):
     dtf = 0.5 * dt
     for i in range(v.shape[0]):
-        if mode[i] == 0:
+        if mode[i] != 1:
             dtfm = dtf / mass[i]
-            dtir = dtf / 0.4 / (rad[i] * rad[i] * mass[i])
+            dtir = dtf / 0.4 / (rad[i] * rad[i] * mass[i]) if mode[i] == 0 else 0.0
             for q in range(3):
                 v[i, q] += dtfm * f[i, q]
                 om[i, q] += dtir * tq[i, q]

@@ -386,9 +386,9 @@ def _finish(a, b_, ext, want_ext, P, I, pwf, pwl, W, wkind, wtyp, whist, wforce,
         P[i, 3, 2] += mi * gz - c * P[i, 1, 2]
         if mode == 0:
             continue
-        free = pmode[i] == 0
+        free = pmode[i] != 1
         dtfm = dtf / mi
-        dtir = dtf / 0.4 / (rad[i] * rad[i] * mi)
+        dtir = dtf / 0.4 / (rad[i] * rad[i] * mi) if pmode[i] == 0 else 0.0
         if free:
             for q in range(3):
                 P[i, 1, q] += dtfm * P[i, 3, q]

@@ -113,10 +113,11 @@ class System:
         """The constant external force [N] on the particles at ``rows`` from now (needs P's row 10)."""
         self.P[rows, 10] = force
 
-    def set_motion(self, rows, prescribed: bool, velocity, omega=None) -> None:
+    def set_motion(self, rows, prescribed: bool, velocity, omega=None, spin: bool = True) -> None:
         """Start a prescribed motion (or free integration) of the particles at ``rows`` from now; ``omega``
-        [rad/s], when given, is their prescribed spin (kept: prescribed particles are not integrated)."""
-        self.I[3, rows] = 1.0 if prescribed else 0.0
+        [rad/s], when given, is their prescribed spin (kept: prescribed particles are not integrated);
+        ``spin = False`` integrates free particles without rotation (their spin stays as it is)."""
+        self.I[3, rows] = 1.0 if prescribed else (0.0 if spin else 2.0)
         self.P[rows, 5] = velocity
         if omega is not None:
             self.P[rows, 2] = omega

@@ -4,6 +4,12 @@ Conventions: the probes ``lower`` and ``upper`` are particles 1 and 2; the
 normal ``n`` points from lower to upper; the overlap is
 ``d = r1 + r2 - |x2 - x1|``.  The force on the upper particle along ``n`` is
 positive when repulsive, so the tensile (attractive) force is ``-F.n``.
+
+With clamps (probes ``clamp_upper_k`` and ``clamp_lower_k``), the force
+of the pair is read where the source read it: on the upper clamps, which
+push the upper particle against the lower one (their sum is the force the
+lower particle exerts on the upper one, less the upper particle's inertia
+``m a``); the clamps' travel is the displacement such a test records.
 """
 
 from __future__ import annotations
@@ -23,7 +29,8 @@ def geometry(result) -> dict[str, np.ndarray]:
     dx = up["position"] - lo["position"]
     dist = np.linalg.norm(dx, axis=1)
     n = dx / dist[:, None]
-    F = up["force"]
+    clamps = clamp_probes(result, "upper")
+    F = sum(result.probe(c)["force"] for c in clamps) if clamps else up["force"]
     Fn = np.einsum("ij,ij->i", F, n)
     Ft = F - Fn[:, None] * n
     vrel = up["velocity"] - lo["velocity"]
@@ -115,7 +122,52 @@ def tensile(result, l_bridge: float, A_bridge: float) -> dict:
     for key in ("pull_off_force", "equilibrium_overlap", "tangent_stiffness", "secant_stiffness"):
         out[f"analytic_{key}"] = an[key]
         out[f"{key}_rel_error"] = (out[key] - an[key]) / an[key]
+    if clamp_probes(result, "upper"):
+        out.update(_clamp_stiffness(result, att, win, Fa, an["tangent_stiffness"]))
     return out
+
+
+def clamp_probes(result, which: str) -> list[str]:
+    """Names of the probes on the ``lower`` or ``upper`` particle's clamps (none without clamps)."""
+    return [pr.name for pr in result.scene.output.probes if pr.name.startswith(f"clamp_{which}_")]
+
+
+def clamp_travel(result, axis: int) -> np.ndarray:
+    """Mean displacement [m] of the upper clamps along ``axis`` less the lower clamps', from the first sample."""
+
+    def mean_pos(which):
+        return np.mean([result.probe(c)["position"][:, axis] for c in clamp_probes(result, which)], axis=0)
+
+    u = mean_pos("upper") - mean_pos("lower")
+    return u - u[0]
+
+
+def _in_series(k_bridge: float, meta: dict) -> dict:
+    """Analytic stiffness [N/m] of the bridge in series with the two clamp cages, the clamps sliding and sticking
+    (``cage_stiffness_*``, demwf.experiments.pair_common.clamp_geometry)."""
+    return {f"analytic_clamp_stiffness_{m}": 1.0 / (1.0 / k_bridge + 2.0 / meta[f"cage_stiffness_{m}"])
+            for m in ("slip", "stick")}
+
+
+def _clamp_stiffness(result, att, win, Fa, k_bridge: float) -> dict:
+    """The stiffness a clamped test records: -dF_n/du at F_n = 0 against the clamps' travel u (quadratic fit over
+    the same samples as the tangent stiffness), and its analytic values (:func:`_in_series`)."""
+    u = clamp_travel(result, 2)[att]
+    kc = float("nan")
+    if win.sum() >= 3:
+        c = np.polyfit(u[win] - u[win].mean(), Fa[win], 2)
+        roots = np.roots(c)
+        real = roots[np.isreal(roots)].real
+        if len(real):
+            x0 = real[np.argmin(np.abs(real))]
+            kc = float(-(2 * c[0] * x0 + c[1]))
+    return {"clamp_tangent_stiffness": kc} | _in_series(k_bridge, result.scene.meta)
+
+
+def shear_displacement(result, sel) -> np.ndarray:
+    """x of the upper particle less the lower one's [m] over the samples ``sel``, from the first of them."""
+    x = result.probe("upper")["position"][sel, 0] - result.probe("lower")["position"][sel, 0]
+    return x - x[0]
 
 
 def shear(result, l_bridge: float, A_bridge: float, stage: int = 1) -> dict:
@@ -123,7 +175,11 @@ def shear(result, l_bridge: float, A_bridge: float, stage: int = 1) -> dict:
 
     The shear force is the tangential part of the force on the upper particle
     along -x (it resists the +x motion); the displacement is the upper
-    particle's x relative to its position at the start of ``stage``.
+    particle's x less the lower one's, from the start of ``stage``.  With
+    clamps also ``clamp_tangential_stiffness`` against the clamps' travel and
+    its analytic values (the Mindlin stiffness in series with the cages),
+    ``shear_plateau_clamp_travel`` [m] and ``spin_max`` [rad/s], the largest
+    spin of either particle over the stage.
 
     Returns
     -------
@@ -142,8 +198,7 @@ def shear(result, l_bridge: float, A_bridge: float, stage: int = 1) -> dict:
     sel = result.stage == stage
     if sel.sum() < 5:
         raise ValueError(f"stage {stage} holds fewer than 5 samples")
-    up = result.probe("upper")
-    x = up["position"][sel, 0] - up["position"][sel, 0][0]
+    x = shear_displacement(result, sel)
     Fs = -g["Ft"][sel, 0]
     n_tail = max(3, int(0.3 * sel.sum()))
     plateau = float(np.median(Fs[-n_tail:]))
@@ -161,7 +216,15 @@ def shear(result, l_bridge: float, A_bridge: float, stage: int = 1) -> dict:
     coulomb = float(np.mean(mu * np.abs(fn_cap[-n_tail:])))
     d_held = float(g["d"][sel][0])
     kt_an = float(analytic.mindlin_stiffness(d_held, law.Gs, law.Rs))
-    return {
+    extra = {}
+    if clamp_probes(result, "upper"):
+        u = clamp_travel(result, 0)[sel]
+        u = u - u[0]
+        extra["clamp_tangential_stiffness"] = float(np.polyfit(u[lin], Fs[lin], 1)[0]) if lin.sum() >= 2 else math.nan
+        extra |= _in_series(kt_an, sc.meta)
+        extra["shear_plateau_clamp_travel"] = float(u[-1])
+        extra["spin_max"] = max(float(np.abs(result.probe(q)["omega"][sel]).max()) for q in ("lower", "upper"))
+    return extra | {
         "held_overlap": d_held,
         "friction": mu,
         "tangential_stiffness": kt,

@@ -276,7 +276,7 @@ def deck_context(scene, options: RunOptions, layout: Layout | None = None) -> tu
 
 def _motion_command(group: str, motion) -> str:
     if motion.kind == "free":
-        return f"fix mv_{group} {group} nve/sphere"
+        return f"fix mv_{group} {group} {'nve/sphere' if motion.spin else 'nve'}"
     v = (0.0, 0.0, 0.0) if motion.kind == "fixed" else motion.velocity
     return f"fix mv_{group} {group} move linear {_vec(v)}"
 

@@ -226,7 +226,7 @@ class ReferenceEngine:
                         if f"motion:{g}" in sp.changed and len(ids_by_group[g]):
                             sysm.set_motion(sysm.rows_of(ids_by_group[g]), mo.kind != "free",
                                             mo.velocity if mo.kind == "velocity" else (0.0, 0.0, 0.0),
-                                            mo.angular_velocity)
+                                            mo.angular_velocity, mo.spin)
                     for g, f in sp.forces.items():
                         if f"force:{g}" in sp.changed and len(ids_by_group[g]):
                             sysm.set_force(sysm.rows_of(ids_by_group[g]), f)

@@ -28,6 +28,16 @@ MATERIAL_PARAMS = (
     Param("output_points", 2000, "-", "about this many output samples per stage", kind=int, lo=10, lo_open=False),
 )
 
+CLAMP_PARAMS = (
+    Param("clamps", "none", "-", "none: the two particles are driven directly; four: each is held by four clamp "
+          "spheres (a tetrahedral cage, as the source held them) and the upper clamps are driven instead",
+          kind=str, choices=("none", "four")),
+    Param("clamp_radius_ratio", 0.5, "-", "clamp sphere radius / particle radius (above 0.5 the cages touch the "
+          "other particle)", lo=0.1, hi=0.5, hi_open=False),
+    Param("clamp_preload", 1.0, "-", "each clamp's start force / the analytic pull-off force (below about 0.45 the "
+          "clamps opposite the pull lose contact before pull-off)", lo=0.0),
+)
+
 BRIDGE_PARAMS = (
     Param("l_bridge", None, "m", "bridge length for the bridge modulus (default radius/10)", **POS),
     Param("A_bridge", None, "m^2", "bridge cross-section (default pi (radius/2)^2)", **POS),
@@ -81,39 +91,99 @@ def steps_for(p, distance: float, what: str) -> int:
 
 
 def dt_of(p) -> float:
+    """The scene's step [s]: ``dt_fraction`` of the Rayleigh step of the smallest sphere (a clamp's, if any)."""
     m = material(p)
-    return p["dt_fraction"] * analytic.rayleigh_timestep(p["radius"], m.density, m.G, m.poisson)
+    r = p["radius"] * (p["clamp_radius_ratio"] if p.get("clamps", "none") == "four" else 1.0)
+    return p["dt_fraction"] * analytic.rayleigh_timestep(r, m.density, m.G, m.poisson)
+
+
+#: unit vectors from a particle's centre to its four clamps: a regular tetrahedron, two clamps below the
+#: equator in the x-z plane and two above it in the y-z plane, the same for both particles (so the lower
+#: particle's upper clamps and the upper particle's lower clamps lie in different planes and never touch)
+CAGE = ((math.sqrt(2.0 / 3.0), 0.0, -1.0 / math.sqrt(3.0)), (-math.sqrt(2.0 / 3.0), 0.0, -1.0 / math.sqrt(3.0)),
+        (0.0, math.sqrt(2.0 / 3.0), 1.0 / math.sqrt(3.0)), (0.0, -math.sqrt(2.0 / 3.0), 1.0 / math.sqrt(3.0)))
+
+
+def clamp_geometry(p) -> dict:
+    """The cage of ``clamps = four``: clamp radius r_c [m], each clamp's preload F_0 [N] and overlap
+    delta_0 [m] (Hertz, clamp and particle of the particle's material), the distance centre to clamp [m],
+    and the cage's tangent stiffness [N/m] at the preload along any axis e (a regular tetrahedron is
+    isotropic: sum_i (n_i . e)^2 = 4/3): ``cage_stiffness_slip`` = 4/3 k_n = 2 F_0 / delta_0 with the
+    clamps sliding (their friction is the test's: at mu = 1e-4 they slide at once), ``cage_stiffness_stick``
+    = 4/3 k_n + 8/3 k_t with their Mindlin springs sticking, k_n = 3/2 F_0/delta_0 and k_t =
+    8 G* sqrt(R* delta_0) per clamp."""
+    r = p["radius"]
+    rc = p["clamp_radius_ratio"] * r
+    m = material(p)
+    Es = analytic.effective_youngs(m.E, m.poisson, m.E, m.poisson)
+    Rs = analytic.effective_radius(r, rc)
+    Gs = analytic.effective_shear(m.E, m.poisson, m.E, m.poisson)
+    f0 = p["clamp_preload"] * pair_law(p).pull_off()[1]
+    d0 = (f0 / (4.0 / 3.0 * Es * math.sqrt(Rs))) ** (2.0 / 3.0)
+    kn = 1.5 * f0 / d0 if d0 > 0 else 0.0
+    kt = float(analytic.mindlin_stiffness(d0, Gs, Rs))
+    return {"clamp_radius": rc, "clamp_preload_force": f0, "clamp_preload_overlap": d0,
+            "clamp_distance": r + rc - d0, "cage_stiffness_slip": 4.0 / 3.0 * kn,
+            "cage_stiffness_stick": 4.0 / 3.0 * kn + 8.0 / 3.0 * kt}
+
+
+def _held(motions: dict, clamps: bool) -> dict:
+    """A motion meant for the particle ``lower``/``upper`` goes to its clamps when it has any."""
+    return {(f"clamps_{g}" if clamps else g): m for g, m in motions.items()}
 
 
 def pair_scene(p, experiment: str, overlap: float, stages: list[Stage], motions: dict, upper_velocity,
-               extent: float, meta: dict) -> Scene:
+               extent: float, meta: dict, spin: bool = True) -> Scene:
     """Two equal spheres on the z axis, the upper one at ``overlap`` [m] into the lower.
 
     ``extent`` [m] is how far the upper particle may travel (sizes the box).
     Groups: ``lower`` (particle 1) and ``upper`` (particle 2); probes of the
-    same names.
+    same names.  ``motions`` (and each stage's) name ``lower`` and
+    ``upper``; with ``clamps = four`` they drive the groups ``clamps_lower``
+    (particles 3-6) and ``clamps_upper`` (7-10) instead, the particles are
+    free (``spin = False``: without rotation, E6's suppressed rotation), the clamps are a second material type (the same elastic constants,
+    no cohesion with anything), every clamp is a probe ``clamp_lower_k`` /
+    ``clamp_upper_k`` (k = 1..4) and the meta holds ``clamps = four`` and the
+    cage's figures (:func:`clamp_geometry`).
     """
     r = p["radius"]
     z2 = 2.0 * r - overlap
     L = 4.0 * r + extent
+    clamps = p.get("clamps", "none") == "four"
+    ids, types, radii, pos = [1, 2], [1, 1], [r, r], [(0.0, 0.0, 0.0), (0.0, 0.0, z2)]
+    vel, groups = [(0.0, 0.0, 0.0), upper_velocity], ["lower", "upper"]
+    probes = [Probe(name="lower", particle=1), Probe(name="upper", particle=2)]
+    mats, e, mu, g = [material(p)], p["restitution"], p["mu"], p["gamma"]
+    inter = dict(restitution=[[e]], friction=[[mu]], cohesion_energy_density=[[g]])
+    if clamps:
+        cg = clamp_geometry(p)
+        meta = {**meta, **cg, "clamps": "four"}
+        for which, centre, v in (("lower", 0.0, (0.0, 0.0, 0.0)), ("upper", z2, upper_velocity)):
+            for k, n in enumerate(CAGE):
+                ids.append(len(ids) + 1)
+                types.append(2)
+                radii.append(cg["clamp_radius"])
+                pos.append(tuple(cg["clamp_distance"] * c for c in n[:2]) + (centre + cg["clamp_distance"] * n[2],))
+                vel.append(v)
+                groups.append(f"clamps_{which}")
+                probes.append(Probe(name=f"clamp_{which}_{k + 1}", particle=ids[-1]))
+        mats.append(material(p).model_copy(update={"name": "clamp"}))
+        inter = dict(restitution=[[e, e], [e, e]], friction=[[mu, mu], [mu, mu]],
+                     cohesion_energy_density=[[g, 0.0], [0.0, 0.0]])
+        stages = [st.model_copy(update={"motions": _held(st.motions, True)}) for st in stages]
+        motions = _held(motions, True) | {g: Motion(kind="free", spin=spin) for g in ("lower", "upper")}
     return Scene(
-        name=f"{experiment}-{p['cohesion']}-gamma{p['gamma']:g}",
+        name=f"{experiment}-{p['cohesion']}-gamma{p['gamma']:g}" + ("-clamped" if clamps else ""),
         experiment=experiment,
-        materials=[material(p)],
-        particles=ParticleTable([1, 2], [1, 1], [r, r], [(0.0, 0.0, 0.0), (0.0, 0.0, z2)],
-                                velocity=[(0.0, 0.0, 0.0), upper_velocity], group=["lower", "upper"]),
+        materials=mats,
+        particles=ParticleTable(ids, types, radii, pos, velocity=vel, group=groups),
         motions=motions,
         contact=ContactModel(tangential="history", cohesion=p["cohesion"], rolling="none"),
-        interactions=Interactions(
-            restitution=[[p["restitution"]]],
-            friction=[[p["mu"]]],
-            cohesion_energy_density=[[p["gamma"]]],
-        ),
+        interactions=Interactions(**inter),
         box=Box(lo=(-L, -L, -2.0 * r), hi=(L, L, L + 2.0 * r)),
         timestep=TimeStep(rayleigh_fraction=p["dt_fraction"]),
         stages=stages,
-        output=Output(every=stages[0].output_every or 1, particles_every="none",
-                      probes=[Probe(name="lower", particle=1), Probe(name="upper", particle=2)]),
+        output=Output(every=stages[0].output_every or 1, particles_every="none", probes=probes),
         meta=meta,
     )
 

@@ -12,26 +12,35 @@ equilibrium overlap (the default 1 is that point), held for ``hold_steps``
 steps, then sheared.  Neither particle is integrated, so rotation is
 suppressed exactly.  The shear runs ``shear_factor`` times the analytic slip
 distance mu F_n / k_t, so the Coulomb plateau is reached and recorded.
+``--set clamps=four`` models the source's clamps (the particles free but
+without rotation; ``rotation=free`` lets them roll): docs/validation.md.
 """
 
 from __future__ import annotations
 
 from .. import analytic, plotting
+from ..errors import InputError
 from ..analysis import pair as pair_analysis
 from ..scene import Motion, Stage
 from . import Experiment, Param
-from .pair_common import (BRIDGE_PARAMS, FIXED, MATERIAL_PARAMS, bridge_geometry, equilibrium_overlap, pair_law,
-                          pair_scene, steps_for)
+from .pair_common import (BRIDGE_PARAMS, CLAMP_PARAMS, FIXED, MATERIAL_PARAMS, bridge_geometry, equilibrium_overlap,
+                          pair_law, pair_scene, steps_for)
 
 PARAMS = MATERIAL_PARAMS + (
     Param("mu", 0.2, "-", "sliding friction coefficient", lo=0.0),
     Param("hold_factor", 1.0, "-", "held overlap / analytic equilibrium overlap", lo=0.1, hi=3.0, lo_open=False),
     Param("hold_steps", 100, "-", "steps held before shearing", kind=int, lo=0, lo_open=False),
     Param("shear_factor", 3.0, "-", "shear distance / analytic slip distance", lo=1.0, hi=100.0),
-) + BRIDGE_PARAMS
+    Param("rotation", "suppressed", "-", "with clamps: the particles' rotation suppressed (E6) or free (the lower "
+          "particle then rolls in its cage and the clamps' friction sets the plateau: docs/validation.md)",
+          kind=str, choices=("suppressed", "free")),
+) + CLAMP_PARAMS + BRIDGE_PARAMS
 
 
 def build_scene(p):
+    if p["rotation"] == "free" and p["clamps"] == "none":
+        raise InputError("rotation = free: allowed only with clamps = four (without clamps both particles are "
+                         "driven, so neither rotates)")
     law = pair_law(p)
     d = p["hold_factor"] * equilibrium_overlap(p)
     slip = p["mu"] * float(analytic.hertz_force(d, law.Es, law.Rs)) / float(analytic.mindlin_stiffness(d, law.Gs, law.Rs))
@@ -44,7 +53,7 @@ def build_scene(p):
     ]
     return pair_scene(p, "pair-shear", d, stages, motions={"lower": FIXED, "upper": FIXED},
                       upper_velocity=(0.0, 0.0, 0.0), extent=p["shear_factor"] * slip,
-                      meta={"held_overlap": d, "analytic_slip_distance": slip})
+                      meta={"held_overlap": d, "analytic_slip_distance": slip}, spin=p["rotation"] == "free")
 
 
 def analyse(result, p):
@@ -55,8 +64,7 @@ def analyse(result, p):
 def plot(result, summary, p, out_dir):
     g = pair_analysis.geometry(result)
     sel = result.stage == 1
-    up = result.probe("upper")
-    x = up["position"][sel, 0] - up["position"][sel, 0][0]
+    x = pair_analysis.shear_displacement(result, sel)
     fig, ax = plotting.figure(f"pair-shear (mu = {summary['friction']:g}, {result.engine})",
                               "tangential displacement [nm]", "shear force [nN]")
     ax.plot(x * 1e9, -g["Ft"][sel, 0] * 1e9, ".-", ms=2, lw=0.5, label=f"{result.engine}")

@@ -15,6 +15,9 @@ upper one driven at ``velocity`` along +z until the gap reaches
 these particles m g is about 1e-12 N against forces of 1e-5 N, and both
 particles are prescribed anyway.  Rolling friction is left out: nothing
 rotates, so a cdt torque (which needs a relative rotation) is zero.
+``--set clamps=four`` models the source's clamps instead (a cage of four
+clamp spheres around each particle, the upper clamps driven): the same
+bridge, recorded through the clamps' compliance (docs/validation.md).
 """
 
 from __future__ import annotations
@@ -25,14 +28,14 @@ from .. import plotting
 from ..analysis import pair as pair_analysis
 from ..scene import Motion, Stage
 from . import Experiment, Param
-from .pair_common import (BRIDGE_PARAMS, FIXED, MATERIAL_PARAMS, bridge_geometry, equilibrium_overlap,
+from .pair_common import (BRIDGE_PARAMS, CLAMP_PARAMS, FIXED, MATERIAL_PARAMS, bridge_geometry, equilibrium_overlap,
                           pair_scene, steps_for)
 
 PARAMS = MATERIAL_PARAMS + (
     Param("mu", 1e-4, "-", "sliding friction coefficient", lo=0.0, lo_open=False),
     Param("start_factor", 1.2, "-", "start overlap / analytic equilibrium overlap", lo=1.0, hi=3.0, lo_open=False),
     Param("end_gap_factor", 0.2, "-", "stop when the gap is this many equilibrium overlaps", lo=0.0, hi=10.0),
-) + BRIDGE_PARAMS
+) + CLAMP_PARAMS + BRIDGE_PARAMS
 
 
 def build_scene(p):
