@@ -75,3 +75,40 @@ def test_oblique_rigid_body_limits(tmp_path, angle):
     else:
         # sticking ends in rolling: between the rigid-body 5/7 and full reversal by tangential compliance
         assert -1.0 < a["restitution_tangential"] < 1.0
+
+
+#: Hertz figures of the published tests 1 and 2 (contact time [s], peak force [N], peak overlap [m]) to the
+#: three digits they are quoted with; derived from Hertz theory with each case's published parameters and
+#: matching the paper's curves as digitised in PySPH's chung_test_1/2 data (origin: docs/reference-engine.md)
+PUBLISHED_HERTZ = {"test1-glass": (40.4e-6, 10.7e3, 274e-6), "test1-limestone": (54.2e-6, 7.11e3, 368e-6),
+                   "test2-al-alloy": (732e-6, 11.4e3, 49.7e-6), "test2-mg-alloy": (768e-6, 7.23e3, 52.1e-6)}
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("case", list(experiments.get("impact").param("case").choices[1:]))
+def test_cases_by_name(tmp_path, engine, case):
+    extra = {"test4-alumina": {"angle": 60}, "test4-al-alloy": {"angle": 60}}.get(case, {})
+    s = _run(tmp_path, engine, case=case, **extra)
+    for key in ("max_force", "max_overlap", "contact_time"):
+        if not extra:
+            assert abs(s[f"{key}_rel_error"]) < 2e-3, (key, s[f"{key}_rel_error"])
+    if case in PUBLISHED_HERTZ:
+        tc, fmax, dmax = PUBLISHED_HERTZ[case]
+        assert s["contact_time"] == pytest.approx(tc, rel=2e-3)
+        assert s["max_force"] == pytest.approx(fmax, rel=5e-3)
+        assert s["max_overlap"] == pytest.approx(dmax, rel=2e-3)
+    if extra:  # test 4 at 60 deg: gross sliding, rigid-body theory exact
+        assert s["gross_sliding"]
+        for key in ("restitution_tangential", "spin_after", "rebound_angle_contact"):
+            assert s[key] == pytest.approx(s[f"analytic_{key}"], rel=3e-3), key
+
+
+def test_a_given_parameter_wins_over_the_case():
+    from demwf.experiments import impact
+
+    exp = experiments.get("impact")
+    sc = runs.build(exp, exp.resolve({"case": "test2-al-alloy", "velocity": "0.4"}))
+    assert sc.particles.velocity[0][2] == pytest.approx(-0.4)
+    assert sc.materials[1].youngs_modulus == impact.RIGID * 7.0e10
+    free = runs.build(exp, exp.resolve({}))  # no case: the free defaults, plane-free pair at 10 m/s
+    assert len(free.walls) == 0 and free.particles.velocity[1][2] == pytest.approx(-5.0)

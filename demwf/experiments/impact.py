@@ -10,6 +10,16 @@ large value makes it rigid).  ``angle`` is the incidence angle from the
 normal [deg].  Nothing is simplified: the source tests are exactly such
 two-body impacts.
 
+``case = NAME`` (:data:`CASES`) sets the material, radius, speed, friction,
+restitution and plane of one published test (tests 1-4; each swept quantity
+-- test 3's restitution, test 4's angle -- is left to ``--set``); a
+parameter given explicitly still wins.  The values are those of the open
+implementations of the tests (LIGGGHTS-PFM's ``chung`` examples, Yade's
+``Benchmarks_Chung_and_Ooi``, PySPH's and Kratos' DEM benchmarks), which
+agree on them; their "ideally rigid" plane is ``RIGID`` times the sphere's
+Young's modulus here (E* within 1e-6 of E/(1 - nu^2)).  Tests 5-8 (initial
+spin, tangential speed at fixed normal speed) are not offered.
+
 Analyses (pure functions of the result): ``max_force`` [N] (largest normal
 force), ``max_overlap`` [m], ``contact_time`` [s] (overlap zero crossings,
 interpolated), ``restitution_normal`` = -v_n'/v_n of the relative centre
@@ -31,21 +41,66 @@ from .. import analytic, plotting
 from ..scene import Scene
 from . import Experiment, Param
 
+#: the plane of a case's "ideally rigid" wall: this many times the sphere's Young's modulus
+RIGID = 1e6
+
+#: Chung & Ooi (2011) tests 1-4 by name: radius [m], E [Pa], nu, rho [kg/m^3], speed [m/s] (relative for a
+#: pair: test 1's spheres each move at 10 m/s), friction, restitution, plane (rigid) or a second sphere
+CASES = {
+    "test1-glass": dict(radius=0.010, youngs_modulus=4.8e10, poisson=0.20, density=2800.0, velocity=20.0, mu=0.35,
+                        restitution=1.0, wall=False),
+    "test1-limestone": dict(radius=0.010, youngs_modulus=2.0e10, poisson=0.25, density=2500.0, velocity=20.0,
+                            mu=0.35, restitution=1.0, wall=False),
+    "test2-al-alloy": dict(radius=0.10, youngs_modulus=7.0e10, poisson=0.30, density=2699.0, velocity=0.2, mu=0.0,
+                           restitution=1.0, wall=True),
+    "test2-mg-alloy": dict(radius=0.10, youngs_modulus=4.0e10, poisson=0.35, density=1800.0, velocity=0.2, mu=0.0,
+                           restitution=1.0, wall=True),
+    "test3-alumina": dict(radius=0.0025, youngs_modulus=3.8e11, poisson=0.23, density=4000.0, velocity=3.9, mu=0.0,
+                          wall=True),
+    "test3-cast-iron": dict(radius=0.0025, youngs_modulus=1.0e11, poisson=0.25, density=7000.0, velocity=3.9,
+                            mu=0.0, wall=True),
+    "test4-alumina": dict(radius=0.0025, youngs_modulus=3.8e11, poisson=0.23, density=4000.0, velocity=3.9,
+                          mu=0.092, restitution=0.98, wall=True),
+    "test4-al-alloy": dict(radius=0.0025, youngs_modulus=7.0e10, poisson=0.33, density=2700.0, velocity=3.9,
+                           mu=0.092, restitution=0.98, wall=True),
+}
+#: the free parameters' defaults (no case)
+FREE = dict(radius=0.01, youngs_modulus=4.8e10, poisson=0.2, density=2800.0, velocity=10.0, mu=0.0,
+            restitution=1.0, wall=False)
+
 PARAMS = (
-    Param("radius", 0.01, "m", "sphere radius", lo=0.0),
-    Param("youngs_modulus", 4.8e10, "Pa", "Young's modulus of the sphere(s)", lo=0.0),
-    Param("poisson", 0.2, "-", "Poisson ratio", lo=-1.0, hi=0.5),
-    Param("density", 2800.0, "kg/m^3", "density", lo=0.0),
-    Param("velocity", 10.0, "m/s", "impact speed (relative speed for two spheres)", lo=0.0),
+    Param("case", "none", "-", "a published test by name (Chung & Ooi 2011; sets the parameters marked 'derived')",
+          kind=str, choices=("none",) + tuple(CASES)),
+    Param("radius", None, "m", "sphere radius (default: the case's, else 0.01)", lo=0.0),
+    Param("youngs_modulus", None, "Pa", "Young's modulus of the sphere(s) (default: the case's, else 4.8e10)",
+          lo=0.0),
+    Param("poisson", None, "-", "Poisson ratio (default: the case's, else 0.2)", lo=-1.0, hi=0.5),
+    Param("density", None, "kg/m^3", "density (default: the case's, else 2800)", lo=0.0),
+    Param("velocity", None, "m/s", "impact speed, relative speed for two spheres (default: the case's, else 10)",
+          lo=0.0),
     Param("angle", 0.0, "deg", "incidence angle from the normal", lo=0.0, hi=90.0, lo_open=False),
-    Param("mu", 0.0, "-", "friction coefficient", lo=0.0, lo_open=False),
-    Param("restitution", 1.0, "-", "coefficient of restitution (input of the damping law)", lo=0.05, hi=1.0,
-          hi_open=False),
-    Param("wall", False, "-", "impact on a plane instead of a second sphere", kind=bool),
-    Param("wall_youngs_modulus", None, "Pa", "plane's Young's modulus (default: the sphere's)", lo=0.0),
+    Param("mu", None, "-", "friction coefficient (default: the case's, else 0)", lo=0.0, lo_open=False),
+    Param("restitution", None, "-", "coefficient of restitution, input of the damping law (default: the case's, "
+          "else 1)", lo=0.05, hi=1.0, hi_open=False),
+    Param("wall", None, "-", "impact on a plane instead of a second sphere (default: the case's, else false)",
+          kind=bool),
+    Param("wall_youngs_modulus", None, "Pa", "plane's Young's modulus (default: RIGID x the sphere's for a "
+          "case, else the sphere's)", lo=0.0),
     Param("wall_poisson", None, "-", "plane's Poisson ratio (default: the sphere's)", lo=-1.0, hi=0.5),
     Param("dt_fraction", 0.02, "-", "time step / Rayleigh step", lo=0.0, hi=1.0, hi_open=False),
 )
+
+
+def effective(p) -> dict:
+    """The parameters with every 'derived' one filled in from the case (or the free defaults)."""
+    q = dict(p)
+    base = CASES.get(p["case"], FREE)
+    for k, v in FREE.items():
+        if q.get(k) is None:
+            q[k] = base.get(k, v)
+    if p["case"] != "none" and q["wall"] and q["wall_youngs_modulus"] is None:
+        q["wall_youngs_modulus"] = RIGID * q["youngs_modulus"]
+    return q
 
 
 def _materials(p):
@@ -60,6 +115,7 @@ def _materials(p):
 
 def hertz(p) -> dict:
     """Elastic Hertz impact values for the normal speed component."""
+    p = effective(p)
     m, w = _materials(p)
     r = p["radius"]
     mass = analytic.sphere_mass(r, p["density"])
@@ -76,6 +132,7 @@ def hertz(p) -> dict:
 
 
 def build_scene(p):
+    p = effective(p)
     r, v = p["radius"], p["velocity"]
     th = math.radians(p["angle"])
     vt, vn = v * math.sin(th), v * math.cos(th)
@@ -165,10 +222,36 @@ def analyse(result, p):
     for k in ("max_force", "max_overlap", "contact_time"):
         out[f"analytic_{k}"] = h[k]
         out[f"{k}_rel_error"] = (out[k] - h[k]) / h[k]
+    if result.scene.walls and vt0 > 0:
+        out.update(_oblique(result, p, vt, om, vn, out))
     return out
 
 
+def _oblique(result, p, vt, om, vn, out) -> dict:
+    """Test 4's figures of an oblique impact on the plane: the rebound angle of the contact point [deg] and,
+    in gross sliding (tan a > 3.5 mu (1 + e), e the measured normal restitution), the rigid-body values
+    (Chung & Ooi 2011; Maw, Barber & Fawcett 1976): e_t = 1 - mu (1 + e) cot a, spin 2.5 mu (1 + e) v_n / R,
+    tan(rebound at the contact point) = (tan a - 3.5 mu (1 + e)) / e."""
+    q = effective(p)
+    r = float(result.particles["radius"][-1])
+    t = vt[0] / np.linalg.norm(vt[0])
+    n = np.array([0.0, 0.0, 1.0])
+    vc = vt[-1] + np.cross(om[-1], -r * n)
+    res = {"rebound_angle_contact": math.degrees(math.atan2(float(np.dot(vc, t)), float(vn[-1])))}
+    e, mu, a = out["restitution_normal"], q["mu"], math.radians(out["incident_angle"])
+    sliding = math.tan(a) > 3.5 * mu * (1.0 + e)
+    res["gross_sliding"] = bool(sliding)
+    vn0 = -float(vn[0])
+    nan = math.nan
+    res["analytic_restitution_tangential"] = 1.0 - mu * (1.0 + e) / math.tan(a) if sliding else nan
+    res["analytic_spin_after"] = 2.5 * mu * (1.0 + e) * vn0 / r if sliding else nan
+    res["analytic_rebound_angle_contact"] = (math.degrees(math.atan((math.tan(a) - 3.5 * mu * (1.0 + e)) / e))
+                                             if sliding else nan)
+    return res
+
+
 def plot(result, summary, p, out_dir):
+    p = effective(p)
     d, Fn, *_ = _series(result)
     fig, ax = plotting.figure(f"impact ({result.engine}), angle {p['angle']:g} deg, e = {p['restitution']:g}",
                               "time [us]", "normal force [N]")
