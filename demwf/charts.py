@@ -180,13 +180,14 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
 
 
 # ------------------------------------------------------------------ stability maps
-def time_step_limit(scene) -> dict:
+def time_step_limit(scene, expected: float = math.inf) -> dict:
     """``2 / omega_max`` [s] of the stiffest linearised interaction present at the scene's start: its bonds
-    (demwf.stability.bond_critical_step) and its touching contacts (critical_step, one material), and which
-    one sets it."""
+    (demwf.stability.bond_critical_step) and its touching contacts (critical_step, one material, with the
+    contact damping: ``dt_damped``), or ``expected`` [s], the limit of an interaction still to come
+    (Experiment.critical_step), and which one sets it."""
     from .stability import bond_critical_step, critical_step
 
-    out = {"rayleigh_step": scene.rayleigh_step, "bonds": math.inf, "contacts": math.inf}
+    out = {"rayleigh_step": scene.rayleigh_step, "bonds": math.inf, "contacts": math.inf, "expected": expected}
     if scene.bonds is not None and len(scene.bonds):
         out["bonds"] = bond_critical_step(scene)["dt_critical"]
     P = scene.particles
@@ -197,9 +198,10 @@ def time_step_limit(scene) -> dict:
         c = critical_step(P.position, P.radius, m.density, m.E, m.poisson, g if scene.contact.cohesion != "none"
                           else 0.0, scene.contact.cohesion if scene.contact.cohesion != "none" else "sjkr2",
                           it.restitution[0][0])
-        out["contacts"] = c["dt_critical"]
-    out["dt_critical"] = min(out["bonds"], out["contacts"])
-    out["set_by"] = "bonds" if out["bonds"] <= out["contacts"] else "contacts"
+        out["contacts"] = c["dt_damped"]
+    kinds = ("bonds", "contacts", "expected")
+    out["set_by"] = min(kinds, key=lambda k: out[k])
+    out["dt_critical"] = out[out["set_by"]]
     return out
 
 
@@ -229,8 +231,8 @@ def stability_map(experiment: str, dt_values, stiffness: str, stiffness_values, 
     table["stable_point"] = (table["status"] == "ok")
     limits = {}
     for s in stiffness_values:
-        sc = runs.build(exp, exp.resolve({**fixed, stiffness: s, "dt_fraction": dt_values[0]}))
-        lim = time_step_limit(sc)
+        p = exp.resolve({**fixed, stiffness: s, "dt_fraction": dt_values[0]})
+        lim = time_step_limit(runs.build(exp, p), exp.critical_step(p) if exp.critical_step else math.inf)
         limits[float(s)] = {"limit_over_rayleigh": lim["dt_critical"] / lim["rayleigh_step"], "set_by": lim["set_by"]}
     rows = []
     for (eng, s), g in table.groupby(["engine", stiffness]):

@@ -43,3 +43,21 @@ def test_stability_map_both_engines_fail_at_the_bonds_limit(tmp_path):
     for k, g in b.groupby("harmonic_stiffness"):
         assert g["smallest_failed"].nunique() == 1 and g["largest_stable"].nunique() == 1
     assert b[b["harmonic_stiffness"] == 5e6]["smallest_failed"].iloc[0] == 1.0  # the Rayleigh step fails
+
+
+def test_impact_stability_map_same_on_both_engines(tmp_path):
+    """A contact-only map: energy growth marks the fast impact at 0.5 T_R unstable on both engines, the slow one
+    stays stable, and the expected limit is the Hertz contact at its peak overlap."""
+    from demwf import charts
+
+    out = charts.stability_map("impact", ["0.5", "2"], "velocity", ["0.2", "200"], engines=("reference", "liggghts"),
+                               root=tmp_path / "runs", out_dir=tmp_path / "map")
+    t = out["table"]
+    status = {(r["engine"], float(r["velocity"]), float(r["dt_fraction"])): r["status"] for _, r in t.iterrows()}
+    for v in (0.2, 200.0):
+        for dt in (0.5, 2.0):
+            assert status[("reference", v, dt)] == status[("liggghts", v, dt)]
+    assert status[("reference", 0.2, 0.5)] == "ok" and status[("reference", 200.0, 0.5)] == "unstable"
+    b = out["boundaries"]
+    lim = b[(b["engine"] == "reference") & (b["velocity"] == 200.0)].iloc[0]
+    assert lim["limit_set_by"] == "expected" and 0.9 < lim["limit_2_over_omega_max"] < 1.1

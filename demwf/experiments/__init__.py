@@ -98,7 +98,10 @@ class Experiment:
     ``compute(p, out_dir)`` replaces all three for engine-free experiments;
     ``prepare(p, run) -> p`` makes what the scene needs first, e.g. a specimen:
     ``run(name, params, engine)`` runs (or reuses) another experiment and
-    returns its Outcome.
+    returns its Outcome; ``critical_step(p)`` [s], where given, is ``2 /
+    omega_max`` of the stiffest interaction the run will have when it is not
+    present at the start (an impact's contact at its peak overlap:
+    demwf.charts.time_step_limit).
     """
 
     name: str
@@ -112,6 +115,7 @@ class Experiment:
     prepare: Callable | None = None
     doc: str = ""
     analysis_params: tuple[str, ...] = field(default_factory=tuple)
+    critical_step: Callable | None = None
 
     def param(self, name: str) -> Param:
         for p in self.params:

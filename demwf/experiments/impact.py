@@ -87,7 +87,8 @@ PARAMS = (
     Param("wall_youngs_modulus", None, "Pa", "plane's Young's modulus (default: RIGID x the sphere's for a "
           "case, else the sphere's)", lo=0.0),
     Param("wall_poisson", None, "-", "plane's Poisson ratio (default: the sphere's)", lo=-1.0, hi=0.5),
-    Param("dt_fraction", 0.02, "-", "time step / Rayleigh step", lo=0.0, hi=1.0, hi_open=False),
+    Param("dt_fraction", 0.02, "-", "time step / Rayleigh step (above 1 allowed: an impact's own limit, "
+          "critical_step_expected, lies far above it)", lo=0.0),
 )
 
 
@@ -128,7 +129,28 @@ def hertz(p) -> dict:
     vn = p["velocity"] * math.cos(math.radians(p["angle"]))
     dmax = (15.0 * ms * vn**2 / (16.0 * Es * math.sqrt(Rs))) ** 0.4
     return {"max_overlap": dmax, "max_force": 4.0 / 3.0 * Es * math.sqrt(Rs) * dmax**1.5,
-            "contact_time": 2.868 * (ms**2 / (Rs * Es**2 * vn)) ** 0.2, "vn": vn}
+            "contact_time": 2.868 * (ms**2 / (Rs * Es**2 * vn)) ** 0.2, "vn": vn, "Es": Es, "Rs": Rs, "ms": ms}
+
+
+def critical_step_expected(p) -> float:
+    """``2 / omega_max`` [s] of the stiffest interaction the impact will have: the Hertz contact linearised at
+    the analytic peak overlap, normal ``omega_n^2 = S_n / m*`` (S_n = 2 E* sqrt(R* delta_max)) and, with
+    friction, the tangential spring with the spheres' rotation, ``omega_t^2 = k_t (1/m* + sum R^2/I)``
+    (k_t = 8 G* sqrt(R* delta_max); sum R^2/I = 2.5/m for the plane, 5/m for two equal spheres); damped by
+    the contact damping ratio zeta = sqrt(5/6) |beta(e)| of LIGGGHTS' Hertz model: (2/omega)(sqrt(1 +
+    zeta^2) - zeta) (velocity Verlet, demwf.stability)."""
+    q = effective(p)
+    h = hertz(q)
+    m, w = _materials(q)
+    d = h["max_overlap"]
+    omega = math.sqrt(float(analytic.hertz_stiffness(d, h["Es"], h["Rs"])) / h["ms"])
+    if q["mu"] > 0:
+        Gs = analytic.effective_shear(m["youngs_modulus"], m["poisson"], w["youngs_modulus"], w["poisson"])
+        mass = analytic.sphere_mass(q["radius"], q["density"])
+        rot = (2.5 if q["wall"] else 5.0) / mass
+        omega = max(omega, math.sqrt(float(analytic.mindlin_stiffness(d, Gs, h["Rs"])) * (1.0 / h["ms"] + rot)))
+    zeta = math.sqrt(5.0 / 6.0) * abs(float(analytic.damping_beta(q["restitution"])))
+    return 2.0 / omega * (math.sqrt(1.0 + zeta**2) - zeta)
 
 
 def build_scene(p):
@@ -165,7 +187,8 @@ def build_scene(p):
         "contact": {"tangential": "history"},
         "interactions": {"restitution": mm(p["restitution"]), "friction": mm(p["mu"])},
         "box": {"lo": [-travel, -travel, -travel], "hi": [travel, travel, travel]},
-        "timestep": {"rayleigh_fraction": p["dt_fraction"]},
+        "timestep": {"rayleigh_fraction": p["dt_fraction"], **({"allow_above_rayleigh": True}
+                                                                if p["dt_fraction"] > 1 else {})},
         "stages": [{"name": "impact", "steps": steps, "output_every": 1}],
         "output": {"every": 1, "probes": probes, "particles_every": "none"},
     })
@@ -224,7 +247,25 @@ def analyse(result, p):
         out[f"{k}_rel_error"] = (out[k] - h[k]) / h[k]
     if result.scene.walls and vt0 > 0:
         out.update(_oblique(result, p, vt, om, vn, out))
+    out["energy_ratio"] = _kinetic(result, -1) / _kinetic(result, 0)
+    out["stable"] = bool(np.isfinite(out["energy_ratio"]) and out["energy_ratio"] <= 1.0 + ENERGY_GROWTH)
+    out["stable_criterion"] = f"kinetic energy after / before <= 1 + {ENERGY_GROWTH:g}"
     return out
+
+
+#: an impact whose kinetic energy grows by more than this fraction is unstable (the contact can only dissipate)
+ENERGY_GROWTH = 1e-2
+
+
+def _kinetic(result, k: int) -> float:
+    """Kinetic energy [J] (translation and rotation) of the probed spheres at sample ``k``."""
+    m, r = result.particles["mass"], result.particles["radius"]
+    e = 0.0
+    for i, name in enumerate(pr.name for pr in result.scene.output.probes):
+        s = result.probe(name)
+        j = result.scene.output.probes[i].particle - 1
+        e += 0.5 * m[j] * float(np.sum(s["velocity"][k] ** 2)) + 0.2 * m[j] * r[j] ** 2 * float(np.sum(s["omega"][k] ** 2))
+    return e
 
 
 def _oblique(result, p, vt, om, vn, out) -> dict:
@@ -270,4 +311,5 @@ EXPERIMENT = Experiment(
     analyse=analyse,
     plot=plot,
     doc=__doc__,
+    critical_step=critical_step_expected,
 )
