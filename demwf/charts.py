@@ -124,10 +124,23 @@ def error_table(table, knob: str, props):
     return t
 
 
+def auto_value(exp, knob: str, fixed: dict, root="runs", options=None):
+    """The value ``demwf run --auto`` takes for ``knob`` with the other parameters ``fixed`` (None: no choice)."""
+    from . import auto, runs
+    from .engines import RunOptions
+
+    p = runs.prepared(exp, exp.resolve(fixed), root, options or RunOptions(progress=False))
+    for c in auto.choose(exp, p, set(fixed), runs.build(exp, p)):
+        if c.name == knob:
+            return c
+    return None
+
+
 def speed_accuracy(experiment: str, knob: str | None = None, values=None, engines=("reference",), fixed=None,
-                   root="runs", workers: int = 1, out_dir=None, options=None):
+                   root="runs", workers: int = 1, out_dir=None, options=None, with_auto: bool = False):
     """Sweep the knob, chart every property's error against wall time and particle-steps; return the paths and
-    the measured orders."""
+    the measured orders.  ``with_auto`` adds the value ``demwf run --auto`` chooses for the knob (a star on the
+    chart, ``auto`` in the table)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -147,11 +160,18 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
     if not props:
         raise InputError(f"chart speed-accuracy {experiment}: no properties known for this experiment")
     exp.param(knob)
+    values = list(values)
+    chosen = auto_value(exp, knob, dict(fixed or {}), root, options) if with_auto else None
+    if chosen is not None:
+        auto_text = f"{chosen.value:.4g}"
+        if all(abs(float(v) / float(auto_text) - 1) > 1e-9 for v in values):
+            values.append(auto_text)
     grid = {knob: list(values), **{k: [v] for k, v in (fixed or {}).items()}}
     table, sweep_dir = sweeps.run(experiment, grid, list(engines), root=root, workers=workers,
                                   options=options or RunOptions(progress=False), progress=True)
     bad = table[table["status"] != "ok"]
     t = error_table(table, knob, props)
+    t["auto"] = np.isclose(t[knob].astype(float), float(auto_text), rtol=1e-9) if chosen is not None else False
     from pathlib import Path
 
     out_dir = Path(out_dir or sweep_dir)
@@ -169,14 +189,18 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
             ax.loglog(g[cost], g["rel_error"], "o-", ms=4, color=f"C{k}", label=lab)
             front = g[g[f"pareto_{cost}"]]
             ax.loglog(front[cost], front["rel_error"], "o", ms=9, mfc="none", mec="k")
+            star = g[g["auto"].astype(bool)]
+            ax.loglog(star[cost], star["rel_error"], "*", ms=13, mfc="none", mec=f"C{k}")
     axes[0].set_xlabel("wall time [s]")
     axes[1].set_xlabel("particle-steps")
     axes[0].set_ylabel("relative error against the reference")
     axes[0].legend(fontsize=7)
-    fig.suptitle(f"{experiment}: speed against accuracy over {knob} = {', '.join(values)} (black rings: Pareto front)")
+    star = f"; stars: --auto's {knob} = {auto_text}" if chosen is not None else ""
+    fig.suptitle(f"{experiment}: speed against accuracy over {knob} = {', '.join(values)} (black rings: Pareto front"
+                 f"{star})", fontsize=10)
     png, csv = _save(fig, t, out_dir, stem)
     return {"png": png, "csv": csv, "orders": orders, "failed": bad[["point", "reason"]].to_dict("records"),
-            "table": t}
+            "table": t, "auto": chosen}
 
 
 # ------------------------------------------------------------------ stability maps

@@ -4,7 +4,7 @@
     demwf params EXPERIMENT
     demwf generate EXPERIMENT|SCENE_FILE [--set NAME=VALUE ...] [-o DIR]
     demwf run EXPERIMENT|SCENE_FILE [--engine liggghts|reference] [--set NAME=VALUE ...] [--np N]
-              [--threads N] [--json] [--force] [--vtk]
+              [--threads N] [--json] [--force] [--vtk] [--auto]
     demwf show RUN_DIR                    (several: mean and spread per engine, --keys k1,k2)
     demwf sweep EXPERIMENT|SCENE_FILE --grid NAME=V1,V2 [--grid ...] [--engine E ...] [--workers N]
                 [--executor local|dask] [--scheduler ADDRESS] [--retry-failed]
@@ -172,8 +172,11 @@ def cmd_run(args) -> int:
         summaries.append(dict(out.summary, reused=out.reused))
     else:
         exp = experiments.get(args.experiment)
-        combos = _combinations(exp, _parse_sets(args.set))
+        given = _parse_sets(args.set)
+        combos = _combinations(exp, given)
         for params in combos:
+            if getattr(args, "auto", False):
+                params = _auto(exp, params, given, args, opts)
             out = runs.run_experiment(exp, params, engine=args.engine, root=args.runs, force=args.force,
                                       options=opts, vtk=args.vtk)
             summaries.append(dict(out.summary, reused=out.reused))
@@ -186,6 +189,21 @@ def cmd_run(args) -> int:
     else:
         _print_summary(summaries[0])
     return 0
+
+
+def _auto(exp, params: dict, given, args, opts) -> dict:
+    """``params`` with demwf.auto's choices for what was not given; prints them (to stderr with --json)."""
+    from . import auto
+
+    p = runs.prepared(exp, params, args.runs, opts)
+    choices = auto.choose(exp, p, set(given), runs.build(exp, p))
+    out = sys.stderr if args.json else sys.stdout
+    for c in choices:
+        unit = exp.param(c.name).unit
+        print(f"  auto {c.name} = {c.value:.4g}{'' if unit == '-' else ' ' + unit}: {c.reason}", file=out)
+    if not choices:
+        print("  auto: nothing to choose (every knob given, or none the experiment has)", file=out)
+    return {**params, **{c.name: exp.param(c.name).parse(c.value) for c in choices}}
 
 
 def _print_summary(s: dict) -> None:
@@ -258,12 +276,14 @@ def cmd_chart(args) -> int:
         print(out["boundaries"].to_string(index=False))
         return 0
     out = charts.speed_accuracy(args.experiment, knob, values, args.engine or ["reference"], fixed, args.runs,
-                                args.workers, args.output, opts)
+                                args.workers, args.output, opts, with_auto=args.auto)
     print(f"chart: {out['png']}\ntable: {out['csv']}")
+    if out["auto"] is not None:
+        print(f"  --auto's choice (starred): {out['auto'].name} = {out['auto'].value:.4g} ({out['auto'].reason})")
     for k, v in out["orders"].items():
         print(f"  measured order {k}: {v:.3f}")
     for f in out["failed"]:
-        print(f"  failed point {f['point']}: {f['reason']}")
+        print(f"  failed or unstable point {f['point']}: {f['reason']}")
     return 0
 
 
@@ -375,6 +395,9 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--runs", default="runs", metavar="DIR", help="root of the run directories (default runs)")
             p.add_argument("--timeout", type=float, default=None, metavar="S", help="time limit of one run [s]")
             p.add_argument("--vtk", action="store_true", help="also write VTK files of the frames and tools (vtk/)")
+            p.add_argument("--auto", action="store_true",
+                           help="choose the time step from the stiffest interaction and a quasi-static loading "
+                                "speed for what --set does not give, and print the choices (demwf.auto)")
     p = sub.add_parser("bench", help="reference engine vs LIGGGHTS: speed on a settled bed, or setup time and memory")
     p.add_argument("what", nargs="?", default="speed", choices=("speed", "setup", "indent", "parts", "compile"))
     p.add_argument("--sizes", default=None, help="particle counts (default 1000,10000,50000; setup: 10000,50000,200000)")
@@ -445,6 +468,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="NAME=VALUE", help="a fixed parameter")
     p.add_argument("--engine", action="append", default=None, help="engine(s) (default reference)")
     p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--auto", action="store_true", help="speed-accuracy: add the time step demwf run --auto chooses (starred)")
     p.add_argument("--np", type=int, default=1)
     p.add_argument("--threads", type=int, default=None)
     p.add_argument("--substitute-restitution", type=float, metavar="E")

@@ -200,13 +200,7 @@ def run_experiment(exp, params: dict, engine: str = "liggghts", root="runs", for
     if exp.compute is not None:
         return _run_compute(exp, params, root, force, base)
     if exp.prepare is not None:
-        from . import experiments
-
-        def run(name, p, eng):  # prerequisites are reused when finished, never forced
-            sub = experiments.get(name)
-            return run_experiment(sub, sub.resolve(p), engine=eng, root=root, options=options)
-
-        params = exp.prepare(dict(params), run)
+        params = prepared(exp, params, root, options)
         base = {"experiment": exp.name, "parameters": params}
     t0 = time.perf_counter()
     scene = build(exp, params)
@@ -215,6 +209,19 @@ def run_experiment(exp, params: dict, engine: str = "liggghts", root="runs", for
                      analyse=(lambda r: exp.analyse(r, params)) if exp.analyse else None,
                      plot=(lambda r, v, d: exp.plot(r, v, params, d)) if exp.plot else None,
                      analysis=analysis, summary=base, t_start=t0, vtk=vtk)
+
+
+def prepared(exp, params: dict, root="runs", options: RunOptions = RunOptions()) -> dict:
+    """``params`` after the experiment's prepare step (its specimen made or reused); unchanged without one."""
+    if exp.prepare is None:
+        return params
+    from . import experiments
+
+    def run(name, p, eng):  # prerequisites are reused when finished, never forced
+        sub = experiments.get(name)
+        return run_experiment(sub, sub.resolve(p), engine=eng, root=root, options=options)
+
+    return exp.prepare(dict(params), run)
 
 
 def _with_template(exp, options: RunOptions) -> RunOptions:

@@ -101,7 +101,9 @@ class Experiment:
     returns its Outcome; ``critical_step(p)`` [s], where given, is ``2 /
     omega_max`` of the stiffest interaction the run will have when it is not
     present at the start (an impact's contact at its peak overlap:
-    demwf.charts.time_step_limit).
+    demwf.charts.time_step_limit); ``auto_speed(p, scene)``, where given,
+    returns the quasi-static loading speed ``demwf run --auto`` takes
+    (a demwf.auto.Choice, or None).
     """
 
     name: str
@@ -116,6 +118,7 @@ class Experiment:
     doc: str = ""
     analysis_params: tuple[str, ...] = field(default_factory=tuple)
     critical_step: Callable | None = None
+    auto_speed: Callable | None = None
 
     def param(self, name: str) -> Param:
         for p in self.params:

@@ -359,6 +359,26 @@ def _cross_section(result, summary, out_dir):
     return plotting.save(fig, out_dir / "cross_section.png")
 
 
+def auto_speed(p, scene):
+    """The quasi-static loading speed by the inertial number (demwf.auto.inertial_speed): strain rate v / a over
+    the contact half-width at full depth a = sqrt(2 R h), the bed's weight at its floor as the pressure,
+    P = phi rho g H (phi, H: the bed's packing fraction and height)."""
+    from ..auto import INERTIAL, Choice, inertial_speed
+
+    P, m = scene.particles, scene.materials[0]
+    bottom, top = float((P.position[:, 2] - P.radius).min()), float((P.position[:, 2] + P.radius).max())
+    H = top - bottom
+    lo, hi = np.asarray(scene.box.lo), np.asarray(scene.box.hi)
+    phi = float(np.sum(4.0 / 3.0 * math.pi * P.radius**3)) / ((hi[0] - lo[0]) * (hi[1] - lo[1]) * H)
+    g = float(np.linalg.norm(scene.gravity)) or 9.81
+    pressure = phi * m.density * g * H
+    a = math.sqrt(2.0 * scene.meta["indenter_radius"] * p["depth"])
+    v = inertial_speed(a, 2.0 * float(P.radius.mean()), m.density, pressure)
+    return Choice("speed", v, f"inertial number (v/a) d sqrt(rho/P) <= {INERTIAL:g} with a = sqrt(2 R h) = "
+                  f"{a:.3g} m and P = phi rho g H = {pressure:.3g} Pa (the bed's weight at its floor); necessary, "
+                  "not sufficient: this bed creeps at any speed (docs/indentation.md)")
+
+
 EXPERIMENT = Experiment(
     name="indent-bed",
     title="E2/E3: cylindrical indentation of a cohesive bed (Oliver-Pharr, Tabor, contact width)",
@@ -370,4 +390,5 @@ EXPERIMENT = Experiment(
     prepare=prepare,
     doc=__doc__,
     analysis_params=("contact_threshold",),
+    auto_speed=auto_speed,
 )

@@ -24,12 +24,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import plotting
+from .. import analytic, plotting
 from ..analysis import pair as pair_analysis
 from ..scene import Motion, Stage
 from . import Experiment, Param
 from .pair_common import (BRIDGE_PARAMS, CLAMP_PARAMS, FIXED, MATERIAL_PARAMS, bridge_geometry, equilibrium_overlap,
-                          pair_scene, steps_for)
+                          pair_law, pair_scene, steps_for)
 
 PARAMS = MATERIAL_PARAMS + (
     Param("mu", 1e-4, "-", "sliding friction coefficient", lo=0.0, lo_open=False),
@@ -75,6 +75,21 @@ def plot(result, summary, p, out_dir):
     return [plotting.save(fig, out_dir / "force_overlap.png")]
 
 
+def auto_speed(p, scene):
+    """The fastest pull whose normal damping force at the equilibrium overlap, gamma_n(d_eq) v, stays below
+    demwf.auto.TOLERANCE of the pull-off force (both spheres are driven: the damping is the only rate effect)."""
+    from ..auto import TOLERANCE, Choice
+
+    law = pair_law(p)
+    deq, (_, fpo) = law.equilibrium_overlap(), law.pull_off()
+    m = scene.masses[:2]
+    gn = float(analytic.normal_damping_coefficient(deq, law.Es, law.Rs, analytic.effective_mass(*m),
+                                                   scene.interactions.restitution[0][0]))
+    v = TOLERANCE * fpo / gn
+    return Choice("velocity", v, f"damping force gamma_n v at equilibrium <= {TOLERANCE:g} of the pull-off force "
+                  f"{fpo:.4g} N (gamma_n = {gn:.3g} N s/m at e = {scene.interactions.restitution[0][0]:g})")
+
+
 EXPERIMENT = Experiment(
     name="pair-tensile",
     title="E5: two cohesive particles pulled apart",
@@ -85,4 +100,5 @@ EXPERIMENT = Experiment(
     plot=plot,
     doc=__doc__,
     analysis_params=("l_bridge", "A_bridge"),
+    auto_speed=auto_speed,
 )

@@ -1,0 +1,82 @@
+"""Model economy: the choices ``demwf run --auto`` makes instead of the defaults.
+
+* **The time step** from the stiffest interaction present, not from the
+  Rayleigh rule: ``SAFETY`` times ``2 / omega_max`` of
+  :func:`demwf.charts.time_step_limit` (bonds, the contacts at their actual
+  overlaps with their damping, or the stiffest contact still to come where
+  the experiment states it: ``Experiment.critical_step``).  ``SAFETY = 0.1``:
+  the stability maps (docs/sweeps.md) show impacts gaining energy from
+  0.25-0.5 of their limit, and a tenth resolves the stiffest mode's period
+  by about 30 steps.  When no particle is integrated (every one driven:
+  the two-particle tests) the step sets no accuracy at all (order 0,
+  docs/sweeps.md), so the largest step the experiment allows is taken.
+* **The loading speed** from a quasi-static bound the experiment states
+  (``Experiment.auto_speed``): the damping force against the force measured
+  (pair-tensile), or the inertial number ``I = gamma_dot d sqrt(rho / P)``
+  below ``INERTIAL`` (GDR MiDi 2004: quasi-static below 1e-3; indent-bed).
+  The bound is necessary, not sufficient: a creeping packing (E2, E4) has
+  rate-dependent properties far below it (docs/indentation.md,
+  docs/bending.md).
+
+A parameter given explicitly is never changed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+#: the automatic step is this fraction of 2 / omega_max of the stiffest interaction
+SAFETY = 0.1
+#: quasi-static loading: inertial number below this (GDR MiDi 2004)
+INERTIAL = 1e-3
+#: a property's error from a rate effect the automatic speed allows (pair-tensile's damping)
+TOLERANCE = 1e-3
+
+
+@dataclass(frozen=True)
+class Choice:
+    """One automatic choice: the parameter, its value (in the parameter's unit) and why."""
+
+    name: str
+    value: float
+    reason: str
+
+
+def choose(exp, params: dict, given, scene) -> list[Choice]:
+    """The automatic choices for ``params`` (resolved, after the experiment's prepare step) whose names are
+    not in ``given``; ``scene`` is the experiment's scene for ``params``."""
+    from .charts import time_step_limit
+
+    out = []
+    names = {p.name for p in exp.params}
+    knob = "dt_fraction" if "dt_fraction" in names else "dt" if "dt" in names else None
+    if knob and not ({"dt", "dt_fraction"} & set(given)):
+        P = scene.particles
+        used = {P.group_names[k] for k in np.unique(P.group)}
+        free = any(scene.motion_of(g, k).kind == "free" for g in used for k in range(len(scene.stages)))
+        tr = scene.rayleigh_step
+        if not free:
+            hi = exp.param(knob).hi
+            if hi is not None:
+                out.append(Choice(knob, hi, "every particle is driven: the step sets no accuracy; the largest "
+                                  "the experiment allows"))
+        else:
+            lim = time_step_limit(scene, exp.critical_step(params) if exp.critical_step else math.inf)
+            if math.isfinite(lim["dt_critical"]):
+                dt = SAFETY * lim["dt_critical"]
+                why = (f"{SAFETY:g} x 2/omega_max = {lim['dt_critical']:.3g} s of the stiffest interaction "
+                       f"({lim['set_by']}), {lim['dt_critical'] / tr:.3g} T_R")
+                out.append(Choice(knob, dt / tr if knob == "dt_fraction" else dt, why))
+    if exp.auto_speed is not None:
+        c = exp.auto_speed(params, scene)
+        if c is not None and c.name not in given:
+            out.append(c)
+    return out
+
+
+def inertial_speed(strain_length: float, diameter: float, density: float, pressure: float) -> float:
+    """The largest speed [m/s] with ``I = (v / strain_length) d sqrt(rho / P) <= INERTIAL``."""
+    return INERTIAL * strain_length / (diameter * math.sqrt(density / pressure))

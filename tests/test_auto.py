@@ -1,0 +1,66 @@
+"""``demwf run --auto``: the time step from the stiffest interaction, a quasi-static speed, and what they cost."""
+
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+from demwf import analytic, auto, experiments, runs
+from demwf.charts import time_step_limit
+from demwf.engines import RunOptions
+from demwf.experiments.pair_common import pair_law
+
+
+def _choices(name, given=None):
+    exp = experiments.get(name)
+    p = exp.resolve(given or {})
+    sc = runs.build(exp, p)
+    return exp, p, sc, {c.name: c for c in auto.choose(exp, p, set(given or {}), sc)}
+
+
+def test_driven_pair_takes_the_largest_step_and_a_damping_bounded_speed(runs_root):
+    exp, p, sc, ch = _choices("pair-tensile")
+    assert ch["dt_fraction"].value == exp.param("dt_fraction").hi == 1.0
+    law = pair_law(p)
+    gn = analytic.normal_damping_coefficient(law.equilibrium_overlap(), law.Es, law.Rs,
+                                             analytic.effective_mass(*sc.masses[:2]), p["restitution"])
+    assert ch["velocity"].value == pytest.approx(auto.TOLERANCE * law.pull_off()[1] / gn, rel=1e-12)
+    # run with the choices: the pull-off force within the stated tolerance, at a small part of the default's steps
+    q = {**p, "dt_fraction": ch["dt_fraction"].value, "velocity": ch["velocity"].value}
+    fast = runs.run_experiment(exp, q, engine="reference", root=runs_root, options=RunOptions(progress=False))
+    slow = runs.run_experiment(exp, p, engine="reference", root=runs_root, options=RunOptions(progress=False))
+    assert abs(fast.summary["pull_off_force_rel_error"]) < 1.5 * auto.TOLERANCE
+    assert fast.summary["steps"] < slow.summary["steps"] / 20
+
+
+def test_impact_step_is_a_tenth_of_its_peak_hertz_limit(runs_root):
+    exp, p, sc, ch = _choices("impact")
+    from demwf.experiments.impact import critical_step_expected
+
+    assert ch["dt_fraction"].value == pytest.approx(auto.SAFETY * critical_step_expected(p) / sc.rayleigh_step)
+    s = runs.run_experiment(exp, {**p, "dt_fraction": ch["dt_fraction"].value}, engine="reference",
+                            root=runs_root, options=RunOptions(progress=False)).summary
+    assert s["stable"] and abs(s["max_force_rel_error"]) < 5e-3
+
+
+def test_bonded_chain_step_follows_the_bonds():
+    exp, p, sc, ch = _choices("beam-bonded", {"test": "wave", "law": "harmonic", "n_bonds": "30"})
+    lim = time_step_limit(sc)
+    assert lim["set_by"] == "bonds"
+    assert ch["dt_fraction"].value == pytest.approx(auto.SAFETY * lim["dt_critical"] / sc.rayleigh_step)
+
+
+def test_a_given_parameter_is_never_changed():
+    _, _, _, ch = _choices("pair-tensile", {"dt_fraction": "0.3", "velocity": "1e-4"})
+    assert ch == {}
+
+
+def test_cli_prints_the_choices(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "demwf.cli", "run", "impact", "--engine", "reference", "--auto", "--json",
+                          "--runs", str(tmp_path)], capture_output=True, text=True, check=True)
+    assert "auto dt_fraction = " in out.stderr and "stiffest interaction (expected)" in out.stderr
+    s = json.loads(out.stdout)
+    assert math.isclose(s["parameters"]["dt_fraction"], float(out.stderr.split("auto dt_fraction = ")[1].split(":")[0]),
+                        rel_tol=1e-3)
