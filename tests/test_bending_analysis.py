@@ -256,3 +256,28 @@ def test_chord_modulus_of_a_straight_and_of_a_yielding_curve():
     F = S * np.minimum(d, 0.003 * l * l / (6 * h))
     assert bd.chord_modulus(d, F, l, w, h) == pytest.approx(E, rel=1e-12)
     assert bd.chord_modulus(d[:3], F[:3], l, w, h) != bd.chord_modulus(d[:3], F[:3], l, w, h)  # NaN: too few
+
+
+def test_nonaffine_rearrangement_found_where_planted():
+    """Falk & Langer's D2_min: zero under any affine map, a planted slip of one sphere on the top side found
+    there, first, and nothing found under elastic noise."""
+    rng = np.random.default_rng(3)
+    t = beam()
+    r = t.radius
+    x0 = t.position + rng.normal(0.0, 0.02 * r.mean(), t.position.shape)  # a disordered reference
+    F = np.array([[1.002, 0.0, 0.003], [0.0, 0.999, 0.0], [-0.001, 0.0, 1.001]])  # bending-like shear + stretch
+    x1 = x0 @ F.T
+    D = bd.nonaffine_displacement(x0, x1, r)
+    assert np.nanmax(D) < 1e-9 * r.mean()
+    noisy = x1 + rng.normal(0.0, 1e-3 * r.mean(), x1.shape)
+    assert np.nanmax(bd.nonaffine_displacement(x0, noisy, r)) < 0.05 * r.mean()
+    top = np.argmin(np.abs(x0[:, 0] - 3e-6) + np.abs(x0[:, 2] - x0[:, 2].max()) + np.abs(x0[:, 1] - 2e-6))
+    x2 = noisy.copy()
+    x2[top] += [0.3 * r[top], 0.0, 0.0]  # one sphere slips past its neighbours
+    z_mid = 0.5 * (x0[:, 2].min() + x0[:, 2].max())
+    out = bd.rearrangements(x0, [(1.0, noisy), (2.0, x2)], r, z_mid)
+    assert len(out["time"]) >= 1 and set(out["time"]) == {2.0}
+    assert out["particles"][np.argmax(bd.nonaffine_displacement(x0, x2, r)[out["particles"]])] == top
+    fs = bd.failure_start(out, 0.0)
+    assert fs["failure_side"] == "compressive"
+    assert abs(fs["failure_x"] - 3e-6) < 2 * r.mean()

@@ -44,6 +44,16 @@ What each function computes, and from which source:
   separated (centre distance above the sum of radii) in a later frame, with
   the first frame that shows them open, their midpoint and the side of the
   beam (below the mid-height: tensile; above: compressive).
+* :func:`nonaffine_displacement` and :func:`rearrangements` — where
+  spheres rearrange without any contact opening (frictionless cohesive
+  spheres slide past each other in contact): Falk & Langer's (1998)
+  non-affine displacement, ``D2_min`` of each sphere, the residual of the
+  best affine map ``J`` of its neighbours' separations (neighbours: the
+  spheres within ``r_i + r_j + margin`` in the reference frame),
+  ``D2_min = min_J sum_j |d_ij(t) - J d_ij(0)|^2 / n_i``; a sphere has
+  rearranged once ``sqrt(D2_min)`` exceeds ``threshold`` times the mean
+  radius.  An elastic beam deforms nearly affinely at this scale; a sphere
+  sliding past a neighbour moves by a fraction of its radius.
 * :func:`residual_deflection` — the deflection at which the force on the
   way back up first falls to ``threshold`` times the peak force.
 """
@@ -296,6 +306,69 @@ def opened_contacts(reference, frames, radius, z_mid: float, period_y: float | N
     return {"pairs": pairs[opened][order], "time": t_open[opened][order], "position": pos,
             "side": np.where(pos[:, 2] < z_mid, "tensile", "compressive") if len(pos) else np.array([], str),
             "reference_contacts": int(len(pairs))}
+
+
+def nonaffine_displacement(reference, current, radius, margin: float | None = None,
+                           period_y: float | None = None) -> np.ndarray:
+    """``sqrt(D2_min)`` [m] of every sphere between two frames (see the module docstring; NaN for a sphere
+    with fewer than 3 neighbours).
+
+    Parameters
+    ----------
+    reference, current : (N, 3) arrays
+        Centres [m] of the same spheres in the same row order.
+    radius : (N,) array
+        Radii [m].
+    margin : float, optional
+        Neighbour margin [m] beyond touching (default half the mean radius).
+    period_y : float, optional
+        Period [m] along y of a periodic beam.
+    """
+    x0, x1, r = (np.asarray(a, float) for a in (reference, current, radius))
+    margin = 0.5 * float(r.mean()) if margin is None else margin
+    pairs = contacts(x0, r, margin, period_y)
+    n = len(x0)
+    i = np.concatenate([pairs[:, 0], pairs[:, 1]])
+    j = np.concatenate([pairs[:, 1], pairs[:, 0]])
+    d0 = separation(x0[i], x0[j], period_y)
+    d1 = separation(x1[i], x1[j], period_y)
+    X = np.zeros((n, 3, 3))
+    Y = np.zeros((n, 3, 3))
+    np.add.at(X, i, d1[:, :, None] * d0[:, None, :])
+    np.add.at(Y, i, d0[:, :, None] * d0[:, None, :])
+    count = np.bincount(i, minlength=n)
+    ok = (count >= 3) & (np.abs(np.linalg.det(Y)) > 1e-12 * np.einsum("nii->n", Y) ** 3)
+    J = np.zeros((n, 3, 3))
+    J[ok] = X[ok] @ np.linalg.inv(Y[ok])
+    res = d1 - np.einsum("kab,kb->ka", J[i], d0)
+    D2 = np.bincount(i, weights=np.sum(res * res, axis=1), minlength=n) / np.maximum(count, 1)
+    return np.where(ok, np.sqrt(D2), np.nan)
+
+
+def rearrangements(reference, frames, radius, z_mid: float, threshold: float = 0.05,
+                   period_y: float | None = None) -> dict:
+    """The spheres that rearrange in later ``frames`` (``sqrt(D2_min)`` against ``reference`` above
+    ``threshold`` times the mean radius), in the layout of :func:`opened_contacts` (``time`` of the first
+    frame showing each, ``position`` there, ``side`` below / above ``z_mid``), so :func:`failure_start`
+    reads both; plus ``largest`` (per frame, the largest ``sqrt(D2_min)`` [m])."""
+    r = np.asarray(radius, float)
+    limit = threshold * float(r.mean())
+    t_first = np.full(len(r), np.nan)
+    where = np.full((len(r), 3), np.nan)
+    largest = []
+    for t, x in frames:
+        x = np.asarray(x, float)
+        D = nonaffine_displacement(reference, x, r, period_y=period_y)
+        largest.append(float(np.nanmax(D)) if np.isfinite(D).any() else math.nan)
+        new = (D > limit) & np.isnan(t_first)
+        t_first[new] = t
+        where[new] = x[new]
+    hit = ~np.isnan(t_first)
+    order = np.argsort(t_first[hit], kind="stable")
+    pos = where[hit][order]
+    return {"particles": np.nonzero(hit)[0][order], "time": t_first[hit][order], "position": pos,
+            "side": np.where(pos[:, 2] < z_mid, "tensile", "compressive") if len(pos) else np.array([], str),
+            "largest": np.array(largest)}
 
 
 def failure_start(opened: dict, x_mid: float, majority: float = 0.6) -> dict:

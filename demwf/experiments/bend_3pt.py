@@ -367,15 +367,25 @@ def _opened(result, geo) -> dict:
     names = [s.name for s in sc.stages]
     ks = [k for k, st in enumerate(result.frame_stages) if names[st] in ("load", "unload")]
     if not ks:
-        return {"failure_side": "none", "opened_contacts": 0}
+        return {"failure_side": "none", "opened_contacts": 0, "failure_detector": "none"}
     r = result.particles["radius"]
     ref = result.frame(ks[0])["position"]
-    frames = ((result.frame(k)["time"], result.frame(k)["position"]) for k in ks[1:])
-    op = bd.opened_contacts(ref, frames, r, 0.5 * (geo["beam_bottom"] + geo["beam_top"]), sc.meta.get("period_y"))
+    z_mid = 0.5 * (geo["beam_bottom"] + geo["beam_top"])
+    later = [(result.frame(k)["time"], result.frame(k)["position"]) for k in ks[1:]]
+    op = bd.opened_contacts(ref, later, r, z_mid, sc.meta.get("period_y"))
+    re = bd.rearrangements(ref, later, r, z_mid, period_y=sc.meta.get("period_y"))
     fs = bd.failure_start(op, 0.0)
-    return {**fs, "opened_contacts": int(len(op["time"])), "reference_contacts": op["reference_contacts"],
-            "opened_tensile": int(np.sum(op["side"] == "tensile")),
-            "opened_table": np.column_stack([op["time"], op["position"][:, 0], op["position"][:, 2]]).tolist()}
+    fr = bd.failure_start(re, 0.0)
+    # failure starts where contacts open or, when none does (cohesive spheres slide in contact), where the
+    # spheres first rearrange
+    detector = "opened contacts" if len(op["time"]) else "non-affine rearrangement" if len(re["time"]) else "none"
+    out = fs if len(op["time"]) else fr
+    return {**out, "failure_detector": detector, "opened_contacts": int(len(op["time"])),
+            "reference_contacts": op["reference_contacts"], "opened_tensile": int(np.sum(op["side"] == "tensile")),
+            "opened_table": np.column_stack([op["time"], op["position"][:, 0], op["position"][:, 2]]).tolist(),
+            "rearranged_particles": int(len(re["time"])), "rearrangement_side": fr["failure_side"],
+            "rearrangement_time": fr["failure_time"], "rearrangement_x": fr["failure_x"],
+            "nonaffine_largest": float(np.nanmax(re["largest"])) if len(re["largest"]) else math.nan}
 
 
 def plot(result, summary, p, out_dir):
