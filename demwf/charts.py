@@ -12,10 +12,11 @@ The converged reference of a property is its **analytic value** where the
 experiment reports one (``analytic_<property>`` in the summary; the
 restitution's is the scene's input), otherwise the value of the most
 expensive point of the same engine (most particle-steps), which is then left
-out of the error plot.  With a time-step knob the **measured order** of each
-property is the slope of log(error) against log(dt) fitted over the points
-whose error is at least 10 times the smallest one (below that the error is
-round-off or the reference's own).
+out of the error plot.  The **measured order** of each property is the slope
+of log(error) against log(knob) (the time step: the integrator's order; a
+loading speed: the rate effect's) fitted over the points whose error is at
+least 10 times the smallest one (below that the error is round-off or the
+reference's own).
 """
 
 from __future__ import annotations
@@ -43,7 +44,6 @@ CHARTS = {
     "bend-3pt": ("dt", ["1.5e-11", "3e-11", "6e-11"],
                  ("flexural_modulus", "flexural_modulus_chord", "max_force", "first_drop_deflection")),
 }
-DT_KNOBS = ("dt_fraction", "dt")
 
 
 def _save(fig, table, out_dir, stem):
@@ -112,7 +112,8 @@ def error_table(table, knob: str, props):
             is_ref = how.startswith("the most expensive") and f"({r['point']})" in how
             err = abs(v / ref - 1.0) if ref and not is_ref else math.nan
             run_time = float(r["wall_time"]) - float(r.get("compile_time", 0.0) or 0.0)
-            rows.append({"engine": r["engine"], knob: float(r[knob]), "property": p, "value": v, "reference": ref,
+            kv = float(r[knob]) if isinstance(r[knob], (int, float, np.number)) else r[knob]
+            rows.append({"engine": r["engine"], knob: kv, "property": p, "value": v, "reference": ref,
                          "reference_from": how, "rel_error": err, "wall_time": run_time,
                          "particle_steps": float(r["particle_steps"]), "point": int(r["point"])})
     t = pd.DataFrame(rows)
@@ -145,6 +146,7 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import pandas as pd
 
     from . import sweeps
     from .engines import RunOptions
@@ -181,7 +183,7 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
     orders = {}
     for k, ((eng, p), g) in enumerate(t.groupby(["engine", "property"], sort=False)):
         g = g.sort_values(knob)
-        if knob in DT_KNOBS:
+        if pd.api.types.is_numeric_dtype(g[knob]):
             orders[f"{eng}:{p}"] = order(g[knob], g["rel_error"])
         for ax, cost in zip(axes, ("wall_time", "particle_steps")):
             lab = f"{p} ({eng})" + (f", order {orders[f'{eng}:{p}']:.2f}" if f"{eng}:{p}" in orders and ax is axes[0]
