@@ -25,7 +25,8 @@ each in a fresh process, back to back: the reference engine on ``parallel``
 threads against LIGGGHTS on as many MPI ranks.  Wall times are those of the
 whole command (start of Python to the written summary and plots), and the
 stepping loops alone (LIGGGHTS: the sum of its "Loop time" lines; reference:
-its ``loop_time``).
+its ``loop_time``).  ``demwf bench bend`` — the same for the E4 three-point
+bending test (``demwf run bend-3pt`` on a saved formed beam).
 
 ``demwf bench parts`` — where the time of one step goes in the block sweep
 (:func:`engine.sweep.profile`: the sweep stopped after each part, from the
@@ -170,50 +171,54 @@ def format_setup(res: dict) -> str:
     return "\n".join(lines)
 
 
-def indent_table(preset: str = "small", specimen: str | None = None, parallel: int = 2, repeats: int = 1,
-                 root: str | None = None) -> dict:
-    """E2 indentation end to end on both engines (fresh processes, back to back; the fastest of ``repeats``)."""
+#: the end-to-end benches: experiment, its fixed settings, and the property printed beside the times
+END_TO_END = {"indent": ("indent-bed", {"scene": "E2", "restitution": "0.06"}, "indentation_stiffness"),
+              "bend": ("bend-3pt", {}, "flexural_modulus_chord_indenter")}
+
+
+def end_to_end_table(preset: str = "small", specimen: str | None = None, parallel: int = 2, repeats: int = 1,
+                 root: str | None = None, what: str = "indent") -> dict:
+    """An experiment of :data:`END_TO_END` (E2 indentation, E4 bending) end to end on both engines (fresh
+    processes, back to back; the fastest of ``repeats``) on one specimen, made first if not given."""
+    name, fixed, key = END_TO_END[what]
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(root or tmp)
-        if specimen is None:  # make (or reuse, by hash) the flattened bed as `demwf run indent-bed` does
-            specimen = _specimen(preset, base / "specimens")
+        if specimen is None:  # make (or reuse, by hash) the specimen as `demwf run` does
+            specimen = _specimen(name, {**fixed, "preset": preset}, base / "specimens")
         rows = []
         for engine in ("reference", "liggghts"):
             best = None
             for k in range(repeats):
-                r = _indent_once(engine, preset, specimen, parallel, base / f"{engine}-{k}")
+                r = _end_to_end_once(what, engine, preset, specimen, parallel, base / f"{engine}-{k}")
                 best = r if best is None or r["wall"] < best["wall"] else best
             rows.append(best)
     ref, lig = rows
-    return {"scene": f"indent-bed scene=E2 preset={preset}", "specimen": specimen, "parallel": parallel,
-            "rows": rows, "ratio_wall": lig["wall"] / ref["wall"], "ratio_loop": lig["loop"] / ref["loop"]}
+    sets = " ".join(f"{k}={v}" for k, v in fixed.items())
+    return {"scene": f"{name} {sets} preset={preset}".replace("  ", " "), "specimen": specimen, "parallel": parallel,
+            "rows": rows, "ratio_wall": lig["wall"] / ref["wall"], "ratio_loop": lig["loop"] / ref["loop"],
+            "property": key}
 
 
-def _specimen(preset: str, root: Path) -> str:
+def _specimen(name: str, params: dict, root: Path) -> str:
     from . import experiments, runs
 
-    exp = experiments.get("indent-bed")
-
-    def run(name, params, engine):
-        sub = experiments.get(name)
-        return runs.run_experiment(sub, sub.resolve(params), engine, root=str(root))
-
-    p = exp.prepare(exp.resolve({"preset": preset, "scene": "E2"}), run)
-    return p["specimen"]
+    exp = experiments.get(name)
+    return runs.prepared(exp, exp.resolve(params), root=str(root))["specimen"]
 
 
-def _indent_once(engine: str, preset: str, specimen: str, parallel: int, out: Path) -> dict:
+def _end_to_end_once(what: str, engine: str, preset: str, specimen: str, parallel: int, out: Path) -> dict:
     import time
 
+    name, fixed, key = END_TO_END[what]
     par = ["--threads", str(parallel)] if engine == "reference" else ["--np", str(parallel)]
-    cmd = [sys.executable, "-m", "demwf.cli", "run", "indent-bed", "--engine", engine, *par, "--runs", str(out),
-           "--set", "scene=E2", "--set", f"preset={preset}", "--set", f"specimen={specimen}",
-           "--set", "restitution=0.06", "--json"]
+    sets = [a for k, v in fixed.items() for a in ("--set", f"{k}={v}")]
+    cmd = [sys.executable, "-m", "demwf.cli", "run", name, "--engine", engine, *par, "--runs", str(out), *sets,
+           "--set", f"preset={preset}", "--set", f"specimen={specimen}", "--json"]
     t0 = time.perf_counter()
     p = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
     wall = time.perf_counter() - t0
     if p.returncode != 0:
-        raise RuntimeError(f"indent-bed on {engine} failed: {p.stderr.strip().splitlines()[-1:]}")
+        raise RuntimeError(f"{name} on {engine} failed: {p.stderr.strip().splitlines()[-1:]}")
     s = json.loads(p.stdout.strip().splitlines()[-1])
     if engine == "liggghts":
         log = (Path(s["run_dir"]) / "log.liggghts").read_text()
@@ -221,15 +226,17 @@ def _indent_once(engine: str, preset: str, specimen: str, parallel: int, out: Pa
     else:
         loop = json.loads((Path(s["run_dir"]) / "summary.json").read_text()).get("loop_time") or s["wall_time"]
     return {"engine": engine, "parallel": parallel, "wall": wall, "engine_wall": s["wall_time"], "loop": loop,
-            "steps": s["steps"], "n": s["n_particles"], "indentation_stiffness": s["indentation_stiffness"]}
+            "steps": s["steps"], "n": s["n_particles"], key: s.get(key)}
 
 
-def format_indent(res: dict) -> str:
+def format_end_to_end(res: dict) -> str:
+    key = res.get("property", "indentation_stiffness")
     lines = [f"{res['scene']}, {res['parallel']} threads vs {res['parallel']} ranks, specimen {res['specimen']}",
-             f"{'engine':>10} {'N':>6} {'steps':>7} {'wall [s]':>9} {'engine [s]':>10} {'loop [s]':>9} {'S [N/m]':>9}"]
+             f"{'engine':>10} {'N':>6} {'steps':>8} {'wall [s]':>9} {'engine [s]':>10} {'loop [s]':>9} {key}"]
     for r in res["rows"]:
-        lines.append(f"{r['engine']:>10} {r['n']:6d} {r['steps']:7d} {r['wall']:9.1f} {r['engine_wall']:10.1f} "
-                     f"{r['loop']:9.1f} {r['indentation_stiffness']:9.4g}")
+        v = r.get(key)
+        lines.append(f"{r['engine']:>10} {r['n']:6d} {r['steps']:8d} {r['wall']:9.1f} {r['engine_wall']:10.1f} "
+                     f"{r['loop']:9.1f} {v if v is None else format(v, '.4g')}")
     lines.append(f"LIGGGHTS / reference: wall {res['ratio_wall']:.2f}x, stepping loop {res['ratio_loop']:.2f}x")
     return "\n".join(lines)
 

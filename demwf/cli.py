@@ -15,7 +15,7 @@
     demwf analyse bending FILE --span L --width W --height H [--deflection-column C --force-column C]
     demwf bench [--sizes 1000,10000,50000] [--steps N] [--json]
     demwf bench setup [--sizes 10000,50000,200000]
-    demwf bench indent [--preset small|full] [--specimen RUN_DIR] [--parallel 2]
+    demwf bench indent|bend [--preset small|full] [--specimen RUN_DIR] [--parallel 2]
     demwf bench parts [--specimen RUN_DIR]
     demwf bench compile
 
@@ -346,9 +346,10 @@ def cmd_bench(args) -> int:
 
     if args.steps is not None and args.steps < 1:
         raise InputError(f"--steps = {args.steps}: allowed range [1, inf)")
-    if args.what == "indent":
-        res = bench.indent_table(args.preset, args.specimen, parallel=args.parallel, repeats=args.repeats)
-        print(json.dumps(res, sort_keys=True) if args.json else bench.format_indent(res))
+    if args.what in bench.END_TO_END:
+        res = bench.end_to_end_table(args.preset, args.specimen, parallel=args.parallel, repeats=args.repeats,
+                                 what=args.what)
+        print(json.dumps(res, sort_keys=True) if args.json else bench.format_end_to_end(res))
         return 0
     if args.what == "parts":
         res = bench.parts_table(args.specimen)
@@ -399,15 +400,15 @@ def build_parser() -> argparse.ArgumentParser:
                            help="choose the time step from the stiffest interaction and a quasi-static loading "
                                 "speed for what --set does not give, and print the choices (demwf.auto)")
     p = sub.add_parser("bench", help="reference engine vs LIGGGHTS: speed on a settled bed, or setup time and memory")
-    p.add_argument("what", nargs="?", default="speed", choices=("speed", "setup", "indent", "parts", "compile"))
+    p.add_argument("what", nargs="?", default="speed", choices=("speed", "setup", "indent", "bend", "parts", "compile"))
     p.add_argument("--sizes", default=None, help="particle counts (default 1000,10000,50000; setup: 10000,50000,200000)")
     p.add_argument("--steps", type=int, default=None, help="steps per run (default 2e7 / N, at least 200)")
     p.add_argument("--repeats", type=int, default=1, help="runs per configuration; the fastest counts")
-    p.add_argument("--preset", default="small", choices=("small", "full"), help="indent: the indent-bed preset")
+    p.add_argument("--preset", default="small", choices=("small", "full"), help="indent, bend: the preset of indent-bed or bend-3pt")
     p.add_argument("--specimen", default=None, metavar="RUN_DIR",
-                   help="indent: a flattened E2 bed (default: made by pour + flatten-bed, as demwf run does); "
+                   help="indent: a flattened E2 bed, bend: a formed beam (default: made as demwf run does); "
                    "parts: a saved bed profiled beside the bench bed")
-    p.add_argument("--parallel", type=int, default=2, help="indent: reference threads = LIGGGHTS ranks (default 2)")
+    p.add_argument("--parallel", type=int, default=2, help="indent, bend: reference threads = LIGGGHTS ranks (default 2)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench)
     p = sub.add_parser("analyse", help="analyse a force-depth or force-deflection table demwf did not produce")
