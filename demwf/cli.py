@@ -404,11 +404,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sizes", default=None, help="particle counts (default 1000,10000,50000; setup: 10000,50000,200000)")
     p.add_argument("--steps", type=int, default=None, help="steps per run (default 2e7 / N, at least 200)")
     p.add_argument("--repeats", type=int, default=1, help="runs per configuration; the fastest counts")
-    p.add_argument("--preset", default="small", choices=("small", "full"), help="indent, bend: the preset of indent-bed or bend-3pt")
+    p.add_argument("--preset", default="small", choices=("small", "full"),
+                   help="indent, bend: the preset of indent-bed or bend-3pt")
     p.add_argument("--specimen", default=None, metavar="RUN_DIR",
                    help="indent: a flattened E2 bed, bend: a formed beam (default: made as demwf run does); "
                    "parts: a saved bed profiled beside the bench bed")
-    p.add_argument("--parallel", type=int, default=2, help="indent, bend: reference threads = LIGGGHTS ranks (default 2)")
+    p.add_argument("--parallel", type=int, default=2,
+                   help="indent, bend: reference threads = LIGGGHTS ranks (default 2)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench)
     p = sub.add_parser("analyse", help="analyse a force-depth or force-deflection table demwf did not produce")
