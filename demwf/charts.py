@@ -208,8 +208,8 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
 # ------------------------------------------------------------------ stability maps
 def time_step_limit(scene, expected: float = math.inf) -> dict:
     """``2 / omega_max`` [s] of the stiffest linearised interaction present at the scene's start: its bonds
-    (demwf.stability.bond_critical_step) and its touching contacts (critical_step, one material, with the
-    contact damping: ``dt_damped``), or ``expected`` [s], the limit of an interaction still to come
+    (demwf.stability.bond_critical_step) and its touching contacts (critical_step, when the particles are of one
+    material, with the contact damping: ``dt_damped``), or ``expected`` [s], the limit of an interaction still to come
     (Experiment.critical_step), and which one sets it."""
     from .stability import bond_critical_step, critical_step
 
@@ -217,13 +217,15 @@ def time_step_limit(scene, expected: float = math.inf) -> dict:
     if scene.bonds is not None and len(scene.bonds):
         out["bonds"] = bond_critical_step(scene)["dt_critical"]
     P = scene.particles
-    if len(scene.materials) == 1 and len(P) > 1:
-        m = scene.materials[0]
+    types = np.unique(P.type)
+    if len(types) == 1 and len(P) > 1:  # the particles of one material (tools may have others)
+        t = int(types[0]) - 1
+        m = scene.materials[t]
         it = scene.interactions
-        g = it.cohesion_energy_density[0][0] if it.cohesion_energy_density else 0.0
+        g = it.cohesion_energy_density[t][t] if it.cohesion_energy_density else 0.0
         c = critical_step(P.position, P.radius, m.density, m.E, m.poisson, g if scene.contact.cohesion != "none"
                           else 0.0, scene.contact.cohesion if scene.contact.cohesion != "none" else "sjkr2",
-                          it.restitution[0][0])
+                          it.restitution[t][t])
         out["contacts"] = c["dt_damped"]
     kinds = ("bonds", "contacts", "expected")
     out["set_by"] = min(kinds, key=lambda k: out[k])

@@ -127,9 +127,9 @@ def clamp_geometry(p) -> dict:
             "cage_stiffness_stick": 4.0 / 3.0 * kn + 8.0 / 3.0 * kt}
 
 
-def _held(motions: dict, clamps: bool) -> dict:
-    """A motion meant for the particle ``lower``/``upper`` goes to its clamps when it has any."""
-    return {(f"clamps_{g}" if clamps else g): m for g, m in motions.items()}
+def _to_clamps(motions: dict) -> dict:
+    """The motions meant for the particles ``lower``/``upper``, given to their clamps instead."""
+    return {f"clamps_{g}": m for g, m in motions.items()}
 
 
 def pair_scene(p, experiment: str, overlap: float, stages: list[Stage], motions: dict, upper_velocity,
@@ -141,10 +141,11 @@ def pair_scene(p, experiment: str, overlap: float, stages: list[Stage], motions:
     same names.  ``motions`` (and each stage's) name ``lower`` and
     ``upper``; with ``clamps = four`` they drive the groups ``clamps_lower``
     (particles 3-6) and ``clamps_upper`` (7-10) instead, the particles are
-    free (``spin = False``: without rotation, E6's suppressed rotation), the clamps are a second material type (the same elastic constants,
-    no cohesion with anything), every clamp is a probe ``clamp_lower_k`` /
-    ``clamp_upper_k`` (k = 1..4) and the meta holds ``clamps = four`` and the
-    cage's figures (:func:`clamp_geometry`).
+    free (``spin = False``: without rotation, E6's suppressed rotation), the
+    clamps are a second material type (the same elastic constants, no
+    cohesion with anything), every clamp is a probe ``clamp_lower_k`` /
+    ``clamp_upper_k`` (k = 1..4) and the meta holds ``clamps = four`` and
+    the cage's figures (:func:`clamp_geometry`).
     """
     r = p["radius"]
     z2 = 2.0 * r - overlap
@@ -153,8 +154,8 @@ def pair_scene(p, experiment: str, overlap: float, stages: list[Stage], motions:
     ids, types, radii, pos = [1, 2], [1, 1], [r, r], [(0.0, 0.0, 0.0), (0.0, 0.0, z2)]
     vel, groups = [(0.0, 0.0, 0.0), upper_velocity], ["lower", "upper"]
     probes = [Probe(name="lower", particle=1), Probe(name="upper", particle=2)]
-    mats, e, mu, g = [material(p)], p["restitution"], p["mu"], p["gamma"]
-    inter = dict(restitution=[[e]], friction=[[mu]], cohesion_energy_density=[[g]])
+    mats, e, mu, gamma = [material(p)], p["restitution"], p["mu"], p["gamma"]
+    inter = dict(restitution=[[e]], friction=[[mu]], cohesion_energy_density=[[gamma]])
     if clamps:
         cg = clamp_geometry(p)
         meta = {**meta, **cg, "clamps": "four"}
@@ -169,9 +170,9 @@ def pair_scene(p, experiment: str, overlap: float, stages: list[Stage], motions:
                 probes.append(Probe(name=f"clamp_{which}_{k + 1}", particle=ids[-1]))
         mats.append(material(p).model_copy(update={"name": "clamp"}))
         inter = dict(restitution=[[e, e], [e, e]], friction=[[mu, mu], [mu, mu]],
-                     cohesion_energy_density=[[g, 0.0], [0.0, 0.0]])
-        stages = [st.model_copy(update={"motions": _held(st.motions, True)}) for st in stages]
-        motions = _held(motions, True) | {g: Motion(kind="free", spin=spin) for g in ("lower", "upper")}
+                     cohesion_energy_density=[[gamma, 0.0], [0.0, 0.0]])
+        stages = [st.model_copy(update={"motions": _to_clamps(st.motions)}) for st in stages]
+        motions = _to_clamps(motions) | {g: Motion(kind="free", spin=spin) for g in ("lower", "upper")}
     return Scene(
         name=f"{experiment}-{p['cohesion']}-gamma{p['gamma']:g}" + ("-clamped" if clamps else ""),
         experiment=experiment,
