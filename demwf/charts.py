@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from .errors import InputError
+from .errors import DemwfError, InputError
 
 #: per experiment: the default knob and its values, and the properties charted
 CHARTS = {
@@ -116,7 +116,8 @@ def error_table(table, knob: str, props):
             rows.append({"engine": r["engine"], knob: kv, "property": p, "value": v, "reference": ref,
                          "reference_from": how, "rel_error": err, "wall_time": run_time,
                          "particle_steps": float(r["particle_steps"]), "point": int(r["point"])})
-    t = pd.DataFrame(rows)
+    t = pd.DataFrame(rows, columns=["engine", knob, "property", "value", "reference", "reference_from", "rel_error",
+                                    "wall_time", "particle_steps", "point"])
     t["pareto_wall_time"] = False
     t["pareto_particle_steps"] = False
     for (_eng, _p), g in t.groupby(["engine", "property"]):
@@ -172,6 +173,10 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
     table, sweep_dir = sweeps.run(experiment, grid, list(engines), root=root, workers=workers,
                                   options=options or RunOptions(progress=False), progress=True)
     bad = table[table["status"] != "ok"]
+    if not (table["status"] == "ok").any():
+        reasons = "; ".join(sorted({f"{r['status']}: {r['reason']}"[:160] for _, r in bad.iterrows()}))
+        raise DemwfError(f"chart speed-accuracy {experiment}: no point of the sweep is stable, nothing to chart "
+                         f"(table: {sweep_dir / 'results.csv'}; {reasons})")
     t = error_table(table, knob, props)
     t["auto"] = np.isclose(t[knob].astype(float), float(auto_text), rtol=1e-9) if chosen is not None else False
     from pathlib import Path
