@@ -133,7 +133,7 @@ def run_point(point: Point, root: str, options: dict, retry_failed: bool = False
         row.update({k: v for k, v in s.items() if _scalar(v) and k not in row})
         unstable = s.get("stable") is False
         row.update(reused=out.reused, run_dir=str(out.path), status="unstable" if unstable else "ok",
-                   reason=f"not {s.get('stable_criterion', 'stable')}" if unstable else "")
+                   reason=f"fails its stability criterion ({s.get('stable_criterion', 'stable')})" if unstable else "")
     except (DemwfError, Exception) as exc:  # a failing point is a result, not the end of the sweep
         row.update(status="failed", reason=f"{type(exc).__name__}: {exc}", reused=False)
     row.setdefault("wall_time", time.perf_counter() - t0)
