@@ -139,3 +139,23 @@ def test_flatten_end_depth_places_the_plate(specimen):
     assert plate.point[2] - travel == pytest.approx(np.percentile(tops, 99) - 5e-5, rel=1e-12)
     default = runs.build(fl, fl.resolve({"specimen": pour_dir}))
     assert next(w for w in default.walls if w.name == "plate").point[2] == pytest.approx(tops.max(), rel=1e-12)
+
+
+def test_step_above_the_damped_limit_is_warned(specimen):
+    """The bed's contacts with their damping limit the step (E2 small: below the source's 1e-6 s,
+    docs/indentation.md); the summary warns above the limit, not under it."""
+    from demwf.experiments.indent_bed import _step_check
+    from demwf.stability import critical_step
+
+    root, spec = specimen
+    exp = experiments.get("indent-bed")
+    base = {"specimen": str(spec.path), "restitution": "0.06", "radius": "3e-4", "depth": "1.5e-4"}
+    sc = runs.build(exp, exp.resolve(base))
+    P, m = sc.particles, sc.materials[0]
+    lim = critical_step(P.position, P.radius, m.density, m.E, m.poisson, sc.interactions.cohesion_energy_density[0][0],
+                        sc.contact.cohesion, 0.06)["dt_damped"]
+    assert _step_check(sc)["dt_limit_damped"] == pytest.approx(lim, rel=1e-9)
+    coarse = _step_check(runs.build(exp, exp.resolve({**base, "dt": str(2.0 * lim)})))
+    assert "warning" in coarse and coarse["dt_over_limit"] == pytest.approx(2.0)
+    fine = _step_check(runs.build(exp, exp.resolve({**base, "dt": str(0.5 * lim)})))
+    assert "warning" not in fine and fine["dt_over_limit"] == pytest.approx(0.5)

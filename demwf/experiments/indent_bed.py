@@ -231,6 +231,22 @@ def analyse(result, p):
         out.update(packing_fraction=st["packing_fraction"], coordination=st["coordination"],
                    bed_height=st["bed_height"])
     out["n_particles"] = int(result.attrs["n_particles"])
+    out.update(_step_check(sc))
+    return out
+
+
+def _step_check(scene) -> dict:
+    """The bed's time-step limit from its contacts linearised with their damping (demwf.charts.time_step_limit)
+    and a warning when the run's step is above it: the E2 bed at the source's 1e-6 s is softened by 19-33 %
+    against 2.5e-7 s (docs/indentation.md)."""
+    from ..charts import time_step_limit
+
+    lim = time_step_limit(scene)["contacts"]
+    out = {"dt_limit_damped": lim, "dt_over_limit": scene.dt / lim}
+    if scene.dt > lim:
+        out["warning"] = (f"dt = {scene.dt:.3g} s is above the bed's damped time-step limit {lim:.3g} s: the "
+                          f"moduli are not converged (E2: 19-33 % low at 1e-6 s); --set dt={0.3 * lim:.2g} or less "
+                          "(docs/indentation.md)")
     return out
 
 
