@@ -77,6 +77,8 @@ PARAMS = (
           lo_open=False),
     Param("stable_speed", 3.0, "m/s", "a sphere faster than this marks the run unstable", lo=0.0),
     Param("frames", 40, "-", "particle frames over the run", kind=int, lo=2, lo_open=False),
+    Param("sample_travel", 1e-6, "m", "indenter travel between two force samples (the force under a stiff "
+          "lattice is a train of impacts: sample finely to compare its peaks)", lo=0.0),
 )
 
 
@@ -129,7 +131,7 @@ def build_scene(p):
     n_lift = int(math.ceil(travel / (vu * dt)))
     total = n_settle + n_load + n_lift
     fr = max(1, total // p["frames"])
-    every = max(1, int(round(1e-6 / (v * dt))))  # a force sample per micrometre of travel
+    every = max(1, int(round(p["sample_travel"] / (v * dt))))  # a force sample per sample_travel
     stages = []
     if n_settle:
         stages.append(dict(name="settle", steps=n_settle, output_every=max(1, min(every, n_settle)),
