@@ -192,7 +192,8 @@ def cmd_run(args) -> int:
 
 
 def _auto(exp, params: dict, given, args, opts) -> dict:
-    """``params`` with demwf.auto's choices for what was not given; prints them (to stderr with --json)."""
+    """``params`` with demwf.auto's choices for what was not given, and the specimen they were chosen on (so a
+    new step does not make a new specimen); prints them (to stderr with --json)."""
     from . import auto
 
     p = runs.prepared(exp, params, args.runs, opts)
@@ -203,7 +204,7 @@ def _auto(exp, params: dict, given, args, opts) -> dict:
         print(f"  auto {c.name} = {c.value:.4g}{'' if unit == '-' else ' ' + unit}: {c.reason}", file=out)
     if not choices:
         print("  auto: nothing to choose (every knob given, or none the experiment has)", file=out)
-    return {**params, **{c.name: exp.param(c.name).parse(c.value) for c in choices}}
+    return {**p, **{c.name: exp.param(c.name).parse(c.value) for c in choices}}
 
 
 def _print_summary(s: dict) -> None:
