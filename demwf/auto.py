@@ -77,6 +77,15 @@ def choose(exp, params: dict, given, scene) -> list[Choice]:
     return out
 
 
+def prepared_choices(exp, params: dict, given, root="runs", options=None) -> tuple[dict, list[Choice]]:
+    """``params`` after the experiment's prepare step (its specimen made or reused) and the choices for it."""
+    from . import runs
+    from .engines import RunOptions
+
+    p = runs.prepared(exp, params, root, options or RunOptions(progress=False))
+    return p, choose(exp, p, set(given), runs.build(exp, p))
+
+
 def inertial_speed(strain_length: float, diameter: float, density: float, pressure: float) -> float:
     """The largest speed [m/s] with ``I = (v / strain_length) d sqrt(rho / P) <= INERTIAL``."""
     return INERTIAL * strain_length / (diameter * math.sqrt(density / pressure))

@@ -177,7 +177,7 @@ END_TO_END = {"indent": ("indent-bed", {"scene": "E2", "restitution": "0.06"}, "
 
 
 def end_to_end_table(preset: str = "small", specimen: str | None = None, parallel: int = 2, repeats: int = 1,
-                 root: str | None = None, what: str = "indent") -> dict:
+                     root: str | None = None, what: str = "indent") -> dict:
     """An experiment of :data:`END_TO_END` (E2 indentation, E4 bending) end to end on both engines (fresh
     processes, back to back; the fastest of ``repeats``) on one specimen, made first if not given."""
     name, fixed, key = END_TO_END[what]
@@ -193,8 +193,8 @@ def end_to_end_table(preset: str = "small", specimen: str | None = None, paralle
                 best = r if best is None or r["wall"] < best["wall"] else best
             rows.append(best)
     ref, lig = rows
-    sets = " ".join(f"{k}={v}" for k, v in fixed.items())
-    return {"scene": f"{name} {sets} preset={preset}".replace("  ", " "), "specimen": specimen, "parallel": parallel,
+    scene = " ".join([name, *(f"{k}={v}" for k, v in fixed.items()), f"preset={preset}"])
+    return {"scene": scene, "specimen": specimen, "parallel": parallel,
             "rows": rows, "ratio_wall": lig["wall"] / ref["wall"], "ratio_loop": lig["loop"] / ref["loop"],
             "property": key}
 

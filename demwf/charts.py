@@ -128,14 +128,10 @@ def error_table(table, knob: str, props):
 
 def auto_value(exp, knob: str, fixed: dict, root="runs", options=None):
     """The value ``demwf run --auto`` takes for ``knob`` with the other parameters ``fixed`` (None: no choice)."""
-    from . import auto, runs
-    from .engines import RunOptions
+    from .auto import prepared_choices
 
-    p = runs.prepared(exp, exp.resolve(fixed), root, options or RunOptions(progress=False))
-    for c in auto.choose(exp, p, set(fixed), runs.build(exp, p)):
-        if c.name == knob:
-            return c
-    return None
+    _, choices = prepared_choices(exp, exp.resolve(fixed), fixed, root, options)
+    return next((c for c in choices if c.name == knob), None)
 
 
 def speed_accuracy(experiment: str, knob: str | None = None, values=None, engines=("reference",), fixed=None,
@@ -213,9 +209,9 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
 # ------------------------------------------------------------------ stability maps
 def time_step_limit(scene, expected: float = math.inf) -> dict:
     """``2 / omega_max`` [s] of the stiffest linearised interaction present at the scene's start: its bonds
-    (demwf.stability.bond_critical_step) and its touching contacts (critical_step, when the particles are of one
-    material, with the contact damping: ``dt_damped``), or ``expected`` [s], the limit of an interaction still to come
-    (Experiment.critical_step), and which one sets it."""
+    (demwf.stability.bond_critical_step) and its touching contacts (critical_step, when the particles are of
+    one material, with the contact damping: ``dt_damped``), or ``expected`` [s], the limit of an interaction
+    still to come (Experiment.critical_step), and which one sets it."""
     from .stability import bond_critical_step, critical_step
 
     out = {"rayleigh_step": scene.rayleigh_step, "bonds": math.inf, "contacts": math.inf, "expected": expected}

@@ -194,10 +194,9 @@ def cmd_run(args) -> int:
 def _auto(exp, params: dict, given, args, opts) -> dict:
     """``params`` with demwf.auto's choices for what was not given, and the specimen they were chosen on (so a
     new step does not make a new specimen); prints them (to stderr with --json)."""
-    from . import auto
+    from .auto import prepared_choices
 
-    p = runs.prepared(exp, params, args.runs, opts)
-    choices = auto.choose(exp, p, set(given), runs.build(exp, p))
+    p, choices = prepared_choices(exp, params, given, args.runs, opts)
     out = sys.stderr if args.json else sys.stdout
     for c in choices:
         unit = exp.param(c.name).unit
@@ -349,7 +348,7 @@ def cmd_bench(args) -> int:
         raise InputError(f"--steps = {args.steps}: allowed range [1, inf)")
     if args.what in bench.END_TO_END:
         res = bench.end_to_end_table(args.preset, args.specimen, parallel=args.parallel, repeats=args.repeats,
-                                 what=args.what)
+                                     what=args.what)
         print(json.dumps(res, sort_keys=True) if args.json else bench.format_end_to_end(res))
         return 0
     if args.what == "parts":
@@ -472,7 +471,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="NAME=VALUE", help="a fixed parameter")
     p.add_argument("--engine", action="append", default=None, help="engine(s) (default reference)")
     p.add_argument("--workers", type=int, default=1)
-    p.add_argument("--auto", action="store_true", help="speed-accuracy: add the time step demwf run --auto chooses (starred)")
+    p.add_argument("--auto", action="store_true",
+                   help="speed-accuracy: add the value demwf run --auto chooses for the knob (starred)")
     p.add_argument("--np", type=int, default=1)
     p.add_argument("--threads", type=int, default=None)
     p.add_argument("--substitute-restitution", type=float, metavar="E")

@@ -58,8 +58,9 @@ def test_a_given_parameter_is_never_changed():
 
 
 def test_cli_prints_the_choices(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "demwf.cli", "run", "impact", "--engine", "reference", "--auto", "--json",
-                          "--runs", str(tmp_path)], capture_output=True, text=True, check=True)
+    cmd = [sys.executable, "-m", "demwf.cli", "run", "impact", "--engine", "reference", "--auto", "--json",
+           "--runs", str(tmp_path)]
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True)
     assert "auto dt_fraction = " in out.stderr and "stiffest interaction (expected)" in out.stderr
     s = json.loads(out.stdout)
     assert math.isclose(s["parameters"]["dt_fraction"], float(out.stderr.split("auto dt_fraction = ")[1].split(":")[0]),

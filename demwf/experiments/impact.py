@@ -261,10 +261,10 @@ def _kinetic(result, k: int) -> float:
     """Kinetic energy [J] (translation and rotation) of the probed spheres at sample ``k``."""
     m, r = result.particles["mass"], result.particles["radius"]
     e = 0.0
-    for i, name in enumerate(pr.name for pr in result.scene.output.probes):
-        s = result.probe(name)
-        j = result.scene.output.probes[i].particle - 1
-        e += 0.5 * m[j] * float(np.sum(s["velocity"][k] ** 2)) + 0.2 * m[j] * r[j] ** 2 * float(np.sum(s["omega"][k] ** 2))
+    for pr in result.scene.output.probes:  # impact's particles are ids 1, 2 in table order
+        s, j = result.probe(pr.name), pr.particle - 1
+        e += 0.5 * m[j] * float(np.sum(s["velocity"][k] ** 2))
+        e += 0.2 * m[j] * r[j] ** 2 * float(np.sum(s["omega"][k] ** 2))  # I = 2/5 m r^2
     return e
 
 
