@@ -18,6 +18,15 @@
   rate-dependent properties far below it (docs/indentation.md,
   docs/bending.md).
 
+* **The least physics** (:func:`least_physics`, on the built scene): a
+  contact sub-model that cannot act in the scene is dropped, so its cost
+  goes and nothing else changes (exactly: the dropped part's forces are
+  zero at every step) - rolling resistance when no particle ever spins
+  (every group driven, fixed or integrated without spin, no prescribed or
+  initial spin: the relative angular velocity it resists is zero) or when
+  every rolling friction is 0; cohesion when every cohesion energy density
+  is 0.
+
 A parameter given explicitly is never changed.
 """
 
@@ -41,7 +50,7 @@ class Choice:
     """One automatic choice: the parameter, its value (in the parameter's unit) and why."""
 
     name: str
-    value: float
+    value: float | str
     reason: str
 
 
@@ -89,3 +98,50 @@ def prepared_choices(exp, params: dict, given, root="runs", options=None) -> tup
 def inertial_speed(strain_length: float, diameter: float, density: float, pressure: float) -> float:
     """The largest speed [m/s] with ``I = (v / strain_length) d sqrt(rho / P) <= INERTIAL``."""
     return INERTIAL * strain_length / (diameter * math.sqrt(density / pressure))
+
+
+def _never_spins(scene) -> bool:
+    """No particle's angular velocity can differ from zero at any stage (see :func:`least_physics`)."""
+    P = scene.particles
+    if np.any(P.omega != 0.0):
+        return False
+    used = {P.group_names[k] for k in np.unique(P.group)}
+    for g in used:
+        for k in range(len(scene.stages)):
+            m = scene.motion_of(g, k)
+            if (m.kind == "free" and m.spin) or (m.angular_velocity is not None and any(m.angular_velocity)):
+                return False
+    return True
+
+
+def _all_zero(matrix, stage_values) -> bool:
+    vals = [v for row in (matrix or []) for v in row]
+    for v in stage_values:
+        vals.extend([v] if np.isscalar(v) else [x for row in v for x in row])
+    return all(v == 0.0 for v in vals)
+
+
+def least_physics(scene) -> tuple:
+    """(the scene without the contact sub-models that cannot act in it, the :class:`Choice` per part dropped).
+
+    Exact economies only (module docstring): the results are those of the full model to round-off.
+    """
+    it, c = scene.interactions, scene.contact
+    out, contact = [], {}
+    if c.rolling != "none":
+        why = None
+        if _never_spins(scene):
+            why = "no particle ever spins (relative angular velocity zero): the rolling torque is zero"
+        elif _all_zero(it.rolling_friction, [s.rolling_friction for s in scene.stages
+                                             if s.rolling_friction is not None]):
+            why = "every rolling friction is 0: the rolling torque is zero"
+        if why:
+            out.append(Choice("contact.rolling", "none", f"{c.rolling} dropped: {why}"))
+            contact["rolling"] = "none"
+    if c.cohesion != "none" and _all_zero(it.cohesion_energy_density, [
+            s.cohesion_energy_density for s in scene.stages if s.cohesion_energy_density is not None]):
+        out.append(Choice("contact.cohesion", "none", f"{c.cohesion} dropped: every cohesion energy density is 0"))
+        contact["cohesion"] = "none"
+    if not out:
+        return scene, out
+    return scene.replace(contact=c.model_copy(update=contact).model_dump()), out

@@ -12,7 +12,13 @@ The converged reference of a property is its **analytic value** where the
 experiment reports one (``analytic_<property>`` in the summary; the
 restitution's is the scene's input), otherwise the value of the most
 expensive point of the same engine (most particle-steps), which is then left
-out of the error plot.  The **measured order** of each property is the slope
+out of the error plot.  For a knob that is a modelling choice (the cohesion
+area variant, the bond law) or the cores (``threads``, ``np``: run options,
+demwf.sweeps) the reference is instead **one of the knob's own values**
+(``reference``: the fullest model, or one core), the point of that value on
+the same engine; the cores' default reference is their smallest value, so
+their error is what threads or ranks change (round-off, or its growth on a
+chaotic packing) and the chart is their speed-up.  The **measured order** of each property is the slope
 of log(error) against log(knob) (the time step: the integrator's order; a
 loading speed: the rate effect's) fitted over the points whose error is at
 least 10 times the smallest one (below that the error is round-off or the
@@ -46,6 +52,10 @@ CHARTS = {
 }
 
 
+#: errors below this are drawn at it (a reference point against itself, round-off)
+FLOOR = 1e-16
+
+
 def _save(fig, table, out_dir, stem):
     """``stem.png`` and ``stem.csv`` (the chart's table) into ``out_dir``."""
     import matplotlib.pyplot as plt
@@ -58,10 +68,21 @@ def _save(fig, table, out_dir, stem):
     return png, csv
 
 
-def reference_values(table, props) -> dict:
-    """{(engine, property): (reference value, how)} (see the module docstring)."""
+def reference_values(table, props, knob: str | None = None, reference=None) -> dict:
+    """{(engine, property): (reference value, how)} (see the module docstring); ``reference``: the knob's value
+    whose point is the reference (text, compared as text)."""
     out = {}
     for eng, t in table[table["status"] == "ok"].groupby("engine"):
+        if reference is not None:
+            sel = t[t[knob].astype(str) == str(reference)]
+            if not len(sel):
+                raise DemwfError(f"chart: the reference point {knob} = {reference} of engine {eng} did not finish "
+                                 f"(or is not in the sweep)")
+            top = sel.iloc[0]
+            for p in props:
+                if p in t:
+                    out[(eng, p)] = (float(top[p]), f"{knob} = {reference} ({top['point']})")
+            continue
         top = t.loc[t["particle_steps"].astype(float).idxmax()]
         for p in props:
             a = f"analytic_{p}"
@@ -96,11 +117,11 @@ def order(knob_values, err) -> float:
     return float(np.polyfit(np.log(x[sel]), np.log(e[sel]), 1)[0])
 
 
-def error_table(table, knob: str, props):
+def error_table(table, knob: str, props, reference=None):
     """Long table: one row per point and property with the value, reference, relative error, costs, Pareto."""
     import pandas as pd
 
-    refs = reference_values(table, props)
+    refs = reference_values(table, props, knob, reference)
     rows = []
     ok = table[table["status"] == "ok"]
     for _, r in ok.iterrows():
@@ -109,7 +130,7 @@ def error_table(table, knob: str, props):
                 continue
             ref, how = refs[(r["engine"], p)]
             v = float(r[p])
-            is_ref = how.startswith("the most expensive") and f"({r['point']})" in how
+            is_ref = how.startswith("the most expensive") and how.endswith(f"({r['point']})")
             err = abs(v / ref - 1.0) if ref and not is_ref else math.nan
             run_time = float(r["wall_time"]) - float(r.get("compile_time", 0.0) or 0.0)
             kv = float(r[knob]) if isinstance(r[knob], (int, float, np.number)) else r[knob]
@@ -118,6 +139,7 @@ def error_table(table, knob: str, props):
                          "particle_steps": float(r["particle_steps"]), "point": int(r["point"])})
     t = pd.DataFrame(rows, columns=["engine", knob, "property", "value", "reference", "reference_from", "rel_error",
                                     "wall_time", "particle_steps", "point"])
+    t["rel_error_drawn"] = t["rel_error"].clip(lower=FLOOR)
     t["pareto_wall_time"] = False
     t["pareto_particle_steps"] = False
     for (_eng, _p), g in t.groupby(["engine", "property"]):
@@ -135,10 +157,12 @@ def auto_value(exp, knob: str, fixed: dict, root="runs", options=None):
 
 
 def speed_accuracy(experiment: str, knob: str | None = None, values=None, engines=("reference",), fixed=None,
-                   root="runs", workers: int = 1, out_dir=None, options=None, with_auto: bool = False):
+                   root="runs", workers: int = 1, out_dir=None, options=None, with_auto: bool = False,
+                   reference=None):
     """Sweep the knob, chart every property's error against wall time and particle-steps; return the paths and
     the measured orders.  ``with_auto`` adds the value ``demwf run --auto`` chooses for the knob (a star on the
-    chart, ``auto`` in the table)."""
+    chart, ``auto`` in the table); ``reference`` makes the point of that knob value the reference (the
+    cores' default: their smallest value; see the module docstring)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -158,9 +182,17 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
     values = values or dv
     if not props:
         raise InputError(f"chart speed-accuracy {experiment}: no properties known for this experiment")
-    exp.param(knob)
     values = list(values)
-    chosen = auto_value(exp, knob, dict(fixed or {}), root, options) if with_auto else None
+    cores = bool(sweeps.option_knobs(experiment, [knob]))
+    if cores:
+        for v in values:
+            sweeps._cores(knob, v)
+        reference = reference if reference is not None else min(values, key=int)
+    else:
+        exp.param(knob)
+    if reference is not None and str(reference) not in values:
+        raise InputError(f"--reference {reference}: not one of the knob's values ({', '.join(values)})")
+    chosen = auto_value(exp, knob, dict(fixed or {}), root, options) if with_auto and not cores else None
     if chosen is not None:
         auto_text = f"{chosen.value:.4g}"
         if all(abs(float(v) / float(auto_text) - 1) > 1e-9 for v in values):
@@ -173,7 +205,7 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
         reasons = "; ".join(sorted({f"{r['status']}: {r['reason']}"[:160] for _, r in bad.iterrows()}))
         raise DemwfError(f"chart speed-accuracy {experiment}: no point of the sweep is stable, nothing to chart "
                          f"(table: {sweep_dir / 'results.csv'}; {reasons})")
-    t = error_table(table, knob, props)
+    t = error_table(table, knob, props, reference)
     t["auto"] = np.isclose(t[knob].astype(float), float(auto_text), rtol=1e-9) if chosen is not None else False
     from pathlib import Path
 
@@ -184,21 +216,31 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
     orders = {}
     for k, ((eng, p), g) in enumerate(t.groupby(["engine", "property"], sort=False)):
         g = g.sort_values(knob)
-        if pd.api.types.is_numeric_dtype(g[knob]):
+        if pd.api.types.is_numeric_dtype(g[knob]) and reference is None:
             orders[f"{eng}:{p}"] = order(g[knob], g["rel_error"])
         for ax, cost in zip(axes, ("wall_time", "particle_steps")):
             lab = f"{p} ({eng})" + (f", order {orders[f'{eng}:{p}']:.2f}" if f"{eng}:{p}" in orders and ax is axes[0]
                                     else "")
-            ax.loglog(g[cost], g["rel_error"], "o-", ms=4, color=f"C{k}", label=lab)
+            ax.loglog(g[cost], g["rel_error_drawn"], "o-" if reference is None else "o", ms=4, color=f"C{k}",
+                      label=lab)
             front = g[g[f"pareto_{cost}"]]
-            ax.loglog(front[cost], front["rel_error"], "o", ms=9, mfc="none", mec="k")
+            ax.loglog(front[cost], front["rel_error_drawn"], "o", ms=9, mfc="none", mec="k")
             star = g[g["auto"].astype(bool)]
-            ax.loglog(star[cost], star["rel_error"], "*", ms=13, mfc="none", mec=f"C{k}")
+            ax.loglog(star[cost], star["rel_error_drawn"], "*", ms=13, mfc="none", mec=f"C{k}")
+            if reference is not None:
+                for _, r in g.iterrows():
+                    v = r[knob]
+                    ax.annotate(f"{v:g}" if isinstance(v, (int, float, np.number)) else str(v),
+                                (r[cost], r["rel_error_drawn"]), fontsize=6,
+                                xytext=(3, 3), textcoords="offset points")
     axes[0].set_xlabel("wall time [s]")
     axes[1].set_xlabel("particle-steps")
-    axes[0].set_ylabel("relative error against the reference")
+    axes[0].set_ylabel("relative error against the reference" if reference is None else
+                       f"relative difference from {knob} = {reference}")
     axes[0].legend(fontsize=7)
     star = f"; stars: --auto's {knob} = {auto_text}" if chosen is not None else ""
+    if reference is not None:
+        star += f"; {knob} = {reference} is the reference, drawn at {FLOOR:g}"
     fig.suptitle(f"{experiment}: speed against accuracy over {knob} = {', '.join(values)} (black rings: Pareto front"
                  f"{star})", fontsize=10)
     png, csv = _save(fig, t, out_dir, stem)

@@ -8,7 +8,7 @@
     demwf show RUN_DIR                    (several: mean and spread per engine, --keys k1,k2)
     demwf sweep EXPERIMENT|SCENE_FILE --grid NAME=V1,V2 [--grid ...] [--engine E ...] [--workers N]
                 [--executor local|dask] [--scheduler ADDRESS] [--retry-failed]
-    demwf chart speed-accuracy EXPERIMENT [--knob NAME=V1,V2,...] [--set NAME=V] [--engine E ...]
+    demwf chart speed-accuracy EXPERIMENT [--knob NAME=V1,V2,...] [--reference V] [--set NAME=V] [--engine E ...]
     demwf chart stability EXPERIMENT --stiffness NAME=V1,V2 [--dt F1,F2,...] [--set NAME=V] [--engine E ...]
     demwf export vtk RUN_DIR [-o DIR] [--every K]
     demwf analyse indentation FILE --radius R --width W [--depth-column C --force-column C]
@@ -166,8 +166,11 @@ def cmd_run(args) -> int:
 
         t0 = time.perf_counter()
         scene = Scene.load(args.experiment, _scene_overrides(args.set))
-        out = runs.run_scene(scene, scene.experiment, args.engine, opts, args.runs, args.force,
-                             summary={"scene_file": str(args.experiment), "experiment": scene.experiment},
+        fixed = {"scene_file": str(args.experiment), "experiment": scene.experiment}
+        if getattr(args, "auto", False):
+            scene, dropped = _least_physics(scene, args)
+            fixed["least_physics"] = "; ".join(c.reason for c in dropped) or "nothing to drop"
+        out = runs.run_scene(scene, scene.experiment, args.engine, opts, args.runs, args.force, summary=fixed,
                              t_start=t0, vtk=args.vtk)
         summaries.append(dict(out.summary, reused=out.reused))
     else:
@@ -175,10 +178,12 @@ def cmd_run(args) -> int:
         given = _parse_sets(args.set)
         combos = _combinations(exp, given)
         for params in combos:
-            if getattr(args, "auto", False):
+            auto = getattr(args, "auto", False)
+            if auto:
                 params = _auto(exp, params, given, args, opts)
+                _least_physics(runs.build(exp, params), args)
             out = runs.run_experiment(exp, params, engine=args.engine, root=args.runs, force=args.force,
-                                      options=opts, vtk=args.vtk)
+                                      options=opts, vtk=args.vtk, least_physics=auto)
             summaries.append(dict(out.summary, reused=out.reused))
             if not args.json:
                 _print_summary(summaries[-1])
@@ -204,6 +209,19 @@ def _auto(exp, params: dict, given, args, opts) -> dict:
     if not choices:
         print("  auto: nothing to choose (every knob given, or none the experiment has)", file=out)
     return {**p, **{c.name: exp.param(c.name).parse(c.value) for c in choices}}
+
+
+def _least_physics(scene, args):
+    """demwf.auto.least_physics of ``scene``, printed (to stderr with --json)."""
+    from .auto import least_physics
+
+    scene, dropped = least_physics(scene)
+    out = sys.stderr if args.json else sys.stdout
+    for c in dropped:
+        print(f"  auto {c.name} = {c.value}: {c.reason}", file=out)
+    if not dropped:
+        print("  auto: the least physics - every contact sub-model of the scene can act, none dropped", file=out)
+    return scene, dropped
 
 
 def _print_summary(s: dict) -> None:
@@ -276,7 +294,7 @@ def cmd_chart(args) -> int:
         print(out["boundaries"].to_string(index=False))
         return 0
     out = charts.speed_accuracy(args.experiment, knob, values, args.engine or ["reference"], fixed, args.runs,
-                                args.workers, args.output, opts, with_auto=args.auto)
+                                args.workers, args.output, opts, with_auto=args.auto, reference=args.reference)
     print(f"chart: {out['png']}\ntable: {out['csv']}")
     if out["auto"] is not None:
         print(f"  --auto's choice (starred): {out['auto'].name} = {out['auto'].value:.4g} ({out['auto'].reason})")
@@ -398,7 +416,8 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--vtk", action="store_true", help="also write VTK files of the frames and tools (vtk/)")
             p.add_argument("--auto", action="store_true",
                            help="choose the time step from the stiffest interaction and a quasi-static loading "
-                                "speed for what --set does not give, and print the choices (demwf.auto)")
+                                "speed for what --set does not give, drop contact sub-models that cannot act "
+                                "(a scene file: only that), and print the choices (demwf.auto)")
     p = sub.add_parser("bench", help="reference engine vs LIGGGHTS: speed on a settled bed, or setup time and memory")
     p.add_argument("what", nargs="?", default="speed", choices=("speed", "setup", "indent", "bend", "parts", "compile"))
     p.add_argument("--sizes", default=None, help="particle counts (default 1000,10000,50000; setup: 10000,50000,200000)")
@@ -473,6 +492,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--auto", action="store_true",
                    help="speed-accuracy: add the value demwf run --auto chooses for the knob (starred)")
+    p.add_argument("--reference", default=None, metavar="VALUE",
+                   help="speed-accuracy: the knob value whose point is the reference (a model choice, e.g. "
+                   "--knob cohesion=sjkr,sjkr2 --reference sjkr; the cores threads / np: default their smallest)")
     p.add_argument("--np", type=int, default=1)
     p.add_argument("--threads", type=int, default=None)
     p.add_argument("--substitute-restitution", type=float, metavar="E")

@@ -88,6 +88,8 @@ def scene_digest(scene, engine, options: RunOptions, analysis: dict | None = Non
     """The run's hash: scene, engine, the engine options that change numbers, analysis settings."""
     extra = {"engine": engine.name, "analysis": analysis or {}}
     extra.update(engine.hash_options(options))
+    if options.time_cores:
+        extra["cores"] = {"threads": options.threads, "np_ranks": options.np_ranks}
     return scene.digest(extra)
 
 
@@ -193,8 +195,11 @@ def generic_summary(result) -> dict:
 
 
 def run_experiment(exp, params: dict, engine: str = "liggghts", root="runs", force: bool = False,
-                   options: RunOptions = RunOptions(), vtk: bool = False) -> Outcome:
-    """Generate, run and analyse one registered experiment; return where it lives and its summary."""
+                   options: RunOptions = RunOptions(), vtk: bool = False, least_physics: bool = False) -> Outcome:
+    """Generate, run and analyse one registered experiment; return where it lives and its summary.
+
+    ``least_physics``: drop the contact sub-models that cannot act in the scene (demwf.auto.least_physics;
+    the summary's ``least_physics`` lists them)."""
     analysis = {k: params[k] for k in exp.analysis_params}
     base = {"experiment": exp.name, "parameters": params}
     if exp.compute is not None:
@@ -204,6 +209,11 @@ def run_experiment(exp, params: dict, engine: str = "liggghts", root="runs", for
         base = {"experiment": exp.name, "parameters": params}
     t0 = time.perf_counter()
     scene = build(exp, params)
+    if least_physics:
+        from .auto import least_physics as economise
+
+        scene, dropped = economise(scene)
+        base["least_physics"] = "; ".join(c.reason for c in dropped) or "nothing to drop"
     options = _with_template(exp, options)
     return run_scene(scene, exp.name, engine, options, root, force,
                      analyse=(lambda r: exp.analyse(r, params)) if exp.analyse else None,
@@ -217,9 +227,12 @@ def prepared(exp, params: dict, root="runs", options: RunOptions = RunOptions())
         return params
     from . import experiments
 
-    def run(name, p, eng):  # prerequisites are reused when finished, never forced
+    # prerequisites are reused when finished, never forced; one specimen serves every core count
+    shared = RunOptions(**{**options.__dict__, "time_cores": False})
+
+    def run(name, p, eng):
         sub = experiments.get(name)
-        return run_experiment(sub, sub.resolve(p), engine=eng, root=root, options=options)
+        return run_experiment(sub, sub.resolve(p), engine=eng, root=root, options=shared)
 
     return exp.prepare(dict(params), run)
 

@@ -26,6 +26,12 @@ none: a local cluster of ``workers`` processes is started and closed).  A
 point may itself use several cores (``--threads`` of the reference engine,
 ``--np`` ranks of LIGGGHTS): give each worker that many cores, so workers x
 threads (or ranks) should not exceed the cores of a machine.
+
+The cores are a knob too: the grid names ``threads`` (reference engine) and
+``np`` (LIGGGHTS ranks) are run options, not parameters; a point that sets
+one runs with ``RunOptions.time_cores``, so it is a run of its own with its
+own wall time (otherwise a run that differs only in its cores is reused).
+An experiment's own parameter of the same name would take precedence.
 """
 
 from __future__ import annotations
@@ -41,6 +47,29 @@ from pathlib import Path
 
 from .engines import ENGINES, RunOptions
 from .errors import DemwfError, InputError
+
+
+#: grid names that are run options of a point (each a positive integer): name -> RunOptions field
+OPTION_KNOBS = {"threads": "threads", "np": "np_ranks"}
+
+
+def option_knobs(target: str, names) -> list[str]:
+    """The names of ``names`` that are run options (OPTION_KNOBS) rather than parameters of ``target``."""
+    from . import experiments
+    from .cli import is_scene_file
+
+    own = set() if is_scene_file(target) else {p.name for p in experiments.get(target).params}
+    return [n for n in names if n in OPTION_KNOBS and n not in own]
+
+
+def _cores(name: str, value: str) -> int:
+    try:
+        v = int(value)
+    except ValueError:
+        v = 0
+    if v < 1 or str(v) != value.strip():
+        raise InputError(f"--grid {name}={value}: allowed values whole numbers in [1, inf)")
+    return v
 
 
 @dataclass(frozen=True)
@@ -77,9 +106,15 @@ def points(target: str, grid: dict[str, list[str]], engines: list[str]) -> list[
     for e in engines:
         if e not in ENGINES:
             raise InputError(f"--engine {e!r}: allowed values {', '.join(ENGINES)}")
+    opt = option_knobs(target, grid)
+    for name in opt:
+        for v in grid[name]:
+            _cores(name, v)
     if not is_scene_file(target):
         exp = experiments.get(target)
         for name, vals in grid.items():
+            if name in opt:
+                continue
             par = exp.param(name)
             for v in vals:
                 par.parse(v)
@@ -103,21 +138,26 @@ def run_point(point: Point, root: str, options: dict, retry_failed: bool = False
     from . import experiments, runs
     from .cli import is_scene_file
 
-    opts = RunOptions(**{**options, "progress": False})
     row = {"point": point.index, "engine": point.engine, **point.overrides}
     t0 = time.perf_counter()
     try:
+        opt = option_knobs(point.target, point.overrides)
+        cores = {OPTION_KNOBS[n]: _cores(n, point.overrides[n]) for n in opt}
+        row.update({n: cores[OPTION_KNOBS[n]] for n in opt})
+        opts = RunOptions(**{**options, **cores, "progress": False, "time_cores": bool(cores) or options.get(
+            "time_cores", False)})
+        overrides = {k: v for k, v in point.overrides.items() if k not in opt}
         if is_scene_file(point.target):
             from .scene import Scene
 
-            scene = Scene.load(point.target, point.overrides)
+            scene = Scene.load(point.target, overrides)
             label, build = scene.experiment, (lambda: runs.run_scene(
                 scene, scene.experiment, point.engine, opts, root, summary={"scene_file": point.target,
                                                                             "experiment": scene.experiment}))
             digest = _digest_of(scene, point.engine, opts, None)
         else:
             exp = experiments.get(point.target)
-            params = exp.resolve(point.overrides)
+            params = exp.resolve(overrides)
             row.update({k: v for k, v in params.items() if _scalar(v)})  # every parameter, typed
             label = exp.name
             build = lambda: runs.run_experiment(exp, params, engine=point.engine, root=root,  # noqa: E731

@@ -5,6 +5,7 @@ import math
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from demwf import analytic, auto, experiments, runs
@@ -65,3 +66,41 @@ def test_cli_prints_the_choices(tmp_path):
     s = json.loads(out.stdout)
     assert math.isclose(s["parameters"]["dt_fraction"], float(out.stderr.split("auto dt_fraction = ")[1].split(":")[0]),
                         rel_tol=1e-3)
+
+
+def _with_rolling(scene, mu_r=0.1):
+    n = len(scene.interactions.restitution)
+    it = scene.interactions.model_copy(update={"rolling_friction": [[mu_r] * n for _ in range(n)]}).model_dump()
+    return scene.replace(contact=scene.contact.model_copy(update={"rolling": "cdt"}).model_dump(), interactions=it)
+
+
+def test_least_physics_drops_rolling_where_nothing_spins_and_the_run_is_unchanged(runs_root):
+    """The clamped shear test with rolling resistance added: rotation suppressed, nothing spins, so --auto drops
+    the rolling model and the recorded forces are those of the full model to round-off; with rotation free,
+    or with rolling friction that can act, it is kept; a zero cohesion energy density drops the cohesion."""
+    exp = experiments.get("pair-shear")
+    held = _with_rolling(runs.build(exp, exp.resolve({"clamps": "four"})))
+    lean, dropped = auto.least_physics(held)
+    assert lean.contact.rolling == "none" and [c.name for c in dropped] == ["contact.rolling"]
+    free = _with_rolling(runs.build(exp, exp.resolve({"clamps": "four", "rotation": "free"})))
+    assert auto.least_physics(free)[0].contact.rolling == "cdt"
+    assert auto.least_physics(_with_rolling(free, 0.0))[0].contact.rolling == "none"
+    it = free.interactions.model_copy(update={"cohesion_energy_density": [[0.0] * 2] * 2}).model_dump()
+    assert auto.least_physics(free.replace(interactions=it))[0].contact.cohesion == "none"
+    opts = RunOptions(progress=False)
+    full = runs.run_scene(held, "pair-shear", "reference", opts, runs_root)
+    cheap = runs.run_scene(lean, "pair-shear", "reference", opts, runs_root)
+    from demwf.result import Result
+
+    ra, rb = Result(full.path), Result(cheap.path)
+    assert ra.probe_names and ra.probe_names == rb.probe_names
+    for name in ra.probe_names:
+        a, b = ra.probe(name)["force"], rb.probe(name)["force"]
+        assert len(a) > 10 and np.abs(a - b).max() <= 1e-12 * np.abs(a).max()
+    # the command line: a scene file run with --auto says what it dropped and records it
+    held.save(runs_root / "held")
+    cmd = [sys.executable, "-m", "demwf.cli", "run", str(runs_root / "held"), "--engine", "reference", "--auto",
+           "--runs", str(runs_root / "cli"), "--json"]
+    p = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    assert "auto contact.rolling = none: cdt dropped: no particle ever spins" in p.stderr
+    assert json.loads(p.stdout)["least_physics"].startswith("cdt dropped")

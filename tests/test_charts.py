@@ -61,3 +61,38 @@ def test_impact_stability_map_same_on_both_engines(tmp_path):
     b = out["boundaries"]
     lim = b[(b["engine"] == "reference") & (b["velocity"] == 200.0)].iloc[0]
     assert lim["limit_set_by"] == "expected" and 0.9 < lim["limit_2_over_omega_max"] < 1.1
+
+
+def test_cores_are_a_knob_each_core_count_its_own_run(tmp_path):
+    """``--knob threads=1,2``: two runs (not one reused), the 1-thread point the reference, the 2-thread one within
+    round-off of it (two spheres); a bad core count is refused at the door."""
+    import pytest
+
+    from demwf.errors import InputError
+
+    out = charts.speed_accuracy("impact", "threads", ["1", "2"], ["reference"], root=tmp_path / "runs",
+                                out_dir=tmp_path)
+    t = out["table"]
+    assert set(t["reference_from"].str.split(" \\(").str[0]) == {"threads = 1"}
+    assert t["point"].nunique() == 2 and len(list((tmp_path / "runs" / "impact").glob("[0-9a-f]*"))) == 2
+    assert (t["rel_error"] < 1e-12).all() and not out["orders"]
+    with pytest.raises(InputError, match="threads=0: allowed values whole numbers in"):
+        charts.speed_accuracy("impact", "threads", ["0", "1"], ["reference"], root=tmp_path / "runs")
+    with pytest.raises(InputError, match="--reference 4: not one of"):
+        charts.speed_accuracy("impact", "threads", ["1", "2"], ["reference"], root=tmp_path / "runs", reference="4")
+
+
+def test_a_model_choice_is_charted_against_one_of_its_values(tmp_path):
+    """``--knob cohesion=sjkr,sjkr2 --reference sjkr``: the lens-area model is the reference, and sjkr2's pull-off
+    force differs from it by the ratio of the two variants' analytic pull-off forces (within 1e-3)."""
+    out = charts.speed_accuracy("pair-tensile", "cohesion", ["sjkr", "sjkr2"], ["reference"], root=tmp_path / "runs",
+                                out_dir=tmp_path, reference="sjkr")
+    t = out["table"]
+    f = t[t["property"] == "pull_off_force"].set_index("cohesion")
+    assert f.loc["sjkr", "rel_error"] == 0.0
+    from demwf import experiments, runs
+
+    exp = experiments.get("pair-tensile")
+    ana = {c: runs.run_experiment(exp, exp.resolve({"cohesion": c}), engine="reference",
+                                  root=tmp_path / "runs").summary["analytic_pull_off_force"] for c in ("sjkr", "sjkr2")}
+    assert abs(f.loc["sjkr2", "rel_error"] - abs(ana["sjkr2"] / ana["sjkr"] - 1.0)) < 1e-3 * ana["sjkr2"] / ana["sjkr"]

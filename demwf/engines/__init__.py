@@ -57,6 +57,9 @@ class RunOptions:
     change only round-off; ``substitute_restitution`` (LIGGGHTS) and
     ``reset_history_on_separation`` (reference) change the physics and enter
     the hash.  ``template`` is the experiment's deck template (LIGGGHTS).
+    ``time_cores`` puts the cores (``threads``, ``np_ranks``) into the hash
+    too, so runs that differ only in their cores are separate runs, each
+    with its own wall time (a sweep over ``threads`` or ``np`` sets it).
     """
 
     np_ranks: int = 1
@@ -67,6 +70,7 @@ class RunOptions:
     timeout: float | None = None
     progress: bool = True
     template: str = "base.in.j2"
+    time_cores: bool = False
 
     def __post_init__(self):
         if self.np_ranks < 1:
