@@ -5,9 +5,10 @@ see that module), restructured for speed:
 
 * **gather**: the half-list rows of consecutive particles are tested for
   touch and the touching pairs compacted into a block without a branch (the
-  entry is always written, the fill count grows by the touch flag); a second
-  pass gathers the velocities, histories, pair constants and (with several
-  types) the per-pair parameters of the compacted contacts;
+  whole contact record - offsets, relative velocity, spins, pair constants,
+  radii, history - is always written, the fill count grows by the touch
+  flag); a second pass gathers only what few scenes need (the epsd2 rolling
+  history, the per-pair parameters with several types);
 * **law**: one loop per part of the contact law (normal + damping,
   cohesion, tangential, forces and torques, rolling) over the block's
   structure-of-arrays fields; the model choices are branches outside these
@@ -56,6 +57,8 @@ II, JJ, KK = 0, BLK, 2 * BLK
 # the gather's fill count is unsigned (an index Numba cannot prove non-negative costs a compare and a
 # conditional move per access): unsigned offsets for the fields it writes
 (U_DX, U_DY, U_DZ, U_RSQ, U_II, U_JJ, U_KK, U_BLK) = (np.uint64(v) for v in (DX, DY, DZ, RSQ, II, JJ, KK, BLK))
+(U_VRX, U_VRY, U_VRZ, U_WIX, U_WIY, U_WIZ, U_WJX, U_WJY, U_WJZ, U_REFF, U_MEFF, U_RI, U_RJ, U_RADSUM, U_H0, U_H1,
+ U_H2) = (np.uint64(v) for v in (VRX, VRY, VRZ, WIX, WIY, WIZ, WJX, WJY, WJZ, REFF, MEFF, RI, RJ, RADSUM, H0, H1, H2))
 #: complete particles are finished in groups of at least this many (fewer calls, data still in cache)
 FINISH = 256
 #: padding (in float64) between per-thread slots of small shared arrays (one cache line = 8)
@@ -71,29 +74,8 @@ def block_buffers(threads: int, nw: int):
 # ------------------------------------------------------------------ law
 @njit(**FAST)
 def _gather2(nb_, b, bi, P, rad, pk, hist, rollh, typ, mats, T, rolling_history):
-    """Second gather of a compacted block: relative velocity, spins, pair constants, histories, parameters."""
-    for m in range(nb_):
-        i = bi[II + m]
-        j = bi[JJ + m]
-        k = bi[KK + m]
-        b[VRX + m] = P[i, 1, 0] - P[j, 1, 0]
-        b[VRY + m] = P[i, 1, 1] - P[j, 1, 1]
-        b[VRZ + m] = P[i, 1, 2] - P[j, 1, 2]
-        b[WIX + m] = P[i, 2, 0]
-        b[WIY + m] = P[i, 2, 1]
-        b[WIZ + m] = P[i, 2, 2]
-        b[WJX + m] = P[j, 2, 0]
-        b[WJY + m] = P[j, 2, 1]
-        b[WJZ + m] = P[j, 2, 2]
-        b[REFF + m] = pk[k, 0]
-        b[MEFF + m] = pk[k, 1]
-        ri, rj = rad[i], rad[j]
-        b[RI + m] = ri
-        b[RJ + m] = rj
-        b[RADSUM + m] = ri + rj
-        b[H0 + m] = hist[k, 0]
-        b[H1 + m] = hist[k, 1]
-        b[H2 + m] = hist[k, 2]
+    """Second gather of a compacted block: the rolling history (epsd2) and the per-pair parameters (several
+    types); the rest of the record is written by the touch test."""
     if rolling_history:  # epsd2 only
         for m in range(nb_):
             k = bi[KK + m]
@@ -448,6 +430,9 @@ def _sweep_range(t, r0, r1, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, ma
                         shear_update, dt, mode, step, dmax, t, upto)
                 done = i
         xi0, xi1, xi2 = P[i, 0, 0], P[i, 0, 1], P[i, 0, 2]
+        vi0, vi1, vi2 = P[i, 1, 0], P[i, 1, 1], P[i, 1, 2]
+        wi0, wi1, wi2 = P[i, 2, 0], P[i, 2, 1], P[i, 2, 2]
+        ri = rad[i]
         for k in range(k0, k1):
             j = nbr[k]
             dx = xi0 - P[j, 0, 0]
@@ -459,11 +444,29 @@ def _sweep_range(t, r0, r1, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, ma
             rsq = dx * dx + dy * dy + dz * dz
             hit = rsq < pk[k, 2]  # (r_i + r_j)^2, sequential in k: no radius load per entry
             touch[k] = hit
-            # branch-free compaction: always written, kept only if it touches
+            # branch-free compaction: the whole contact record always written, kept only if it touches
             b[U_DX + m] = dx
             b[U_DY + m] = dy
             b[U_DZ + m] = dz
             b[U_RSQ + m] = rsq
+            b[U_VRX + m] = vi0 - P[j, 1, 0]
+            b[U_VRY + m] = vi1 - P[j, 1, 1]
+            b[U_VRZ + m] = vi2 - P[j, 1, 2]
+            b[U_WIX + m] = wi0
+            b[U_WIY + m] = wi1
+            b[U_WIZ + m] = wi2
+            b[U_WJX + m] = P[j, 2, 0]
+            b[U_WJY + m] = P[j, 2, 1]
+            b[U_WJZ + m] = P[j, 2, 2]
+            b[U_REFF + m] = pk[k, 0]
+            b[U_MEFF + m] = pk[k, 1]
+            rj = rad[j]
+            b[U_RI + m] = ri
+            b[U_RJ + m] = rj
+            b[U_RADSUM + m] = ri + rj
+            b[U_H0 + m] = hist[k, 0]
+            b[U_H1 + m] = hist[k, 1]
+            b[U_H2 + m] = hist[k, 2]
             bi[U_II + m] = i
             bi[U_JJ + m] = j
             bi[U_KK + m] = k
@@ -702,7 +705,8 @@ def advance(nsteps, step, dt, P, I, L, S, box, Wt, whist, wforce, mats, model, r
 
 
 #: the parts :func:`profile` separates, in the order the sweep adds them
-PARTS = ("touch test and compaction", "second gather", "law", "scatter", "integration and body forces", "walls")
+PARTS = ("touch test, gather and compaction", "second gather (epsd2, several types)", "law", "scatter",
+         "integration and body forces", "walls")
 
 
 def profile(system, mats, model, gravity, dt, steps=20, repeats=5) -> dict:

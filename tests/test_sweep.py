@@ -127,7 +127,7 @@ def test_bench_parts_and_compile_report_each_part():
 
     res = bench.parts_table(n=1000)
     (row,) = res["rows"]
-    assert list(row["parts"]) == ["touch test and compaction", "second gather", "law", "scatter",
+    assert list(row["parts"]) == ["touch test, gather and compaction", "second gather (epsd2, several types)", "law", "scatter",
                                   "integration and body forces", "walls"]
     assert row["contacts"] > 2000 and sum(row["parts"].values()) <= row["step"] * (1 + 1e-12)
     assert "ns per contact" in bench.format_parts(res)
