@@ -18,6 +18,10 @@
   rate-dependent properties far below it (docs/indentation.md,
   docs/bending.md).
 
+* **The specimen**: the ``preset`` is kept (the defaults are the smallest)
+  and the experiment's measured verdict on it (``Experiment.size_economy``:
+  which properties the small specimen keeps within 5 % of the source's
+  size, which need ``full``) is printed with the choices.
 * **The least physics** (:func:`least_physics`, on the built scene): a
   contact sub-model that cannot act in the scene is dropped, so its cost
   goes and nothing else changes (exactly: the dropped part's forces are
@@ -83,6 +87,8 @@ def choose(exp, params: dict, given, scene) -> list[Choice]:
         c = exp.auto_speed(params, scene)
         if c is not None and c.name not in given:
             out.append(c)
+    if exp.size_economy and "preset" in names and "preset" not in given:
+        out.append(Choice("preset", params["preset"], exp.size_economy))
     return out
 
 

@@ -193,6 +193,8 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
     if reference is not None and str(reference) not in values:
         raise InputError(f"--reference {reference}: not one of the knob's values ({', '.join(values)})")
     chosen = auto_value(exp, knob, dict(fixed or {}), root, options) if with_auto and not cores else None
+    if chosen is not None and isinstance(chosen.value, str):
+        chosen = None  # a kept text choice (the preset) is no point of its own
     if chosen is not None:
         auto_text = f"{chosen.value:.4g}"
         if all(abs(float(v) / float(auto_text) - 1) > 1e-9 for v in values):

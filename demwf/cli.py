@@ -205,7 +205,8 @@ def _auto(exp, params: dict, given, args, opts) -> dict:
     out = sys.stderr if args.json else sys.stdout
     for c in choices:
         unit = exp.param(c.name).unit
-        print(f"  auto {c.name} = {c.value:.4g}{'' if unit == '-' else ' ' + unit}: {c.reason}", file=out)
+        value = c.value if isinstance(c.value, str) else f"{c.value:.4g}"
+        print(f"  auto {c.name} = {value}{'' if unit == '-' else ' ' + unit}: {c.reason}", file=out)
     if not choices:
         print("  auto: nothing to choose (every knob given, or none the experiment has)", file=out)
     return {**p, **{c.name: exp.param(c.name).parse(c.value) for c in choices}}

@@ -104,3 +104,13 @@ def test_least_physics_drops_rolling_where_nothing_spins_and_the_run_is_unchange
     p = subprocess.run(cmd, capture_output=True, text=True, check=True)
     assert "auto contact.rolling = none: cdt dropped: no particle ever spins" in p.stderr
     assert json.loads(p.stdout)["least_physics"].startswith("cdt dropped")
+
+
+def test_the_preset_is_kept_with_its_measured_verdict():
+    """bend-3pt: --auto keeps the small preset and says what it keeps within 5 % of full; a given preset is
+    left alone (the time step given, so no scene is needed)."""
+    exp = experiments.get("bend-3pt")
+    p = exp.resolve({})
+    (c,) = auto.choose(exp, p, {"dt"}, None)
+    assert c.name == "preset" and c.value == "small" and "flexural modulus within 3.5 %" in c.reason
+    assert auto.choose(exp, p, {"dt", "preset"}, None) == []

@@ -103,7 +103,9 @@ class Experiment:
     present at the start (an impact's contact at its peak overlap:
     demwf.charts.time_step_limit); ``auto_speed(p, scene)``, where given,
     returns the quasi-static loading speed ``demwf run --auto`` takes
-    (a demwf.auto.Choice, or None).
+    (a demwf.auto.Choice, or None); ``size_economy``, where given, is the
+    measured verdict on the smallest preset (what it keeps within the
+    tolerance, what needs ``full``), printed by ``demwf run --auto``.
     """
 
     name: str
@@ -119,6 +121,7 @@ class Experiment:
     analysis_params: tuple[str, ...] = field(default_factory=tuple)
     critical_step: Callable | None = None
     auto_speed: Callable | None = None
+    size_economy: str = ""
 
     def param(self, name: str) -> Param:
         for p in self.params:

@@ -448,4 +448,7 @@ EXPERIMENT = Experiment(
     prepare=prepare,
     doc=__doc__,
     analysis_params=("contact_threshold", "beam_poisson"),
+    size_economy=("small (the default) kept: half the source's periodic width keeps the automatic flexural "
+                  "modulus within 3.5 % and the peak force per width within 2 % of full; its chord modulus is +79 % "
+                  "(quote full for it; docs/sweeps.md)"),
 )

@@ -407,4 +407,7 @@ EXPERIMENT = Experiment(
     doc=__doc__,
     analysis_params=("contact_threshold",),
     auto_speed=auto_speed,
+    size_economy=("small (the default) kept: the 6 mm box keeps the loading stiffness within 2.1 % and the "
+                  "Tabor yield of full; its elastic-limit depth is +32 % and the moduli taken there -14 to -26 % "
+                  "(quote full for them; docs/sweeps.md)"),
 )
