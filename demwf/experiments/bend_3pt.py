@@ -114,7 +114,8 @@ PARAMS = (
           "spheres on the supports roll like bearings)", lo=0.0, lo_open=False),
     Param("restitution", E4["restitution"], "-", "coefficient of restitution", lo=0.0, hi=1.0, hi_open=False),
     Param("dt", E4["dt"], "s", "time step (0.081 T_R; the source's 2.22e-10 s is unstable for the formed beam: "
-          "docs/bending.md)", lo=0.0),
+          "docs/bending.md; stable, but the chord modulus converges only at 1.5e-11 s: docs/sweeps.md; also "
+          "the step of the beam's forming unless specimen is given)", lo=0.0),
     Param("beam_poisson", 0.25, "-", "the beam's Poisson ratio in the Timoshenko correction", lo=-1.0, hi=0.5),
     Param("contact_threshold", 0.01, "-", "first contact: force above this fraction of the peak", lo=0.0, hi=1.0),
 )
