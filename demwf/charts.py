@@ -18,11 +18,11 @@ demwf.sweeps) the reference is instead **one of the knob's own values**
 (``reference``: the fullest model, or one core), the point of that value on
 the same engine; the cores' default reference is their smallest value, so
 their error is what threads or ranks change (round-off, or its growth on a
-chaotic packing) and the chart is their speed-up.  The **measured order** of each property is the slope
-of log(error) against log(knob) (the time step: the integrator's order; a
-loading speed: the rate effect's) fitted over the points whose error is at
-least 10 times the smallest one (below that the error is round-off or the
-reference's own).
+chaotic packing) and the chart is their speed-up.  The **measured order**
+of each property is the slope of log(error) against log(knob) (the time step:
+the integrator's order; a loading speed: the rate effect's) fitted over the
+points whose error is at least 10 times the smallest one (below that the error
+is round-off or the reference's own).
 """
 
 from __future__ import annotations
@@ -186,7 +186,7 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
     cores = bool(sweeps.option_knobs(experiment, [knob]))
     if cores:
         for v in values:
-            sweeps._cores(knob, v)
+            sweeps.cores_value(knob, v)
         reference = reference if reference is not None else min(values, key=int)
     else:
         exp.param(knob)

@@ -62,7 +62,8 @@ def option_knobs(target: str, names) -> list[str]:
     return [n for n in names if n in OPTION_KNOBS and n not in own]
 
 
-def _cores(name: str, value: str) -> int:
+def cores_value(name: str, value: str) -> int:
+    """The core count ``value`` of grid name ``name`` (a whole number >= 1; a one-line error otherwise)."""
     try:
         v = int(value)
     except ValueError:
@@ -109,7 +110,7 @@ def points(target: str, grid: dict[str, list[str]], engines: list[str]) -> list[
     opt = option_knobs(target, grid)
     for name in opt:
         for v in grid[name]:
-            _cores(name, v)
+            cores_value(name, v)
     if not is_scene_file(target):
         exp = experiments.get(target)
         for name, vals in grid.items():
@@ -142,7 +143,7 @@ def run_point(point: Point, root: str, options: dict, retry_failed: bool = False
     t0 = time.perf_counter()
     try:
         opt = option_knobs(point.target, point.overrides)
-        cores = {OPTION_KNOBS[n]: _cores(n, point.overrides[n]) for n in opt}
+        cores = {OPTION_KNOBS[n]: cores_value(n, point.overrides[n]) for n in opt}
         row.update({n: cores[OPTION_KNOBS[n]] for n in opt})
         opts = RunOptions(**{**options, **cores, "progress": False, "time_cores": bool(cores) or options.get(
             "time_cores", False)})
