@@ -73,7 +73,7 @@ def block_buffers(threads: int, nw: int):
 
 # ------------------------------------------------------------------ law
 @njit(**FAST)
-def _gather2(nb_, b, bi, P, rad, pk, hist, rollh, typ, mats, T, rolling_history):
+def _gather2(nb_, b, bi, rollh, typ, mats, T, rolling_history):
     """Second gather of a compacted block: the rolling history (epsd2) and the per-pair parameters (several
     types); the rest of the record is written by the touch test."""
     if rolling_history:  # epsd2 only
@@ -297,10 +297,10 @@ def _scatter(nb_, b, bi, P, hist, rollh, model, own_end, dj, dv, nd):
 
 
 @njit(**FAST)
-def _flush(nb_, b, bi, P, rad, pk, hist, rollh, typ, mats, T, model, shear_update, dt, own_end, dj, dv, nd, upto):
+def _flush(nb_, b, bi, P, hist, rollh, typ, mats, T, model, shear_update, dt, own_end, dj, dv, nd, upto):
     """Second gather, law and scatter of a compacted block (``upto`` < 6 stops early: :func:`profile`)."""
     if upto >= 2:
-        _gather2(nb_, b, bi, P, rad, pk, hist, rollh, typ, mats, T, model[2] == 2)
+        _gather2(nb_, b, bi, rollh, typ, mats, T, model[2] == 2)
     if upto >= 3:
         _law(nb_, b, model, shear_update, dt)
     if upto >= 4:
@@ -422,7 +422,7 @@ def _sweep_range(t, r0, r1, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, ma
         k0 = first[i]
         k1 = first[i + 1]
         if m + (k1 - k0) > U_BLK and m > 0:  # the row may not fit: flush, then particles before i are complete
-            nd = _flush(np.int64(m), b, bi, P, rad, pk, hist, rollh, typ, mats, T, model, shear_update, dt, r1, dj,
+            nd = _flush(np.int64(m), b, bi, P, hist, rollh, typ, mats, T, model, shear_update, dt, r1, dj,
                        dv, nd, upto)
             m = np.uint64(0)
             if i - done >= FINISH:
@@ -472,7 +472,7 @@ def _sweep_range(t, r0, r1, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, ma
             bi[U_KK + m] = k
             m += np.uint64(hit)
             if m == U_BLK:  # a row longer than the block (rare): flush mid-row, particle i not yet complete
-                nd = _flush(np.int64(m), b, bi, P, rad, pk, hist, rollh, typ, mats, T, model, shear_update, dt, r1, dj,
+                nd = _flush(np.int64(m), b, bi, P, hist, rollh, typ, mats, T, model, shear_update, dt, r1, dj,
                            dv, nd, upto)
                 m = np.uint64(0)
             if reset_on_sep and not hit:
@@ -480,7 +480,7 @@ def _sweep_range(t, r0, r1, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, ma
                     hist[k, q] = 0.0
                     rollh[k, q] = 0.0
     if m > 0:
-        nd = _flush(np.int64(m), b, bi, P, rad, pk, hist, rollh, typ, mats, T, model, shear_update, dt, r1, dj,
+        nd = _flush(np.int64(m), b, bi, P, hist, rollh, typ, mats, T, model, shear_update, dt, r1, dj,
                    dv, nd, upto)
     _finish(done, r1, ext, False, P, I, pwf, pwl, W, wkind, wtyp, whist, wf, mats, model, gravity,
             shear_update, dt, mode, step, dmax, t, upto)
