@@ -56,6 +56,14 @@ CHARTS = {
 FLOOR = 1e-16
 
 
+def drawn_floor(err) -> float:
+    """Where errors of zero are drawn: a hundredth of the smallest error above zero (so that the axis spans the
+    errors, not 16 decades), never below :data:`FLOOR`."""
+    e = np.asarray(err, float)
+    e = e[np.isfinite(e) & (e > 0)]
+    return max(FLOOR, float(e.min()) / 100.0) if len(e) else FLOOR
+
+
 def _save(fig, table, out_dir, stem):
     """``stem.png`` and ``stem.csv`` (the chart's table) into ``out_dir``."""
     import matplotlib.pyplot as plt
@@ -68,13 +76,24 @@ def _save(fig, table, out_dir, stem):
     return png, csv
 
 
+def _matches(column, value):
+    """Mask of the rows of ``column`` equal to ``value`` (text): as numbers within 1e-12 where both are."""
+    try:
+        x = float(value)
+        col = column.astype(float)
+    except (TypeError, ValueError):
+        return column.astype(str) == str(value)
+    return np.isclose(col, x, rtol=1e-12, atol=0.0)
+
+
 def reference_values(table, props, knob: str | None = None, reference=None) -> dict:
     """{(engine, property): (reference value, how)} (see the module docstring); ``reference``: the knob's value
-    whose point is the reference (text, compared as text)."""
+    whose point is the reference (text; compared as a number where the knob's column holds numbers, so that
+    ``5e-7`` finds ``5e-07``)."""
     out = {}
     for eng, t in table[table["status"] == "ok"].groupby("engine"):
         if reference is not None:
-            sel = t[t[knob].astype(str) == str(reference)]
+            sel = t[_matches(t[knob], reference)]
             if not len(sel):
                 raise DemwfError(f"chart: the reference point {knob} = {reference} of engine {eng} did not finish "
                                  f"(or is not in the sweep)")
@@ -139,7 +158,7 @@ def error_table(table, knob: str, props, reference=None):
                          "particle_steps": float(r["particle_steps"]), "point": int(r["point"])})
     t = pd.DataFrame(rows, columns=["engine", knob, "property", "value", "reference", "reference_from", "rel_error",
                                     "wall_time", "particle_steps", "point"])
-    t["rel_error_drawn"] = t["rel_error"].clip(lower=FLOOR)
+    t["rel_error_drawn"] = t["rel_error"].clip(lower=drawn_floor(t["rel_error"]))
     t["pareto_wall_time"] = False
     t["pareto_particle_steps"] = False
     for (_eng, _p), g in t.groupby(["engine", "property"]):
@@ -242,7 +261,7 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
     axes[0].legend(fontsize=7)
     star = f"; stars: --auto's {knob} = {auto_text}" if chosen is not None else ""
     if reference is not None:
-        star += f"; {knob} = {reference} is the reference, drawn at {FLOOR:g}"
+        star += f"; {knob} = {reference} is the reference, drawn at {drawn_floor(t['rel_error']):.0e}"
     fig.suptitle(f"{experiment}: speed against accuracy over {knob} = {', '.join(values)} (black rings: Pareto front"
                  f"{star})", fontsize=10)
     png, csv = _save(fig, t, out_dir, stem)

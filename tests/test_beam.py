@@ -162,3 +162,38 @@ def test_the_source_time_step_is_reported_unstable(tmp_path):
                             options=OPTS).summary
     assert not s["stable"] and s["deformation_rms_speed"] > 10 * STABLE_RMS_SPEED
     assert "unstable" in s["warning"] and "6e-11" in s["warning"]
+
+
+def test_a_finer_beam_is_the_same_beam_scaled(beam, tmp_path):
+    """The resolution knob (docs/sweeps.md): spheres of half the radius in half the box (100 spheres again)
+    sit at half the overlap, at the same fraction of the Rayleigh step, and pack alike: Hertz and sjkr2 forces
+    both scale as r^2 at a fixed overlap ratio, so the beam's stresses and moduli do not depend on the radius."""
+    _, coarse = beam
+    exp = experiments.get("form-beam")
+    p = exp.resolve({"n": "100", "width": "3e-6", "height": "3e-6", "radius": "5e-7"})
+    fine = runs.run_experiment(exp, p, engine="reference", root=tmp_path, options=OPTS)
+    a, b = coarse.summary, fine.summary
+    assert Result(fine.path).scene.dt == pytest.approx(0.5 * E4["dt"], rel=1e-12)
+    assert b["equilibrium_overlap"] == pytest.approx(0.5 * a["equilibrium_overlap"], rel=1e-9)
+    assert b["mean_overlap"] == pytest.approx(b["equilibrium_overlap"], rel=0.03)
+    assert b["stable"] and abs(b["packing_fraction"] - a["packing_fraction"]) < 0.03
+    assert abs(b["coordination"] - a["coordination"]) < 0.5
+    n = experiments.get("form-beam").resolve({"radius": "5e-7"})
+    assert len(runs.build(exp, n).particles.id) == 8 * 730  # the default count fills the same box
+
+
+def test_bend_forms_a_finer_beam_of_the_same_section():
+    """bend-3pt's radius asks form-beam for the preset's section at (1 um / r)^3 the spheres and the step in
+    proportion to r (a resolution knob: docs/sweeps.md); at 1 um the request is the one of the stored beams."""
+    exp = experiments.get("bend-3pt")
+    asked = []
+
+    def run(name, p, engine):
+        asked.append((name, p, engine))
+        return type("Out", (), {"path": "beam"})()
+
+    for r in ("1e-6", "5e-7"):
+        exp.prepare(exp.resolve({"radius": r}), run)
+    (_, a, _), (_, b, _) = asked
+    assert (a["n"], a["radius"], a["dt"]) == (365, 1e-6, E4["dt"])
+    assert (b["n"], b["width"], b["dt"]) == (8 * 365, a["width"], 0.5 * E4["dt"])

@@ -1,8 +1,10 @@
 """Speed-accuracy charts: the Pareto front and the order fit on known data, and the impact chart end to end."""
 
 import numpy as np
+import pytest
 
 from demwf import charts
+from demwf.errors import DemwfError
 
 
 def test_pareto_front_and_order_on_known_points():
@@ -96,3 +98,23 @@ def test_a_model_choice_is_charted_against_one_of_its_values(tmp_path):
     ana = {c: runs.run_experiment(exp, exp.resolve({"cohesion": c}), engine="reference",
                                   root=tmp_path / "runs").summary["analytic_pull_off_force"] for c in ("sjkr", "sjkr2")}
     assert abs(f.loc["sjkr2", "rel_error"] - abs(ana["sjkr2"] / ana["sjkr"] - 1.0)) < 1e-3 * ana["sjkr2"] / ana["sjkr"]
+
+
+def test_a_numeric_reference_is_found_however_it_is_written():
+    """``--reference 5e-7`` names the point the table holds as 5e-07 (a float column); text knobs compare as
+    text; a value not in the table is refused by name."""
+    import pandas as pd
+
+    t = pd.DataFrame({"engine": ["reference"] * 2, "status": ["ok"] * 2, "radius": [1e-6, 5e-7],
+                      "point": ["a", "b"], "particle_steps": [1, 2], "flexural_modulus": [3.0, 4.0]})
+    ref = charts.reference_values(t, ["flexural_modulus"], "radius", "5e-7")
+    assert ref[("reference", "flexural_modulus")][0] == 4.0
+    t["cohesion"] = ["sjkr", "sjkr2"]
+    assert charts.reference_values(t, ["flexural_modulus"], "cohesion", "sjkr")[("reference", "flexural_modulus")][0] == 3.0
+    with pytest.raises(DemwfError, match="radius = 2e-7"):
+        charts.reference_values(t, ["flexural_modulus"], "radius", "2e-7")
+
+
+def test_a_zero_difference_is_drawn_below_the_smallest_other():
+    assert charts.drawn_floor([0.0, 0.05, 0.3, float("nan")]) == pytest.approx(5e-4)
+    assert charts.drawn_floor([0.0, 1e-15]) == charts.FLOOR and charts.drawn_floor([0.0]) == charts.FLOOR

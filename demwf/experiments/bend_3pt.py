@@ -67,7 +67,7 @@ import numpy as np
 
 from .. import plotting
 from ..analysis import bending as bd
-from ..beams import E4, PARTICLE, STABLE_RMS_SPEED, TOOL, beam_scene, rigid_split
+from ..beams import E4, PARTICLE, STABLE_RMS_SPEED, TOOL, beam_scene, rigid_split, spheres_for, step_for
 from ..errors import InputError
 from ..particles import ParticleTable
 from ..plan import stage_plan, wall_position
@@ -80,6 +80,8 @@ INDENTER = "indenter"
 SUPPORTS = ("support_left", "support_right")
 PRESETS = {"full": {"n": 730, "width": 10e-6}, "small": {"n": 365, "width": 5e-6}}
 MID_PROBES, SUPPORT_PROBES = 3, 2
+#: a beam whose centre moves more than this fraction of the span across the supports has left the test
+STAY = 0.03
 
 PARAMS = (
     Param("preset", "small", "-", "small (half the width: 365 spheres in 5 x 10 um) or full (the source's 730 in "
@@ -91,6 +93,9 @@ PARAMS = (
     Param("specimen_engine", "reference", "-", "engine that makes the beam when none is given", kind=str,
           choices=("reference", "liggghts")),
     Param("seed", 1, "-", "random seed of the beam", kind=int, lo=0, lo_open=False),
+    Param("radius", E4["radius"], "m", "sphere radius of the beam demwf forms (E4's 1 um): the preset's section "
+          "holds (1 um / radius)^3 times its spheres, a finer or coarser beam of the same size (docs/sweeps.md, "
+          "resolution)", lo=0.0),
     Param("span", E4["span"], "m", "distance between the support axes (the source's 34 um)", lo=0.0),
     Param("tool_radius", E4["tool_radius"], "m", "radius of the supports and the indenter", lo=0.0),
     Param("speed", 5e-3, "m/s", "indenter speed down (the source's 1 mm/s; 5 mm/s is quasi-static: docs/bending.md)",
@@ -113,9 +118,10 @@ PARAMS = (
     Param("tool_rolling_friction", 0.5, "-", "rolling friction between the beam and the tools (E4's 1e-4 lets the "
           "spheres on the supports roll like bearings)", lo=0.0, lo_open=False),
     Param("restitution", E4["restitution"], "-", "coefficient of restitution", lo=0.0, hi=1.0, hi_open=False),
-    Param("dt", E4["dt"], "s", "time step (0.081 T_R; the source's 2.22e-10 s is unstable for the formed beam: "
-          "docs/bending.md; stable, but the chord modulus converges only at 1.5e-11 s: docs/sweeps.md; also "
-          "the step of the beam's forming unless specimen is given)", lo=0.0),
+    Param("dt", None, "s", "time step (derived: 6e-11 s x the sphere radius / 1 um, 0.081 T_R; the source's "
+          "2.22e-10 s is unstable for the formed beam: docs/bending.md; stable, but the chord modulus converges "
+          "only at 1.5e-11 s: docs/sweeps.md; also the step of the beam's forming unless specimen is given)",
+          lo=0.0),
     Param("beam_poisson", 0.25, "-", "the beam's Poisson ratio in the Timoshenko correction", lo=-1.0, hi=0.5),
     Param("contact_threshold", 0.01, "-", "first contact: force above this fraction of the peak", lo=0.0, hi=1.0),
 )
@@ -126,8 +132,9 @@ def prepare(p, run):
     if p["specimen"]:
         return p
     pre = PRESETS[p["preset"]]
-    beam = run("form-beam", {"n": pre["n"], "width": pre["width"], "seed": p["seed"], "periodic_width":
-                             p["periodic_width"], "restitution": p["restitution"], "dt": p["dt"]}, p["specimen_engine"])
+    beam = run("form-beam", {"n": spheres_for(pre["n"], p["radius"]), "width": pre["width"], "radius": p["radius"],
+                             "seed": p["seed"], "periodic_width": p["periodic_width"], "restitution": p["restitution"],
+                             "dt": p["dt"] or step_for(p["radius"])}, p["specimen_engine"])
     p["specimen"] = str(beam.path)
     return p
 
@@ -156,9 +163,9 @@ def _seat(x, r, supports):
     return x
 
 
-def settle_on(p) -> bool:
-    """Whether the beam settles (and the indenter approaches) under the viscous drag."""
-    return int(round(p["settle"] / p["dt"])) > 0 and p["damping_time"] > 0
+def settle_on(p, dt: float) -> bool:
+    """Whether the beam settles (and the indenter approaches) under the viscous drag at the step ``dt`` [s]."""
+    return int(round(p["settle"] / dt)) > 0 and p["damping_time"] > 0
 
 
 def build_scene(p):
@@ -197,10 +204,10 @@ def build_scene(p):
     top = axis - R
     width = float((x[:, 1] + r).max() - (x[:, 1] - r).min())
     cyl_len = yhi - ylo if per else width + 4 * float(r.max())
-    dt = p["dt"]
+    dt = p["dt"] or step_for(float(r.min()))  # the specimen's spheres set the derived step
     v = p["speed"]
     vu = p["unload_speed"] or v
-    approach = int(math.ceil((p["gap"] + p["preload"]) / (v * dt))) if settle_on(p) else 0
+    approach = int(math.ceil((p["gap"] + p["preload"]) / (v * dt))) if settle_on(p, dt) else 0
     travel = p["gap"] + p["depth"]
     load = max(1, int(math.ceil(travel / (v * dt))) - approach)
     unload = int(math.ceil((travel + p["gap"]) / (vu * dt)))
@@ -315,7 +322,8 @@ def _stability(result, p) -> dict:
     cannot remove: demwf/beams.py).  While loading, the medians (and maxima) of the deformation and rigid rms
     speeds over the frames up to the peak force are reported, not judged: a beam bent at the indenter's speed
     deforms at about that speed, and slip events are brief and local.  ``beam_stayed`` is false when the
-    beam's centre of mass moved more than a sphere radius across the supports (x, and y for a free beam) by
+    beam's centre of mass moved more than ``STAY`` of the span (1 um at E4's 34 um, about a sphere radius
+    there; a length of the test, not of the spheres, so that a finer beam is judged alike) across the supports (x, and y for a free beam) by
     the peak force: a beam that rolls or slides off is no three-point bending test.  (A creeping beam moves
     its body over the spheres that touch the tools: its rigid-body speed alone says little.)"""
     names = [s.name for s in result.scene.stages]
@@ -339,7 +347,7 @@ def _stability(result, p) -> dict:
         shift = float(np.hypot(c1[0] - c0[0], 0.0 if per else c1[1] - c0[1]))
     else:
         shift = float("nan")
-    r_max = float(result.particles["radius"].max())
+    limit = STAY * result.scene.meta["span"]
     v_settle = split(settle[-1])["deformation_rms_speed"] if settle else float("nan")
     dv = np.array([s["deformation_rms_speed"] for s in load])
     rv = np.array([s["rigid_rms_speed"] for s in load])
@@ -349,15 +357,15 @@ def _stability(result, p) -> dict:
     out = {"settle_rms_speed": v_settle, "load_rms_speed": v_load,
            "load_max_rms_speed": float(dv.max()) if len(dv) else float("nan"), "load_rigid_speed": v_rigid,
            "load_max_rigid_speed": float(rv.max()) if len(rv) else float("nan"),
-           "beam_shift": shift, "stable": bool(ok), "beam_stayed": not (shift >= r_max)}
+           "beam_shift": shift, "stable": bool(ok), "beam_stayed": not (shift >= limit)}
     warn = []
     if not ok:
         warn.append(f"unstable: the beam still deforms at an rms speed of {v_settle:.2g} m/s after settling under "
-                    f"the drag (stable: < {STABLE_RMS_SPEED:g} m/s); reduce dt = {p['dt']:g} s (E4's stable default "
-                    f"{E4['dt']:g} s)")
+                    f"the drag (stable: < {STABLE_RMS_SPEED:g} m/s); reduce dt = {result.scene.dt:g} s (E4's stable "
+                    f"default {E4['dt']:g} s at 1 um)")
     if not out["beam_stayed"]:
-        warn.append(f"the beam's centre moved {shift:.2g} m across its supports by the peak force (more than a "
-                    f"sphere radius, {r_max:g} m): it rolled or slid off the test")
+        warn.append(f"the beam's centre moved {shift:.2g} m across its supports by the peak force (more than "
+                    f"{STAY:.0%} of the span, {limit:.2g} m): it rolled or slid off the test")
     if warn:
         out["warning"] = "; ".join(warn)
     return out

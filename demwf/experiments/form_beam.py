@@ -27,6 +27,13 @@ room the cohesion frees, the column holds the final number from the start
 (default 730, the source's 729 rounded); the beam it makes is measured, not
 assumed (docs/bending.md compares it with the source's).
 
+``radius`` resolves the same box finer or coarser (docs/sweeps.md,
+resolution): the default count keeps the volume (730 (1 um / r)^3), and the
+forming is the one above made dynamically similar (times, the drag's m/c and
+the step in proportion to r, the forming gravity to 1 / r: the weight
+against the cohesion, both contact laws' forces scaling as r^2 at a fixed
+overlap ratio); an explicit value of any of them is used as given.
+
 Summary: ``n_particles``, ``beam_length`` (x extent), ``beam_width`` and
 ``beam_height`` (envelope, and the second-moment rectangle:
 demwf.analysis.bending.beam_geometry), ``packing_fraction`` (sphere volumes
@@ -46,35 +53,63 @@ import numpy as np
 
 from .. import analytic, plotting
 from ..analysis import bending as bd
-from ..beams import E4, PARTICLE, STABLE_RMS_SPEED, TOOL, beam_scene, gamma_matrix, rigid_split, rms_speed
+from ..beams import (E4, PARTICLE, STABLE_RMS_SPEED, TOOL, beam_scene, gamma_matrix, rigid_split, rms_speed,
+                     spheres_for, step_for)
 from ..errors import InputError
 from ..specimens import loose_column
 from . import Experiment, Param
 
 PARAMS = (
-    Param("n", 730, "-", "number of spheres (the source ended with 729)", kind=int, lo=2, lo_open=False),
+    Param("n", None, "-", "number of spheres (derived: the source's 729, rounded to 730, at radius 1 um, and "
+          "730 (1 um / radius)^3 for other radii, the same volume)", kind=int, lo=2, lo_open=False),
+    Param("radius", E4["radius"], "m", "sphere radius (E4's 1 um; smaller spheres resolve the same box finer: "
+          "docs/sweeps.md, resolution)", lo=0.0),
     Param("width", E4["box"][1], "m", "box width along y (the source's 10 um)", lo=0.0),
     Param("height", E4["box"][2], "m", "box height along z (the source's 10 um)", lo=0.0),
     Param("fill", 0.4, "-", "solid fraction of the loose column", lo=0.0, hi=0.45, hi_open=False),
     Param("seed", 1, "-", "random seed of the column", kind=int, lo=0, lo_open=False),
     Param("periodic_width", False, "-", "periodic along y (a strip of the box's width, no side walls) instead of "
           "a free beam (docs/bending.md: a free beam of frictionless spheres rolls off the supports)", kind=bool),
-    Param("gravity_form", 1e6, "m/s^2", "gravity along -x while the column packs", lo=0.0),
-    Param("t_compact", 2e-5, "s", "packing time at gamma = 1e6 J/m^3", lo=0.0),
-    Param("t_ramp", 2e-6, "s", "time at each of gamma = 2e8, 2e9, 1e10 J/m^3", lo=0.0),
-    Param("t_release", 3e-5, "s", "the box walls move away and the beam relaxes at E4's gravity (-9.81 m/s^2 "
-          "along z)", lo=0.0),
+    Param("gravity_form", None, "m/s^2", "gravity along -x while the column packs (derived: 1e6 m/s^2 x 1 um / "
+          "radius)", lo=0.0),
+    Param("t_compact", None, "s", "packing time at gamma = 1e6 J/m^3 (derived: 2e-5 s x radius / 1 um)", lo=0.0),
+    Param("t_ramp", None, "s", "time at each of gamma = 2e8, 2e9, 1e10 J/m^3 (derived: 2e-6 s x radius / 1 um)",
+          lo=0.0),
+    Param("t_release", None, "s", "the box walls move away and the beam relaxes at E4's gravity (-9.81 m/s^2 "
+          "along z; derived: 3e-5 s x radius / 1 um)", lo=0.0),
     Param("open_speed", 0.05, "m/s", "speed at which the box walls move away", lo=0.0),
-    Param("damping_time", 1e-8, "s", "m/c of the viscous drag while the box opens (0: none)", lo=0.0, lo_open=False),
+    Param("damping_time", None, "s", "m/c of the viscous drag while the box opens (0: none; derived: 1e-8 s x "
+          "radius / 1 um)", lo=0.0, lo_open=False),
     Param("restitution", E4["restitution"], "-", "coefficient of restitution", lo=0.0, hi=1.0, hi_open=False),
-    Param("dt", E4["dt"], "s", "time step (0.081 T_R; the source's 2.22e-10 s is unstable for the formed beam: "
-          "docs/bending.md)", lo=0.0),
+    Param("dt", None, "s", "time step (derived: 6e-11 s x radius / 1 um, 0.081 T_R; the source's 2.22e-10 s is "
+          "unstable for the formed beam: docs/bending.md)", lo=0.0),
     Param("output_every", 2000, "steps", "interval of the output samples", kind=int, lo=1, lo_open=False),
 )
 
 
+#: E4's forming at 1 um (the source's radius); other radii scale them (:func:`resolved`)
+AT_1UM = {"gravity_form": 1e6, "t_compact": 2e-5, "t_ramp": 2e-6, "t_release": 3e-5, "damping_time": 1e-8}
+
+
+def resolved(p) -> dict:
+    """``p`` with the derived defaults filled in for the sphere radius ``r``.
+
+    The forming is the one at 1 um scaled to be dynamically similar: Hertz and sjkr2 forces both scale as
+    r^2 at a fixed overlap ratio, masses as r^3, so times scale as r at the same speeds, gravity as 1 / r
+    (the weight against the cohesion), the drag's m/c as r; the count keeps the volume, the step the
+    fraction of the Rayleigh step.  (With gravity not scaled, a 0.5 um column bounces off the end wall when
+    gamma reaches 1e10 J/m^3 and once lost a sphere out of the box: measured.)"""
+    s = p["radius"] / E4["radius"]
+    out = {**p, "n": p["n"] or spheres_for(730, p["radius"]), "dt": p["dt"] or step_for(p["radius"])}
+    for k, v in AT_1UM.items():
+        if out[k] is None:
+            out[k] = v / s if k == "gravity_form" else v * s
+    return out
+
+
 def build_scene(p):
-    r = E4["radius"]
+    p = resolved(p)
+    r = p["radius"]
     W, H = p["width"], p["height"]
     if W < 2.2 * r or H < 2.2 * r:
         raise InputError(f"width, height = {W:g}, {H:g} m: allowed range [{2.2 * r:g}, inf) m (wider than a sphere)")
@@ -162,7 +197,7 @@ def analyse(result, p):
     if not out["stable"]:
         out["warning"] = (f"unstable: the quenched beam still deforms at an rms speed of "
                           f"{out['deformation_rms_speed']:.2g} m/s (stable runs: < {STABLE_RMS_SPEED:g} m/s); reduce "
-                          f"dt = {p['dt']:g} s (E4's stable default {E4['dt']:g} s)")
+                          f"dt = {resolved(p)['dt']:g} s (E4's stable default {E4['dt']:g} s at 1 um)")
     return out
 
 
