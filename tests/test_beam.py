@@ -139,7 +139,8 @@ def test_strip_bends_alike_on_both_engines(strip):
     root, spec = strip
     assert spec.summary["stable"] and spec.summary["beam_width"] == pytest.approx(6e-6)
     bend = experiments.get("bend-3pt")
-    p = bend.resolve({"specimen": str(spec.path), "span": "1.2e-5", "depth": "6e-8", "unload_speed": "1e-2"})
+    p = bend.resolve({"specimen": str(spec.path), "span": "1.2e-5", "depth": "6e-8", "unload_speed": "1e-2",
+                      "dt": "6e-11"})  # the step of the measured figures above (the default is 3e-11 s)
     ref = runs.run_experiment(bend, p, engine="reference", root=root, options=OPTS).summary
     lig = runs.run_experiment(bend, p, engine="liggghts", root=root, options=OPTS).summary
     for s in (ref, lig):
@@ -183,7 +184,7 @@ def test_a_finer_beam_is_the_same_beam_scaled(beam, tmp_path):
 
 
 def test_bend_forms_a_finer_beam_of_the_same_section():
-    """bend-3pt's radius asks form-beam for the preset's section at (1 um / r)^3 the spheres and the step in
+    """bend-3pt's radius asks form-beam for the preset's section at (1 um / r)^3 the spheres, formed at a step in
     proportion to r (a resolution knob: docs/sweeps.md); at 1 um the request is the one of the stored beams."""
     exp = experiments.get("bend-3pt")
     asked = []
@@ -195,5 +196,7 @@ def test_bend_forms_a_finer_beam_of_the_same_section():
     for r in ("1e-6", "5e-7"):
         exp.prepare(exp.resolve({"radius": r}), run)
     (_, a, _), (_, b, _) = asked
-    assert (a["n"], a["radius"], a["dt"]) == (365, 1e-6, E4["dt"])
-    assert (b["n"], b["width"], b["dt"]) == (8 * 365, a["width"], 0.5 * E4["dt"])
+    assert (a["n"], a["radius"], a["dt"]) == (365, 1e-6, None)  # formed at form-beam's own step
+    assert (b["n"], b["width"], b["radius"]) == (8 * 365, a["width"], 5e-7)
+    fb = experiments.get("form-beam")
+    assert fb.build_scene(fb.resolve(b)).dt == pytest.approx(0.5 * E4["dt"], rel=1e-12)

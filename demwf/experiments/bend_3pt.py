@@ -19,8 +19,12 @@ before anything is measured); the drag is off from the loading on.
 
 Departures from the source, each measured (docs/bending.md):
 
-- the time step is 6e-11 s, not the source's 2.22e-10 s, which is unstable
-  for the formed beam on both engines (demwf/beams.py, demwf/stability.py);
+- the time step is 3e-11 s, not the source's 2.22e-10 s, which is unstable
+  for the formed beam on both engines (demwf/beams.py, demwf/stability.py),
+  nor form-beam's 6e-11 s, at which the full beam is stable but gives way
+  early and numerically (its chord modulus 42 % low); at 3e-11 s the moduli
+  are converged (within 0.5 % of 1.5e-11 s on the full beam, and within
+  0.06 % on halving the speed there);
 - by default the beam is periodic along y (``periodic_width``, a strip of
   the forming box's width): a free beam of frictionless cohesive spheres on
   cylinders is a mechanism: all tool forces lie in x-z planes, the beam
@@ -80,6 +84,8 @@ INDENTER = "indenter"
 SUPPORTS = ("support_left", "support_right")
 PRESETS = {"full": {"n": 730, "width": 10e-6}, "small": {"n": 365, "width": 5e-6}}
 MID_PROBES, SUPPORT_PROBES = 3, 2
+#: the bending step as a fraction of form-beam's (demwf.beams.step_for): 3e-11 s at 1 um (docs/bending.md)
+STEP = 0.5
 #: a beam whose centre moves more than this fraction of the span across the supports has left the test
 STAY = 0.03
 
@@ -118,9 +124,8 @@ PARAMS = (
     Param("tool_rolling_friction", 0.5, "-", "rolling friction between the beam and the tools (E4's 1e-4 lets the "
           "spheres on the supports roll like bearings)", lo=0.0, lo_open=False),
     Param("restitution", E4["restitution"], "-", "coefficient of restitution", lo=0.0, hi=1.0, hi_open=False),
-    Param("dt", None, "s", "time step (derived: 6e-11 s x the sphere radius / 1 um, 0.081 T_R; the source's "
-          "2.22e-10 s is unstable for the formed beam: docs/bending.md; stable, but the chord modulus converges "
-          "only at 1.5e-11 s: docs/sweeps.md; also the step of the beam's forming unless specimen is given)",
+    Param("dt", None, "s", "time step (derived: 3e-11 s x the sphere radius / 1 um, 0.041 T_R, where the full "
+          "beam's moduli converge: docs/bending.md; the beam is formed at form-beam's own step, 6e-11 s x r / 1 um)",
           lo=0.0),
     Param("beam_poisson", 0.25, "-", "the beam's Poisson ratio in the Timoshenko correction", lo=-1.0, hi=0.5),
     Param("contact_threshold", 0.01, "-", "first contact: force above this fraction of the peak", lo=0.0, hi=1.0),
@@ -134,7 +139,7 @@ def prepare(p, run):
     pre = PRESETS[p["preset"]]
     beam = run("form-beam", {"n": spheres_for(pre["n"], p["radius"]), "width": pre["width"], "radius": p["radius"],
                              "seed": p["seed"], "periodic_width": p["periodic_width"], "restitution": p["restitution"],
-                             "dt": p["dt"] or step_for(p["radius"])}, p["specimen_engine"])
+                             "dt": None}, p["specimen_engine"])
     p["specimen"] = str(beam.path)
     return p
 
@@ -204,7 +209,7 @@ def build_scene(p):
     top = axis - R
     width = float((x[:, 1] + r).max() - (x[:, 1] - r).min())
     cyl_len = yhi - ylo if per else width + 4 * float(r.max())
-    dt = p["dt"] or step_for(float(r.min()))  # the specimen's spheres set the derived step
+    dt = p["dt"] or STEP * step_for(float(r.min()))  # the specimen's spheres set the derived step
     v = p["speed"]
     vu = p["unload_speed"] or v
     approach = int(math.ceil((p["gap"] + p["preload"]) / (v * dt))) if settle_on(p, dt) else 0
@@ -459,5 +464,5 @@ EXPERIMENT = Experiment(
     analysis_params=("contact_threshold", "beam_poisson"),
     size_economy=("small (the default) kept: half the source's periodic width keeps the automatic flexural "
                   "modulus within 3.5 % and the peak force per width within 2 % of full; its chord modulus is +79 % "
-                  "(quote full for it; docs/sweeps.md)"),
+                  "(quote full for it; measured at 6e-11 s; docs/sweeps.md)"),
 )
