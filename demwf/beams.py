@@ -39,6 +39,10 @@ E4 = {"radius": 1e-6, "shear_modulus": 9e10, "poisson": 0.28, "density": 4240.0,
       "box": (50e-6, 10e-6, 10e-6), "span": 34e-6, "tool_radius": 5e-6, "speed": 1e-3}
 PARTICLE, TOOL = 1, 2
 
+#: rms speed [m/s] of a beam quenched by the viscous drag above which the run is called unstable: stable steps
+#: leave 6e-7 m/s after 1 us at m/c = 10 ns, unstable ones saturate at 5e-4 to 3e-2 m/s (docs/bending.md)
+STABLE_RMS_SPEED = 1e-4
+
 
 def step_for(radius: float) -> float:
     """E4's time step [s] for spheres of ``radius`` [m]: 6e-11 s at 1 um, in proportion to the radius (the
@@ -49,10 +53,6 @@ def step_for(radius: float) -> float:
 def spheres_for(n: int, radius: float) -> int:
     """The number of spheres of ``radius`` [m] that fill the volume ``n`` spheres of E4's 1 um fill."""
     return max(2, int(round(n * (E4["radius"] / radius) ** 3)))
-
-#: rms speed [m/s] of a beam quenched by the viscous drag above which the run is called unstable: stable steps
-#: leave 6e-7 m/s after 1 us at m/c = 10 ns, unstable ones saturate at 5e-4 to 3e-2 m/s (docs/bending.md)
-STABLE_RMS_SPEED = 1e-4
 
 
 def rms_speed(velocity) -> float:

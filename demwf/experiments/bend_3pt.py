@@ -328,8 +328,8 @@ def _stability(result, p) -> dict:
     speeds over the frames up to the peak force are reported, not judged: a beam bent at the indenter's speed
     deforms at about that speed, and slip events are brief and local.  ``beam_stayed`` is false when the
     beam's centre of mass moved more than ``STAY`` of the span (1 um at E4's 34 um, about a sphere radius
-    there; a length of the test, not of the spheres, so that a finer beam is judged alike) across the supports (x, and y for a free beam) by
-    the peak force: a beam that rolls or slides off is no three-point bending test.  (A creeping beam moves
+    there; a length of the test, not of the spheres, so that a finer beam is judged alike) across the
+    supports (x, and y for a free beam) by the peak force: a beam that rolls or slides off is no three-point bending test.  (A creeping beam moves
     its body over the spheres that touch the tools: its rigid-body speed alone says little.)"""
     names = [s.name for s in result.scene.stages]
     st = result.frame_stages
