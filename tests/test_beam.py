@@ -196,7 +196,7 @@ def test_bend_forms_a_finer_beam_of_the_same_section():
     for r in ("1e-6", "5e-7"):
         exp.prepare(exp.resolve({"radius": r}), run)
     (_, a, _), (_, b, _) = asked
-    assert (a["n"], a["radius"], a["dt"]) == (365, 1e-6, None)  # formed at form-beam's own step
+    assert (a["n"], a["radius"], a.get("dt")) == (365, 1e-6, None)  # formed at form-beam's own step
     assert (b["n"], b["width"], b["radius"]) == (8 * 365, a["width"], 5e-7)
     fb = experiments.get("form-beam")
     assert fb.build_scene(fb.resolve(b)).dt == pytest.approx(0.5 * E4["dt"], rel=1e-12)

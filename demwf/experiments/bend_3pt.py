@@ -138,8 +138,8 @@ def prepare(p, run):
         return p
     pre = PRESETS[p["preset"]]
     beam = run("form-beam", {"n": spheres_for(pre["n"], p["radius"]), "width": pre["width"], "radius": p["radius"],
-                             "seed": p["seed"], "periodic_width": p["periodic_width"], "restitution": p["restitution"],
-                             "dt": None}, p["specimen_engine"])
+                             "seed": p["seed"], "periodic_width": p["periodic_width"], "restitution": p["restitution"]},
+               p["specimen_engine"])  # formed at form-beam's own step
     p["specimen"] = str(beam.path)
     return p
 

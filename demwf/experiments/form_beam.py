@@ -197,7 +197,7 @@ def analyse(result, p):
     if not out["stable"]:
         out["warning"] = (f"unstable: the quenched beam still deforms at an rms speed of "
                           f"{out['deformation_rms_speed']:.2g} m/s (stable runs: < {STABLE_RMS_SPEED:g} m/s); reduce "
-                          f"dt = {resolved(p)['dt']:g} s (E4's stable default {E4['dt']:g} s at 1 um)")
+                          f"dt = {result.scene.dt:g} s (E4's stable default {E4['dt']:g} s at 1 um)")
     return out
 
 
