@@ -1,14 +1,16 @@
-"""The source's route to a bed on LIGGGHTS: insertion at a rate from above (scene E2), for comparison only.
+"""The source's routes to specimens on LIGGGHTS: insertion at a rate (scenes E2 and E4), for comparison only.
 
-demwf forms beds from a loose random column that falls as a whole (the
-``pour`` experiment).  The source inserted spheres at a constant rate into
-the top of the empty box (LIGGGHTS ``fix insert/rate/region``), so a bed
-grew layer by layer.  :func:`pour` runs that route with the same material,
-box cross-section, stages and time step as a ``pour`` scene and returns the
-final state as a particle table, so the two beds can be compared (packing
-fraction, coordination, bed height: docs/specimens.md).  The particle count
-grows during the run, which the result file does not hold, so only the final
-state is read (from a binary ``write_dump``).
+demwf forms beds and beams from a loose random column that falls as a whole
+(the ``pour`` and ``form-beam`` experiments).  The source inserted spheres
+at a constant rate into the empty box (LIGGGHTS ``fix insert/rate/region``),
+so a bed grew layer by layer and a beam grew from the end wall of its box.
+:func:`insert` runs a scene's stages while spheres are inserted into a
+region; :func:`pour` is E2's route (from above, with the material, box
+cross-section, stages and time step of a ``pour`` scene), demwf.beam_route
+E4's.  The particle count grows during the run, which the result file does
+not hold, so only the final state is read (from a binary ``write_dump``) and
+returned as a particle table, so the specimens can be compared (packing
+fraction, coordination, size: docs/specimens.md, docs/bending.md).
 """
 
 from __future__ import annotations
@@ -36,18 +38,54 @@ def pour(scene, n: int, rate: float, region_lo: float, run_dir, seed: int = 1, v
     stages (a ``pour`` scene; its own particles only set the radius).
     Returns the final state as a table and {wall_time, n_inserted}.
     """
+    r = float(scene.particles.radius.max())
+    lo, hi = scene.box.lo, scene.box.hi
+    region = (lo[0], hi[0], lo[1], hi[1], region_lo, hi[2] - 1.01 * r)
+    every = every or max(1, int(round(2e-3 / scene.dt)))  # a batch every 2 ms of simulated time
+    return insert(scene, run_dir, n=n, rate=rate, region=region, every=every, velocity=(0.0, 0.0, vz), seed=seed,
+                  options=options)
+
+
+def insert(scene, run_dir, *, n: int, rate: float, region, every: int, velocity=(0.0, 0.0, 0.0), seed: int = 1,
+           options: RunOptions = RunOptions(progress=False)) -> tuple[ParticleTable, dict]:
+    """Run the stages of ``scene`` on LIGGGHTS while spheres are inserted into an axis-aligned ``region``.
+
+    Parameters
+    ----------
+    scene : Scene
+        Material, contact model, box, walls, gravity, time step and stages; its own particles only set the
+        sphere radius [m] (type 1, the first material).
+    run_dir : Path
+        Where the deck, log, screen output and the final dump go (made if missing).
+    n : int
+        Spheres to insert in all; fewer are inserted where the region has no room (``n_inserted``).
+    rate : float
+        Insertion rate [1/s].
+    region : (6,) floats
+        xlo, xhi, ylo, yhi, zlo, zhi [m] of the insertion region (each sphere wholly inside).
+    every : int
+        Steps between two insertion batches.
+    velocity : (3,) floats
+        Velocity of each inserted sphere [m/s].
+    seed : int
+        Seed of the insertion's random numbers.
+
+    Returns
+    -------
+    The final state as a :class:`ParticleTable` and {wall_time [s], n_inserted, steps}.
+    """
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     ctx, _ = deck_context(scene, options, Layout(scene))
     r = float(scene.particles.radius.max())
     lo, hi = scene.box.lo, scene.box.hi
-    every = every or max(1, int(round(2e-3 / scene.dt)))  # a batch every 2 ms of simulated time
     ctx["box"] = [_num(v) for pair in zip(lo, hi) for v in pair]
     ctx["insertion"] = {
-        "n": int(n), "rate": _num(rate), "every": every, "density": _num(scene.materials[0].density),
-        "radius": _num(r), "velocity": f"{_num(0.0)} {_num(0.0)} {_num(vz)}", "distribution": "1 pts 1",
+        "n": int(n), "rate": _num(rate), "every": int(every), "density": _num(scene.materials[0].density),
+        "radius": _num(r), "volume_limit": _num(0.1 * 4.0 / 3.0 * np.pi * r**3),  # LIGGGHTS' default 1e-12 m^3
+        "velocity": " ".join(_num(v) for v in velocity), "distribution": "1 pts 1",
         "seeds": [_PRIMES[(seed + k) % len(_PRIMES)] for k in range(3)],
-        "region": [_num(lo[0]), _num(hi[0]), _num(lo[1]), _num(hi[1]), _num(region_lo), _num(hi[2] - 1.01 * r)],
+        "region": [_num(v) for v in region],
     }
     (run_dir / "deck.in").write_text(render(TEMPLATE, ctx))
     (run_dir / "frames").mkdir(exist_ok=True)
@@ -63,7 +101,7 @@ def pour(scene, n: int, rate: float, region_lo: float, run_dir, seed: int = 1, v
     if rc != 0:
         from ..errors import EngineError
 
-        raise EngineError(f"LIGGGHTS insertion pour failed (exit {rc}); see {run_dir / SCREEN_FILE}")
+        raise EngineError(f"LIGGGHTS insertion run failed (exit {rc}); see {run_dir / SCREEN_FILE}")
     step, data = read_binary_dump(run_dir / FINAL_FILE)
     m = len(data)
     ids = data[:, 0].astype(np.int64)

@@ -127,32 +127,48 @@ def build_scene(p):
 
     table = ParticleTable(id=col.id, type=col.type, radius=col.radius, position=pos)
     top = float(pos[:, 0].max()) + 2 * r
-    plane = lambda name, point, normal: {"name": name, "kind": "plane", "type": TOOL,  # noqa: E731
-                                         "point": point, "direction": normal}
-    walls = [plane("end", [0.0, 0.5 * W, 0.5 * H], [1.0, 0.0, 0.0]),
-             plane("side_lo", [0.5 * top, 0.0, 0.5 * H], [0.0, 1.0, 0.0]),
-             plane("side_hi", [0.5 * top, W, 0.5 * H], [0.0, -1.0, 0.0]),
-             plane("bottom", [0.5 * top, 0.5 * W, 0.0], [0.0, 0.0, 1.0]),
-             plane("top", [0.5 * top, 0.5 * W, H], [0.0, 0.0, -1.0])]
-    if per:
-        walls = [w for w in walls if not w["name"].startswith("side")]
+    walls = box_walls(top, W, H, per)
     g_form = [-p["gravity_form"], 0.0, 0.0]
     ramp = E4["gamma_ramp"]
     stages = [{"name": "compact", "steps": steps(p["t_compact"]), "cohesion_energy_density": gamma_matrix(ramp[0])}]
     for k, g in enumerate(ramp[1:], start=1):
         stages.append({"name": f"gamma{k}", "steps": steps(p["t_ramp"]), "cohesion_energy_density": gamma_matrix(g)})
-    if steps(p["t_release"]) < 1:
-        raise InputError("t_release: allowed range: at least one step")
-    away = {w["name"]: {"kind": "velocity", "velocity": [-p["open_speed"] * c for c in w["direction"]]} for w in walls}
-    m_p = 4.0 / 3.0 * math.pi * r**3 * E4["density"]
-    drag = m_p / p["damping_time"] if p["damping_time"] > 0 else 0.0
-    stages.append({"name": "release", "steps": steps(p["t_release"]), "gravity": [0.0, 0.0, -9.81],
-                   "wall_motions": away, "viscous_damping": drag})
+    stages.append(release_stage(p, walls))
     m = 3 * r + p["open_speed"] * steps(p["t_release"]) * dt  # room for the walls' way out
     lo, hi = (-m, 0.0 if per else -m, -m), (top + m, W if per else W + m, H + m)
     return beam_scene(f"beam-{p['n']}-seed{p['seed']}", table, lo, hi, stages,
                       experiment="form-beam", walls=walls, gravity=g_form, restitution=p["restitution"],
                       every=p["output_every"], gamma=ramp[0], dt=dt, periodic_y=per)
+
+
+def box_walls(length: float, width: float, height: float, periodic_y: bool, lid: bool = False) -> list[dict]:
+    """The forming box's plane walls (tool material) around x in [0, ``length``], y in [0, ``width``], z in
+    [0, ``height``] [m]: the end wall at x = 0, the sides (none when periodic along y), bottom and top, and a
+    lid at x = ``length`` when ``lid``."""
+    plane = lambda name, point, normal: {"name": name, "kind": "plane", "type": TOOL,  # noqa: E731
+                                         "point": point, "direction": normal}
+    L, W, H = length, width, height
+    walls = [plane("end", [0.0, 0.5 * W, 0.5 * H], [1.0, 0.0, 0.0])]
+    if lid:
+        walls.append(plane("lid", [L, 0.5 * W, 0.5 * H], [-1.0, 0.0, 0.0]))
+    if not periodic_y:
+        walls += [plane("side_lo", [0.5 * L, 0.0, 0.5 * H], [0.0, 1.0, 0.0]),
+                  plane("side_hi", [0.5 * L, W, 0.5 * H], [0.0, -1.0, 0.0])]
+    return walls + [plane("bottom", [0.5 * L, 0.5 * W, 0.0], [0.0, 0.0, 1.0]),
+                    plane("top", [0.5 * L, 0.5 * W, H], [0.0, 0.0, -1.0])]
+
+
+def release_stage(p, walls) -> dict:
+    """The stage that opens the box: every wall of ``walls`` moves away at ``open_speed`` for ``t_release``
+    under the viscous drag m/``damping_time`` and E4's gravity (-9.81 m/s^2 along z); ``p`` resolved."""
+    n = int(round(p["t_release"] / p["dt"]))
+    if n < 1:
+        raise InputError("t_release: allowed range: at least one step")
+    away = {w["name"]: {"kind": "velocity", "velocity": [-p["open_speed"] * c for c in w["direction"]]} for w in walls}
+    m_p = 4.0 / 3.0 * math.pi * p["radius"] ** 3 * E4["density"]
+    drag = m_p / p["damping_time"] if p["damping_time"] > 0 else 0.0
+    return {"name": "release", "steps": n, "gravity": [0.0, 0.0, -9.81], "wall_motions": away,
+            "viscous_damping": drag}
 
 
 def beam_statistics(position, radius, mass, velocity, gamma: float, period_y: float | None = None) -> dict:

@@ -1,0 +1,151 @@
+"""The source's route to E4's beam: spheres inserted into the box while the cohesion ramps, for comparison.
+
+The source filled a 50 x 10 x 10 um box from its far end under gravity
+along -x with gamma = 1e6 J/m^3 until the box was full (627 spheres), then
+raised gamma to 2e8, 2e9 and 1e10 J/m^3 while the insertion went on (729 in
+all), then turned gravity to -z and removed the box.  ``form-beam`` instead
+drops the final number of spheres as one loose column (demwf/experiments/
+form_beam.py).  :func:`form` runs the source's sequence on LIGGGHTS (which
+inserts: ``fix insert/rate/region``, demwf.engines.liggghts_insertion) with
+form-beam's time compression: the forming gravity of form-beam (1e6 m/s^2,
+not 9.81: a sphere falls 50 um in 10 us instead of 3 ms) and its time step.
+
+Stages, in the closed box (a lid at x = ``length``; periodic along y for a
+strip): ``fill`` at gamma = 1e6 J/m^3 for ``t_fill`` while spheres are
+inserted in batches every ``batch_every`` into the last ``insert_depth`` of
+the box at a rate that would insert ``n`` by ``t_insert``; ``gamma1-3`` (2e8,
+2e9, 1e10 J/m^3, ``t_ramp`` each) while the insertion goes on; ``land`` at
+1e10 J/m^3 for ``t_land`` (the last spheres arrive and stick).  LIGGGHTS
+inserts a batch's spheres only where they overlap nothing, so the count is
+what fits (measured, as the source's 729 was).  Then form-beam's ``release``
+stage (every wall moves away at ``open_speed`` under the viscous drag, E4's
+gravity along -z) runs from the inserted state as an ordinary demwf run, on
+either engine; its directory is a specimen for ``bend-3pt`` and holds
+form-beam's summary (``summary.json``) and the insertion's figures
+(``route.json``).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import experiments, runs
+from .beams import E4, PARTICLE, beam_scene, gamma_matrix
+from .engines import RunOptions
+from .engines.liggghts_insertion import insert
+from .errors import InputError
+from .particles import ParticleTable
+
+#: the source's box [m] and the insertion schedule at 1 um (form-beam's time compression)
+ROUTE = {"length": 50e-6, "insert_depth": 10e-6, "t_fill": 25e-6, "t_insert": 30e-6, "t_ramp": 5e-6,
+         "t_land": 10e-6, "batch_every": 1e-6}
+
+
+def scenes(p: dict, route: dict = ROUTE):
+    """The closed-box scene that LIGGGHTS inserts into and the insertion's settings, for form-beam's
+    parameters ``p`` (resolved: demwf.experiments.form_beam.resolved) and the schedule ``route`` [m, s]."""
+    from .experiments.form_beam import box_walls
+
+    r, W, H, L, dt = p["radius"], p["width"], p["height"], route["length"], p["dt"]
+    per = bool(p["periodic_width"])
+    if route["insert_depth"] < 2.2 * r or route["insert_depth"] > L:
+        raise InputError(f"insert_depth = {route['insert_depth']:g} m: allowed range [{2.2 * r:g}, {L:g}] m")
+    steps = lambda t: max(1, int(round(t / dt)))  # noqa: E731
+    ramp = E4["gamma_ramp"]
+    stages = [{"name": "fill", "steps": steps(route["t_fill"]), "cohesion_energy_density": gamma_matrix(ramp[0])}]
+    stages += [{"name": f"gamma{k}", "steps": steps(route["t_ramp"]), "cohesion_energy_density": gamma_matrix(g)}
+               for k, g in enumerate(ramp[1:], start=1)]
+    stages.append({"name": "land", "steps": steps(route["t_land"]), "cohesion_energy_density": gamma_matrix(ramp[-1])})
+    m = 3 * r
+    lo, hi = (-m, 0.0 if per else -m, -m), (L + m, W if per else W + m, H + m)
+    # LIGGGHTS creates the spheres; the scene's one sphere only carries the radius and material
+    one = ParticleTable(id=np.array([1]), type=np.array([PARTICLE]), radius=np.array([r]),
+                        position=np.array([[0.5 * L, 0.5 * W, 0.5 * H]]))
+    scene = beam_scene(f"beam-insert-seed{p['seed']}", one, lo, hi, stages, experiment="form-beam",
+                       walls=box_walls(L, W, H, per, lid=True), gravity=[-p["gravity_form"], 0.0, 0.0],
+                       restitution=p["restitution"], every=p["output_every"], gamma=ramp[0], dt=dt, periodic_y=per)
+    every = steps(route["batch_every"])
+    settings = {"n": int(p["n"]), "rate": p["n"] / route["t_insert"], "every": every, "seed": int(p["seed"]),
+                "region": (L - route["insert_depth"], L - 1.01 * r, 0.0, W, 0.0, H)}
+    return scene, settings
+
+
+def release_scene(p: dict, table: ParticleTable, route: dict = ROUTE):
+    """form-beam's ``release`` stage from the inserted state ``table`` (the box with its lid opens)."""
+    from .experiments.form_beam import box_walls, release_stage
+
+    r, W, H, L = p["radius"], p["width"], p["height"], route["length"]
+    per = bool(p["periodic_width"])
+    walls = box_walls(L, W, H, per, lid=True)
+    stage = release_stage(p, walls)
+    m = 3 * r + p["open_speed"] * stage["steps"] * p["dt"]
+    lo, hi = (-m, 0.0 if per else -m, -m), (L + m, W if per else W + m, H + m)
+    return beam_scene(f"beam-insert-{len(table)}-seed{p['seed']}", table, lo, hi, [stage], experiment="form-beam",
+                      walls=walls, gravity=[0.0, 0.0, -9.81], restitution=p["restitution"], every=p["output_every"],
+                      dt=p["dt"], periodic_y=per, meta={"route": "insertion"})
+
+
+def form(params: dict, out_dir, engine: str = "liggghts", route: dict = ROUTE,
+         options: RunOptions = RunOptions(progress=False)) -> dict:
+    """Form a beam by the source's route into the new directory ``out_dir``; returns form-beam's summary.
+
+    Parameters
+    ----------
+    params : dict
+        form-beam's parameters as text or values (``n``, ``seed``, ``periodic_width``, ...; the rest default).
+    out_dir : Path
+        Must not exist; ``insert/`` holds the LIGGGHTS insertion run, ``release/`` the specimen.
+    engine : str
+        Engine of the release stage (the insertion always runs on LIGGGHTS).
+    route : dict
+        The insertion schedule (:data:`ROUTE`: lengths [m], times [s]).
+    """
+    from .experiments.form_beam import analyse, resolved
+
+    out_dir = Path(out_dir)
+    if out_dir.exists():
+        raise InputError(f"out_dir = {str(out_dir)!r}: exists already (nothing is overwritten)")
+    exp = experiments.get("form-beam")
+    p = resolved(exp.resolve({k: str(v) for k, v in params.items()}))
+    scene, ins = scenes(p, route)
+    t0 = time.perf_counter()
+    table, info = insert(scene, out_dir / "insert", n=ins["n"], rate=ins["rate"], region=ins["region"],
+                         every=ins["every"], seed=ins["seed"], options=options)
+    table = ParticleTable(id=table.id, type=np.full(len(table), PARTICLE), radius=table.radius,
+                          position=table.position, velocity=table.velocity, omega=table.omega)
+    rel = out_dir / "release"
+    rel.mkdir(parents=True)
+    result = runs.execute(release_scene(p, table, route), engine, rel, options)
+    summary = analyse(result, p)
+    summary.update(route="insertion", n_inserted=info["n_inserted"], insert_wall_time=info["wall_time"],
+                   release_wall_time=result.metadata()["wall_time"], wall_time=time.perf_counter() - t0)
+    (rel / "summary.json").write_text(json.dumps({"experiment": "form-beam", "engine": engine, "parameters": p,
+                                                  "summary": summary}, indent=1, default=float))
+    (out_dir / "route.json").write_text(json.dumps({"route": route, "insertion": {**ins, **info}}, indent=1,
+                                                   default=float))
+    return summary
+
+
+def main(argv=None) -> int:
+    """``python -m demwf.beam_route OUT_DIR [--seed N] [--free] [--engine E]``: form one beam by the source's
+    route and print its summary."""
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m demwf.beam_route", description=__doc__.splitlines()[0])
+    ap.add_argument("out_dir")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--n", type=int, default=730, help="spheres to insert at most (the source's 729, rounded)")
+    ap.add_argument("--free", action="store_true", help="side walls instead of a strip periodic along y")
+    ap.add_argument("--engine", default="liggghts", help="engine of the release stage")
+    a = ap.parse_args(argv)
+    s = form({"seed": a.seed, "n": a.n, "periodic_width": not a.free}, a.out_dir, engine=a.engine)
+    print(json.dumps({k: v for k, v in s.items() if not isinstance(v, (list, dict))}, indent=1, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
