@@ -11,13 +11,14 @@ form-beam's time compression: the forming gravity of form-beam (1e6 m/s^2,
 not 9.81: a sphere falls 50 um in 10 us instead of 3 ms) and its time step.
 
 Stages, in the closed box (a lid at x = ``length``; periodic along y for a
-strip): ``fill`` at gamma = 1e6 J/m^3 for ``t_fill`` while spheres are
-inserted in batches every ``batch_every`` into the last ``insert_depth`` of
-the box at a rate that would insert ``n`` by ``t_insert``; ``gamma1-3`` (2e8,
-2e9, 1e10 J/m^3, ``t_ramp`` each) while the insertion goes on; ``land`` at
-1e10 J/m^3 for ``t_land`` (the last spheres arrive and stick).  LIGGGHTS
-inserts a batch's spheres only where they overlap nothing, so the count is
-what fits (measured, as the source's 729 was).  Then form-beam's ``release``
+strip): ``fill`` at gamma = 1e6 J/m^3 for ``t_fill`` while up to ``batch`` spheres
+are inserted every ``batch_every`` into the last ``insert_depth`` of the box,
+long enough for the box to fill (the batches come back empty); ``gamma1-3``
+(2e8, 2e9, 1e10 J/m^3, ``t_ramp`` each) while the insertion goes on into the
+room the cohesion frees; ``land`` at 1e10 J/m^3 for ``t_land`` (the last
+spheres arrive and stick).  LIGGGHTS inserts a sphere only where it overlaps
+nothing, so the count is what fits (measured, as the source's 627 and 729
+were), up to ``n`` in all.  Then form-beam's ``release``
 stage (every wall moves away at ``open_speed`` under the viscous drag, E4's
 gravity along -z) runs from the inserted state as an ordinary demwf run, on
 either engine; its directory is a specimen for ``bend-3pt`` and holds
@@ -41,8 +42,8 @@ from .errors import InputError
 from .particles import ParticleTable
 
 #: the source's box [m] and the insertion schedule at 1 um (form-beam's time compression)
-ROUTE = {"length": 50e-6, "insert_depth": 10e-6, "t_fill": 25e-6, "t_insert": 30e-6, "t_ramp": 5e-6,
-         "t_land": 10e-6, "batch_every": 1e-6}
+ROUTE = {"length": 50e-6, "insert_depth": 10e-6, "t_fill": 50e-6, "t_ramp": 5e-6, "t_land": 10e-6,
+         "batch_every": 1e-6, "batch": 40}
 
 
 def scenes(p: dict, route: dict = ROUTE):
@@ -69,7 +70,7 @@ def scenes(p: dict, route: dict = ROUTE):
                        walls=box_walls(L, W, H, per, lid=True), gravity=[-p["gravity_form"], 0.0, 0.0],
                        restitution=p["restitution"], every=p["output_every"], gamma=ramp[0], dt=dt, periodic_y=per)
     every = steps(route["batch_every"])
-    settings = {"n": int(p["n"]), "rate": p["n"] / route["t_insert"], "every": every, "seed": int(p["seed"]),
+    settings = {"n": int(p["n"]), "rate": route["batch"] / (every * dt), "every": every, "seed": int(p["seed"]),
                 "region": (L - route["insert_depth"], L - 1.01 * r, 0.0, W, 0.0, H)}
     return scene, settings
 
@@ -138,7 +139,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m demwf.beam_route", description=__doc__.splitlines()[0])
     ap.add_argument("out_dir")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--n", type=int, default=730, help="spheres to insert at most (the source's 729, rounded)")
+    ap.add_argument("--n", type=int, default=1000, help="spheres to insert at most (default 1000: the count is what "
+                    "fits; the source's was 729)")
     ap.add_argument("--free", action="store_true", help="side walls instead of a strip periodic along y")
     ap.add_argument("--engine", default="liggghts", help="engine of the release stage")
     a = ap.parse_args(argv)

@@ -12,7 +12,7 @@ from demwf import beam_route, experiments
 from demwf.errors import InputError
 from demwf.specimens import from_run
 
-TINY = dict(beam_route.ROUTE, length=15e-6, insert_depth=5e-6, t_fill=6e-6, t_insert=3e-6, t_ramp=0.3e-6, t_land=3e-6, batch_every=0.5e-6)
+TINY = dict(beam_route.ROUTE, length=15e-6, insert_depth=5e-6, t_fill=6e-6, batch=7, t_ramp=0.3e-6, t_land=3e-6, batch_every=0.5e-6)
 
 
 def test_route_inserts_ramps_and_releases_a_specimen(tmp_path):
@@ -30,7 +30,9 @@ def test_route_inserts_ramps_and_releases_a_specimen(tmp_path):
     saved = json.loads((tmp_path / "b" / "release" / "summary.json").read_text())
     assert saved["experiment"] == "form-beam" and saved["summary"]["n_inserted"] == 40
     route = json.loads((tmp_path / "b" / "route.json").read_text())
-    assert route["insertion"]["n_inserted"] == 40
+    assert route["insertion"]["n_inserted"] == 40 and list(route["insertion"]["stage_counts"]) == \
+        ["fill", "gamma1", "gamma2", "gamma3", "land"]
+    assert route["insertion"]["stage_counts"]["land"] == 40
 
 
 def test_route_refuses_an_existing_directory_and_a_bad_region(tmp_path):

@@ -15,6 +15,7 @@ fraction, coordination, size: docs/specimens.md, docs/bending.md).
 
 from __future__ import annotations
 
+import re
 import time
 from pathlib import Path
 
@@ -72,7 +73,8 @@ def insert(scene, run_dir, *, n: int, rate: float, region, every: int, velocity=
 
     Returns
     -------
-    The final state as a :class:`ParticleTable` and {wall_time [s], n_inserted, steps}.
+    The final state as a :class:`ParticleTable` and {wall_time [s], n_inserted, steps, stage_counts (the count
+    at the end of each stage, by name)}.
     """
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -106,4 +108,8 @@ def insert(scene, run_dir, *, n: int, rate: float, region, every: int, velocity=
     m = len(data)
     ids = data[:, 0].astype(np.int64)
     table = ParticleTable(ids, np.ones(m, int), np.full(m, r), data[:, 1:4], data[:, 4:7], data[:, 10:13])
-    return table, {"wall_time": time.perf_counter() - t0, "n_inserted": m, "steps": step}
+    # the count at the end of each stage, from LIGGGHTS' "Loop time of ... with N atoms"
+    counts = [int(c) for c in re.findall(r"^Loop time of .* steps with (\d+) atoms", (run_dir / LOG_FILE).read_text(),
+                                         re.M)]
+    stages = dict(zip((st.name for st in scene.stages), counts))
+    return table, {"wall_time": time.perf_counter() - t0, "n_inserted": m, "steps": step, "stage_counts": stages}
