@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from demwf import beam_route, experiments
+from demwf.engines import RunOptions
 from demwf.errors import InputError
 from demwf.specimens import from_run
 
@@ -44,3 +45,24 @@ def test_route_refuses_an_existing_directory_and_a_bad_region(tmp_path):
 
     with pytest.raises(InputError, match=r"insert_depth = 1e-06 m: allowed range \[2.2e-06, 1.5e-05\] m"):
         beam_route.scenes(resolved(exp.resolve({})), dict(TINY, insert_depth=1e-6))
+
+
+@pytest.mark.slow
+def test_inserted_beam_matches_the_loose_column_beam(tmp_path):
+    """The full strip (seed 1) by the source's route on LIGGGHTS (about 9 min on one core) against
+    form-beam's loose column (the reference engine, about 2 min).  Measured (docs/bending.md, "The source's
+    route"): 748 against 730 spheres (+2.5 %), packing fraction 0.556 against 0.549 (+1.3 %), coordination
+    7.89 against 8.11 (-2.7 %), mean overlap 0.2784 um on both, length 48.5 against 48.0 um.  Asserted: the
+    count, length and coordination within 5 %, packing within 3 %, mean overlap within 1 %."""
+    from demwf import runs
+
+    ins = beam_route.form({"seed": 1, "n": 1000, "periodic_width": True}, tmp_path / "insert")
+    exp = experiments.get("form-beam")
+    col = runs.run_experiment(exp, exp.resolve({"seed": "1", "periodic_width": "true"}), engine="reference",
+                              root=tmp_path / "runs", options=RunOptions(progress=False, threads=1)).summary
+    print(json.dumps({k: (ins[k], col[k]) for k in ("n_particles", "beam_length", "packing_fraction",
+                                                    "coordination", "mean_overlap", "stable")}, indent=1))
+    assert ins["stable"] and col["stable"]
+    for key, tol in (("n_particles", 0.05), ("beam_length", 0.05), ("coordination", 0.05),
+                     ("packing_fraction", 0.03), ("mean_overlap", 0.01)):
+        assert abs(ins[key] / col[key] - 1) < tol, (key, ins[key], col[key])

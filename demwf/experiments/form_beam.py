@@ -40,9 +40,11 @@ demwf.analysis.bending.beam_geometry), ``packing_fraction`` (sphere volumes
 less the lens overlaps, over length x width x height, envelope), ``coordination`` (contacts per particle),
 ``mean_overlap`` [m] and the analytic equilibrium overlap at the last gamma,
 ``kinetic_energy`` [J], ``max_speed`` and ``rms_speed`` [m/s] at the end, ``deformation_rms_speed`` (less
-the rigid motion, demwf.beams.rigid_split) and ``stable``: that speed after the quench below
-``demwf.beams.STABLE_RMS_SPEED`` (1e-4 m/s; at the source's time step the beam keeps 0.027 m/s under the
-drag: demwf/beams.py), with a ``warning`` when not.
+the rigid motion, demwf.beams.rigid_split), ``rattlers`` (spheres with fewer than 4 contacts),
+``held_rms_speed`` (the deformation rms speed of the other spheres) and ``stable``: that speed after the
+quench below ``demwf.beams.STABLE_RMS_SPEED`` (1e-4 m/s; at the source's time step the beam keeps 0.027 m/s
+under the drag: demwf/beams.py), with a ``warning`` when not, and a ``note`` when only rattlers move (spheres
+inserted onto the beam at the last gamma keep spinning at up to 1e5 rad/s: the drag acts on translation).
 """
 
 from __future__ import annotations
@@ -86,6 +88,9 @@ PARAMS = (
     Param("output_every", 2000, "steps", "interval of the output samples", kind=int, lo=1, lo_open=False),
 )
 
+
+#: a sphere with fewer contacts than this is a rattler: it carries no load and may still spin after the quench
+RATTLER_CONTACTS = 4
 
 #: E4's forming at 1 um (the source's radius); other radii scale them (:func:`resolved`)
 AT_1UM = {"gravity_form": 1e6, "t_compact": 2e-5, "t_ramp": 2e-6, "t_release": 3e-5, "damping_time": 1e-8}
@@ -207,13 +212,25 @@ def analyse(result, p):
     period = box.hi[1] - box.lo[1] if box.periodic[1] else None
     out = beam_statistics(f["position"], result.particles["radius"], result.particles["mass"], f["velocity"],
                           E4["gamma_ramp"][-1], period)
-    split = rigid_split(f["position"], f["velocity"], result.particles["mass"], periodic_y=period is not None)
+    x, m, r = f["position"], result.particles["mass"], result.particles["radius"]
+    split = rigid_split(x, f["velocity"], m, periodic_y=period is not None)
     out["deformation_rms_speed"] = split["deformation_rms_speed"]
-    out["stable"] = out["deformation_rms_speed"] < STABLE_RMS_SPEED
+    # rattlers: spheres held by fewer than RATTLER_CONTACTS contacts may roll about a neighbour long after the
+    # quench (the drag acts on translation only); the verdict is on the spheres that carry the beam
+    z = np.bincount(bd.contacts(x, r, period_y=period).ravel(), minlength=len(x))
+    held = z >= RATTLER_CONTACTS
+    out["rattlers"] = int((~held).sum())
+    out["held_rms_speed"] = (rigid_split(x[held], f["velocity"][held], m[held], periodic_y=period is not None)
+                             ["deformation_rms_speed"] if held.sum() > 1 else float("nan"))
+    out["stable"] = bool(out["held_rms_speed"] < STABLE_RMS_SPEED)
     if not out["stable"]:
         out["warning"] = (f"unstable: the quenched beam still deforms at an rms speed of "
                           f"{out['deformation_rms_speed']:.2g} m/s (stable runs: < {STABLE_RMS_SPEED:g} m/s); reduce "
                           f"dt = {result.scene.dt:g} s (E4's stable default {E4['dt']:g} s at 1 um)")
+    elif out["deformation_rms_speed"] >= STABLE_RMS_SPEED:
+        out["note"] = (f"{out['rattlers']} rattlers (fewer than {RATTLER_CONTACTS} contacts) still move: rms speed "
+                       f"{out['deformation_rms_speed']:.2g} m/s over all spheres, {out['held_rms_speed']:.2g} m/s over "
+                       f"the {int(held.sum())} that carry the beam")
     return out
 
 
