@@ -55,6 +55,22 @@ def spheres_for(n: int, radius: float) -> int:
     return max(2, int(round(n * (E4["radius"] / radius) ** 3)))
 
 
+#: a sphere with fewer contacts than this is a rattler: it carries no load and may still spin after a quench
+#: (the viscous drag acts on translation only)
+RATTLER_CONTACTS = 4
+
+
+def held(position, radius, period_y: float | None = None, min_contacts: int = RATTLER_CONTACTS) -> np.ndarray:
+    """Which spheres carry the beam: those touching at least ``min_contacts`` others (the rest are rattlers).
+
+    ``position`` (N, 3) [m], ``radius`` (N,) [m]; ``period_y`` [m] for a strip periodic along y."""
+    from .analysis.bending import contacts
+
+    x = np.asarray(position, float)
+    z = np.bincount(contacts(x, np.asarray(radius, float), period_y=period_y).ravel(), minlength=len(x))
+    return z >= min_contacts
+
+
 def rms_speed(velocity) -> float:
     """Root-mean-square particle speed [m/s] of a (N, 3) velocity array [m/s]."""
     v = np.asarray(velocity, float)

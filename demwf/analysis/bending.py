@@ -346,11 +346,12 @@ def nonaffine_displacement(reference, current, radius, margin: float | None = No
 
 
 def rearrangements(reference, frames, radius, z_mid: float, threshold: float = 0.05,
-                   period_y: float | None = None) -> dict:
+                   period_y: float | None = None, among=None) -> dict:
     """The spheres that rearrange in later ``frames`` (``sqrt(D2_min)`` against ``reference`` above
     ``threshold`` times the mean radius), in the layout of :func:`opened_contacts` (``time`` of the first
     frame showing each, ``position`` there, ``side`` below / above ``z_mid``), so :func:`failure_start`
-    reads both; plus ``largest`` (per frame, the largest ``sqrt(D2_min)`` [m])."""
+    reads both; plus ``largest`` (per frame, the largest ``sqrt(D2_min)`` [m]).  ``among`` (N,) bool: only
+    these spheres count (e.g. not the rattlers, whose few neighbours fix no affine map)."""
     r = np.asarray(radius, float)
     limit = threshold * float(r.mean())
     t_first = np.full(len(r), np.nan)
@@ -359,6 +360,8 @@ def rearrangements(reference, frames, radius, z_mid: float, threshold: float = 0
     for t, x in frames:
         x = np.asarray(x, float)
         D = nonaffine_displacement(reference, x, r, period_y=period_y)
+        if among is not None:
+            D = np.where(among, D, np.nan)
         largest.append(float(np.nanmax(D)) if np.isfinite(D).any() else math.nan)
         new = (D > limit) & np.isnan(t_first)
         t_first[new] = t

@@ -71,7 +71,7 @@ import numpy as np
 
 from .. import plotting
 from ..analysis import bending as bd
-from ..beams import E4, PARTICLE, STABLE_RMS_SPEED, TOOL, beam_scene, rigid_split, spheres_for, step_for
+from ..beams import E4, PARTICLE, STABLE_RMS_SPEED, TOOL, beam_scene, held, rigid_split, spheres_for, step_for
 from ..errors import InputError
 from ..particles import ParticleTable
 from ..plan import stage_plan, wall_position
@@ -337,9 +337,13 @@ def _stability(result, p) -> dict:
 
     per = bool(result.scene.meta.get("period_y"))
 
+    # the verdict is on the spheres that carry the beam, not on rattlers that may still spin (demwf.beams.held)
+    f0 = result.frame(0)
+    keep = held(f0["position"], result.particles["radius"], result.scene.meta.get("period_y"))
+
     def split(k):
         f = result.frame(k)
-        return rigid_split(f["position"], f["velocity"], m, periodic_y=per)
+        return rigid_split(f["position"][keep], f["velocity"][keep], m[keep], periodic_y=per)
 
     settle = [k for k in range(len(st)) if names[st[k]] == "settle"]
     F = result.wall(INDENTER)["force"][:, 2]
@@ -359,7 +363,7 @@ def _stability(result, p) -> dict:
     med = lambda a: float(np.median(a)) if len(a) else float("nan")  # noqa: E731
     v_load, v_rigid = med(dv), med(rv)
     ok = not (v_settle >= STABLE_RMS_SPEED)
-    out = {"settle_rms_speed": v_settle, "load_rms_speed": v_load,
+    out = {"rattlers": int((~keep).sum()), "settle_rms_speed": v_settle, "load_rms_speed": v_load,
            "load_max_rms_speed": float(dv.max()) if len(dv) else float("nan"), "load_rigid_speed": v_rigid,
            "load_max_rigid_speed": float(rv.max()) if len(rv) else float("nan"),
            "beam_shift": shift, "stable": bool(ok), "beam_stayed": not (shift >= limit)}
@@ -387,7 +391,8 @@ def _opened(result, geo) -> dict:
     z_mid = 0.5 * (geo["beam_bottom"] + geo["beam_top"])
     later = [(result.frame(k)["time"], result.frame(k)["position"]) for k in ks[1:]]
     op = bd.opened_contacts(ref, later, r, z_mid, sc.meta.get("period_y"))
-    re = bd.rearrangements(ref, later, r, z_mid, period_y=sc.meta.get("period_y"))
+    re = bd.rearrangements(ref, later, r, z_mid, period_y=sc.meta.get("period_y"),
+                           among=held(ref, r, sc.meta.get("period_y")))
     fs = bd.failure_start(op, 0.0)
     fr = bd.failure_start(re, 0.0)
     # failure starts where contacts open or, when none does (cohesive spheres slide in contact), where the

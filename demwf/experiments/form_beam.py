@@ -55,8 +55,9 @@ import numpy as np
 
 from .. import analytic, plotting
 from ..analysis import bending as bd
-from ..beams import (E4, PARTICLE, STABLE_RMS_SPEED, TOOL, beam_scene, gamma_matrix, rigid_split, rms_speed,
-                     spheres_for, step_for)
+from ..beams import (E4, PARTICLE, RATTLER_CONTACTS, STABLE_RMS_SPEED, TOOL, beam_scene, gamma_matrix, rigid_split,
+                     rms_speed, spheres_for, step_for)
+from ..beams import held as beam_held
 from ..errors import InputError
 from ..specimens import loose_column
 from . import Experiment, Param
@@ -88,9 +89,6 @@ PARAMS = (
     Param("output_every", 2000, "steps", "interval of the output samples", kind=int, lo=1, lo_open=False),
 )
 
-
-#: a sphere with fewer contacts than this is a rattler: it carries no load and may still spin after the quench
-RATTLER_CONTACTS = 4
 
 #: E4's forming at 1 um (the source's radius); other radii scale them (:func:`resolved`)
 AT_1UM = {"gravity_form": 1e6, "t_compact": 2e-5, "t_ramp": 2e-6, "t_release": 3e-5, "damping_time": 1e-8}
@@ -215,10 +213,8 @@ def analyse(result, p):
     x, m, r = f["position"], result.particles["mass"], result.particles["radius"]
     split = rigid_split(x, f["velocity"], m, periodic_y=period is not None)
     out["deformation_rms_speed"] = split["deformation_rms_speed"]
-    # rattlers: spheres held by fewer than RATTLER_CONTACTS contacts may roll about a neighbour long after the
-    # quench (the drag acts on translation only); the verdict is on the spheres that carry the beam
-    z = np.bincount(bd.contacts(x, r, period_y=period).ravel(), minlength=len(x))
-    held = z >= RATTLER_CONTACTS
+    # rattlers may roll about a neighbour long after the quench; the verdict is on the spheres that carry the beam
+    held = beam_held(x, r, period)
     out["rattlers"] = int((~held).sum())
     out["held_rms_speed"] = (rigid_split(x[held], f["velocity"][held], m[held], periodic_y=period is not None)
                              ["deformation_rms_speed"] if held.sum() > 1 else float("nan"))
