@@ -324,8 +324,8 @@ def _stability(result, p) -> dict:
 
     ``stable``: the deformation's rms speed at the end of the quenched settling is below ``STABLE_RMS_SPEED``
     over the spheres that carry the beam (``rattlers``, those with fewer than 4 contacts in the first frame,
-    are left out: demwf.beams.held) (a stable step leaves 5e-10 m/s there; an unstable one heats the beam to 0.01-0.03 m/s that the drag
-    cannot remove: demwf/beams.py).  While loading, the medians (and maxima) of the deformation and rigid rms
+    are left out: demwf.beams.held); a stable step leaves 5e-10 m/s there, an unstable one heats the beam to
+    0.01-0.03 m/s that the drag cannot remove (demwf/beams.py).  While loading, the medians (and maxima) of the deformation and rigid rms
     speeds over the frames up to the peak force are reported, not judged: a beam bent at the indenter's speed
     deforms at about that speed, and slip events are brief and local.  ``beam_stayed`` is false when the
     beam's centre of mass moved more than ``STAY`` of the span (1 um at E4's 34 um, about a sphere radius
