@@ -49,7 +49,7 @@ ROUTE = {"length": 50e-6, "insert_depth": 10e-6, "t_fill": 50e-6, "t_ramp": 5e-6
 def scenes(p: dict, route: dict = ROUTE):
     """The closed-box scene that LIGGGHTS inserts into and the insertion's settings, for form-beam's
     parameters ``p`` (resolved: demwf.experiments.form_beam.resolved) and the schedule ``route`` [m, s]."""
-    from .experiments.form_beam import box_walls
+    from .experiments.form_beam import box_bounds, box_walls, ramp_stages
 
     r, W, H, L, dt = p["radius"], p["width"], p["height"], route["length"], p["dt"]
     per = bool(p["periodic_width"])
@@ -57,12 +57,9 @@ def scenes(p: dict, route: dict = ROUTE):
         raise InputError(f"insert_depth = {route['insert_depth']:g} m: allowed range [{2.2 * r:g}, {L:g}] m")
     steps = lambda t: max(1, int(round(t / dt)))  # noqa: E731
     ramp = E4["gamma_ramp"]
-    stages = [{"name": "fill", "steps": steps(route["t_fill"]), "cohesion_energy_density": gamma_matrix(ramp[0])}]
-    stages += [{"name": f"gamma{k}", "steps": steps(route["t_ramp"]), "cohesion_energy_density": gamma_matrix(g)}
-               for k, g in enumerate(ramp[1:], start=1)]
+    stages = ramp_stages("fill", steps(route["t_fill"]), steps(route["t_ramp"]))
     stages.append({"name": "land", "steps": steps(route["t_land"]), "cohesion_energy_density": gamma_matrix(ramp[-1])})
-    m = 3 * r
-    lo, hi = (-m, 0.0 if per else -m, -m), (L + m, W if per else W + m, H + m)
+    lo, hi = box_bounds(L, W, H, per, 3 * r)
     # LIGGGHTS creates the spheres; the scene's one sphere only carries the radius and material
     one = ParticleTable(id=np.array([1]), type=np.array([PARTICLE]), radius=np.array([r]),
                         position=np.array([[0.5 * L, 0.5 * W, 0.5 * H]]))
@@ -77,14 +74,13 @@ def scenes(p: dict, route: dict = ROUTE):
 
 def release_scene(p: dict, table: ParticleTable, route: dict = ROUTE):
     """form-beam's ``release`` stage from the inserted state ``table`` (the box with its lid opens)."""
-    from .experiments.form_beam import box_walls, release_stage
+    from .experiments.form_beam import box_bounds, box_walls, release_stage
 
     r, W, H, L = p["radius"], p["width"], p["height"], route["length"]
     per = bool(p["periodic_width"])
     walls = box_walls(L, W, H, per, lid=True)
     stage = release_stage(p, walls)
-    m = 3 * r + p["open_speed"] * stage["steps"] * p["dt"]
-    lo, hi = (-m, 0.0 if per else -m, -m), (L + m, W if per else W + m, H + m)
+    lo, hi = box_bounds(L, W, H, per, 3 * r + p["open_speed"] * stage["steps"] * p["dt"])
     return beam_scene(f"beam-insert-{len(table)}-seed{p['seed']}", table, lo, hi, [stage], experiment="form-beam",
                       walls=walls, gravity=[0.0, 0.0, -9.81], restitution=p["restitution"], every=p["output_every"],
                       dt=p["dt"], periodic_y=per, meta={"route": "insertion"})
@@ -116,8 +112,6 @@ def form(params: dict, out_dir, engine: str = "liggghts", route: dict = ROUTE,
     t0 = time.perf_counter()
     table, info = insert(scene, out_dir / "insert", n=ins["n"], rate=ins["rate"], region=ins["region"],
                          every=ins["every"], seed=ins["seed"], options=options)
-    table = ParticleTable(id=table.id, type=np.full(len(table), PARTICLE), radius=table.radius,
-                          position=table.position, velocity=table.velocity, omega=table.omega)
     rel = out_dir / "release"
     rel.mkdir(parents=True)
     result = runs.execute(release_scene(p, table, route), engine, rel, options)

@@ -133,12 +133,9 @@ def build_scene(p):
     walls = box_walls(top, W, H, per)
     g_form = [-p["gravity_form"], 0.0, 0.0]
     ramp = E4["gamma_ramp"]
-    stages = [{"name": "compact", "steps": steps(p["t_compact"]), "cohesion_energy_density": gamma_matrix(ramp[0])}]
-    for k, g in enumerate(ramp[1:], start=1):
-        stages.append({"name": f"gamma{k}", "steps": steps(p["t_ramp"]), "cohesion_energy_density": gamma_matrix(g)})
-    stages.append(release_stage(p, walls))
+    stages = ramp_stages("compact", steps(p["t_compact"]), steps(p["t_ramp"])) + [release_stage(p, walls)]
     m = 3 * r + p["open_speed"] * steps(p["t_release"]) * dt  # room for the walls' way out
-    lo, hi = (-m, 0.0 if per else -m, -m), (top + m, W if per else W + m, H + m)
+    lo, hi = box_bounds(top, W, H, per, m)
     return beam_scene(f"beam-{p['n']}-seed{p['seed']}", table, lo, hi, stages,
                       experiment="form-beam", walls=walls, gravity=g_form, restitution=p["restitution"],
                       every=p["output_every"], gamma=ramp[0], dt=dt, periodic_y=per)
@@ -159,6 +156,22 @@ def box_walls(length: float, width: float, height: float, periodic_y: bool, lid:
                   plane("side_hi", [0.5 * L, W, 0.5 * H], [0.0, -1.0, 0.0])]
     return walls + [plane("bottom", [0.5 * L, 0.5 * W, 0.0], [0.0, 0.0, 1.0]),
                     plane("top", [0.5 * L, 0.5 * W, H], [0.0, 0.0, -1.0])]
+
+
+def box_bounds(length: float, width: float, height: float, periodic_y: bool, margin: float):
+    """The simulation box (lo, hi) [m] around the forming box of :func:`box_walls`, ``margin`` [m] beyond its
+    walls (none across the period of a strip)."""
+    m = margin
+    return (-m, 0.0 if periodic_y else -m, -m), (length + m, width if periodic_y else width + m, height + m)
+
+
+def ramp_stages(first: str, first_steps: int, ramp_steps: int) -> list[dict]:
+    """E4's cohesion ramp as stages: ``first`` at gamma = 1e6 J/m^3 for ``first_steps``, then ``gamma1-3``
+    (2e8, 2e9, 1e10 J/m^3) for ``ramp_steps`` each."""
+    ramp = E4["gamma_ramp"]
+    return [{"name": first, "steps": first_steps, "cohesion_energy_density": gamma_matrix(ramp[0])}] + [
+        {"name": f"gamma{k}", "steps": ramp_steps, "cohesion_energy_density": gamma_matrix(g)}
+        for k, g in enumerate(ramp[1:], start=1)]
 
 
 def release_stage(p, walls) -> dict:
