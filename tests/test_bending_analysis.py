@@ -281,3 +281,25 @@ def test_nonaffine_rearrangement_found_where_planted():
     fs = bd.failure_start(out, 0.0)
     assert fs["failure_side"] == "compressive"
     assert abs(fs["failure_x"] - 3e-6) < 2 * r.mean()
+
+
+def test_rattlers_are_not_held_and_not_counted_as_rearranged():
+    """demwf.beams.held: a sphere with 4 contacts carries load, its 1-contact neighbours do not; and
+    ``rearrangements(among=...)`` leaves out spheres the mask excludes (the planted slip of the test above,
+    reported without the mask, is not reported when that sphere is masked out)."""
+    from demwf.beams import held
+
+    r = np.full(6, 1e-6)
+    x = np.array([[0, 0, 0], [1.9, 0, 0], [-1.9, 0, 0], [0, 1.9, 0], [0, -1.9, 0], [6, 0, 0]], float) * 1e-6
+    assert held(x, r).tolist() == [True, False, False, False, False, False]
+    rng = np.random.default_rng(3)
+    t = beam()
+    x0 = t.position + rng.normal(0.0, 0.02 * t.radius.mean(), t.position.shape)
+    top = int(np.argmax(x0[:, 2]))
+    x2 = x0.copy()
+    x2[top] += [0.3 * t.radius[top], 0.0, 0.0]
+    z_mid = 0.5 * (x0[:, 2].min() + x0[:, 2].max())
+    assert top in bd.rearrangements(x0, [(1.0, x2)], t.radius, z_mid)["particles"]
+    keep = np.ones(len(x0), bool)
+    keep[top] = False
+    assert top not in bd.rearrangements(x0, [(1.0, x2)], t.radius, z_mid, among=keep)["particles"]
