@@ -8,7 +8,9 @@ in its own process (so peak memory is its own): the reference engine on 1 and
 2 threads, LIGGGHTS on 1 and 2 MPI ranks.  Rates are particle-steps per
 second of the time-stepping loop only (LIGGGHTS: its "Loop time"; reference:
 the stepping after setup), so deck parsing and compilation are excluded;
-compile time is reported separately.
+compile time is reported separately.  With ``repeats`` the four
+configurations run in turn, ``repeats`` rounds, and the fastest of each
+counts.
 
 ``demwf bench setup`` — the time before the first step and the peak memory
 of ``demwf run`` on :func:`demwf.beds.press` (a lattice bed with a cylinder
@@ -92,15 +94,22 @@ def measure(engine: str, n: int, steps: int, par: int) -> dict:
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
+#: (engine, threads or ranks) of the speed table
+CONFIGS = (("reference", 1), ("reference", 2), ("liggghts", 1), ("liggghts", 2))
+
+
 def run(sizes=(1000, 10000, 50000), steps=None, repeats=1) -> dict:
     """All configurations for every size; rates, ratios, memory, compile time."""
     rows = []
     for n in sizes:
         nsteps = steps or max(200, int(2e7 / n))
-        figures = {}
-        for engine, par in (("reference", 1), ("reference", 2), ("liggghts", 1), ("liggghts", 2)):
-            best = max((measure(engine, n, nsteps, par) for _ in range(repeats)), key=lambda r: r["rate"])
-            figures[f"{engine}_{par}"] = best
+        # the repeats are interleaved (all four configurations, then again): a slow minute of a shared host
+        # falls on every configuration alike instead of on one
+        runs = {cfg: [] for cfg in CONFIGS}
+        for _ in range(repeats):
+            for engine, par in CONFIGS:
+                runs[(engine, par)].append(measure(engine, n, nsteps, par))
+        figures = {f"{e}_{p}": max(rs, key=lambda r: r["rate"]) for (e, p), rs in runs.items()}
         r1, r2 = figures["reference_1"], figures["reference_2"]
         l1, l2 = figures["liggghts_1"], figures["liggghts_2"]
         rows.append({

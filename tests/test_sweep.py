@@ -133,3 +133,27 @@ def test_bench_parts_and_compile_report_each_part():
     assert "ns per contact" in bench.format_parts(res)
     out = bench._compile_worker(len(bench.MODELS) - 1)
     assert out["model"] == "history/doubled/epsd2/limitForce/tangential_reduce" and out["compile_time"] < 2.0
+
+
+def test_bench_speed_table_interleaves_and_reports_ratios(monkeypatch):
+    """`demwf bench` runs the four configurations in turn per round and keeps the fastest of each; the ratios
+    are those of the kept rates (real LIGGGHTS and reference processes on a small lattice bed)."""
+    from demwf import bench
+
+    order = []
+    measure = bench.measure
+
+    def spy(engine, n, steps, par):
+        order.append((engine, par))
+        return measure(engine, n, steps, par)
+
+    monkeypatch.setattr(bench, "measure", spy)
+    res = bench.run(sizes=(300,), steps=100, repeats=2)
+    assert order == list(bench.CONFIGS) * 2
+    (row,) = res["rows"]
+    assert row["n"] > 200 and row["steps"] == 100
+    rates = [row[k] for k in ("reference_1thread_rate", "reference_2threads_rate", "liggghts_1rank_rate",
+                              "liggghts_2ranks_rate")]
+    assert all(r > 1e4 for r in rates)
+    assert row["ratio_1"] == rates[0] / rates[2] and row["ratio_2"] == rates[1] / rates[3]
+    assert "ref/LIG 1" in bench.format_table(res)
