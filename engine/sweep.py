@@ -47,18 +47,18 @@ from .kernels import FAST, FLAGS, _contact, _wall_gap
 #: contacts per block (the block of one thread stays in the L1/L2 cache)
 BLK = 64
 #: float fields of a block (offsets in units of BLK)
-(DX, DY, DZ, RSQ, RI, RJ, REFF, MEFF, VRX, VRY, VRZ, WIX, WIY, WIZ, WJX, WJY, WJZ,
+(DX, DY, DZ, RSQ, RADSUM, RI, RJ, REFF, MEFF, VRX, VRY, VRZ, WIX, WIY, WIZ, WJX, WJY, WJZ,
  H0, H1, H2, HR0, HR1, HR2, ES, GS, CN, CT, MU, GAM, MUR,
  ENX, ENY, ENZ, VT1, VT2, VT3, DELTAN, CRI, CRJ, KN, KT, GT, FN, FTOT, FCAP,
- FT1, FT2, FT3, FX, FY, FZ, TIX, TIY, TIZ, TJX, TJY, TJZ) = tuple(k * BLK for k in range(57))
-NFIELD = 57
+ FT1, FT2, FT3, FX, FY, FZ, TIX, TIY, TIZ, TJX, TJY, TJZ) = tuple(k * BLK for k in range(58))
+NFIELD = 58
 #: integer fields: i, j, list entry
 II, JJ, KK = 0, BLK, 2 * BLK
 # the gather's fill count is unsigned (an index Numba cannot prove non-negative costs a compare and a
 # conditional move per access): unsigned offsets for the fields it writes
 (U_DX, U_DY, U_DZ, U_RSQ, U_II, U_JJ, U_KK, U_BLK) = (np.uint64(v) for v in (DX, DY, DZ, RSQ, II, JJ, KK, BLK))
-(U_VRX, U_VRY, U_VRZ, U_WIX, U_WIY, U_WIZ, U_WJX, U_WJY, U_WJZ, U_REFF, U_MEFF, U_RI, U_RJ, U_H0, U_H1,
- U_H2) = (np.uint64(v) for v in (VRX, VRY, VRZ, WIX, WIY, WIZ, WJX, WJY, WJZ, REFF, MEFF, RI, RJ, H0, H1, H2))
+(U_VRX, U_VRY, U_VRZ, U_WIX, U_WIY, U_WIZ, U_WJX, U_WJY, U_WJZ, U_REFF, U_MEFF, U_RI, U_RJ, U_RADSUM, U_H0, U_H1,
+ U_H2) = (np.uint64(v) for v in (VRX, VRY, VRZ, WIX, WIY, WIZ, WJX, WJY, WJZ, REFF, MEFF, RI, RJ, RADSUM, H0, H1, H2))
 #: complete particles are finished in groups of at least this many (fewer calls, data still in cache)
 FINISH = 256
 #: padding (in float64) between per-thread slots of small shared arrays (one cache line = 8)
@@ -122,7 +122,7 @@ def _law(nb_, b, model, shear_update, dt):
         enx, eny, enz = dx * rinv, dy * rinv, dz * rinv
         vrx, vry, vrz = b[VRX + m], b[VRY + m], b[VRZ + m]
         vn = vrx * enx + vry * eny + vrz * enz
-        deltan = (b[RI + m] + b[RJ + m]) - r
+        deltan = b[RADSUM + m] - r
         cri = b[RI + m] - 0.5 * deltan
         crj = b[RJ + m] - 0.5 * deltan
         wrx = (cri * b[WIX + m] + crj * b[WJX + m]) * rinv
@@ -156,7 +156,7 @@ def _law(nb_, b, model, shear_update, dt):
     else:
         scale = 1.0 if coh == 1 else 2.0
         for m in range(nb_):
-            radsum = b[RI + m] + b[RJ + m]
+            radsum = b[RADSUM + m]
             rr = radsum - scale * b[DELTAN + m]
             dl = b[RI + m] - b[RJ + m]
             A = -math.pi / 4.0 * ((rr - radsum) * (rr + dl) * (rr - dl) * (rr + radsum)) / (rr * rr)
@@ -188,10 +188,10 @@ def _law(nb_, b, model, shear_update, dt):
             Ft1 = -kt * h0 * ratio - g * b[VT1 + m]
             Ft2 = -kt * h1 * ratio - g * b[VT2 + m]
             Ft3 = -kt * h2 * ratio - g * b[VT3 + m]
-            if shear_update:  # sliding: the spring -Ft/kt = h * ratio (no division; ratio is 1 when sticking)
-                b[H0 + m] = h0 * ratio
-                b[H1 + m] = h1 * ratio
-                b[H2 + m] = h2 * ratio
+            if shear_update:
+                b[H0 + m] = -Ft1 / kt if slide else h0
+                b[H1 + m] = -Ft2 / kt if slide else h1
+                b[H2 + m] = -Ft3 / kt if slide else h2
             b[FT1 + m], b[FT2 + m], b[FT3 + m] = Ft1, Ft2, Ft3
     else:
         for m in range(nb_):
@@ -463,6 +463,7 @@ def _sweep_range(t, r0, r1, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, ma
             rj = rad[j]
             b[U_RI + m] = ri
             b[U_RJ + m] = rj
+            b[U_RADSUM + m] = ri + rj
             b[U_H0 + m] = hist[k, 0]
             b[U_H1 + m] = hist[k, 1]
             b[U_H2 + m] = hist[k, 2]
