@@ -299,7 +299,7 @@ def _scatter(nb_, b, bi, P, hist, rollh, model, own_end, dj, dv, nd):
 @njit(**FAST)
 def _flush(nb_, b, bi, P, hist, rollh, typ, mats, T, model, shear_update, dt, own_end, dj, dv, nd, upto):
     """Second gather, law and scatter of a compacted block (``upto`` < 6 stops early: :func:`profile`)."""
-    if upto >= 2 and (T > 1 or model[2] == 2):  # nothing to gather otherwise
+    if upto >= 2:
         _gather2(nb_, b, bi, rollh, typ, mats, T, model[2] == 2)
     if upto >= 3:
         _law(nb_, b, model, shear_update, dt)
