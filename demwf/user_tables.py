@@ -78,14 +78,17 @@ def bending(args, path: Path, out: Path) -> dict:
         raise InputError(f"FILE = {str(path)!r}: {exc}") from None
     s = {"file": str(path), "span": args.span, "beam_width": args.width, "beam_height": args.height, **s}
     out.mkdir(parents=True, exist_ok=True)
-    fig, ax = plotting.figure(f"three-point bending: {path.name}", "deflection [um]", "force [mN]")
-    force_deflection(ax, d, F, s)
+    fig, ax = plotting.figure(f"three-point bending: {path.name}", "deflection from the corrected zero [um]",
+                              "force [mN]")
+    force_deflection(ax, d - s["toe_deflection"], F, s)  # the fit, the limit and the drops are from that zero
     plotting.save(fig, out / "force_deflection.png")
     return s
 
 
 def force_deflection(ax, d, F, s) -> None:
-    """Draw a force–deflection record [m, N] with the elastic fit, the elastic limit and the load drops."""
+    """Draw a force–deflection record [m, N], deflections from the corrected zero (``d`` less the summary's
+    ``toe_deflection``), with the elastic fit, the elastic limit, the load drops and ISO 178's conventional
+    deflection when the record reaches it."""
     ax.plot(d * 1e6, F * 1e3, "-", lw=1, label="record")
     S, dy, Fy = s["flexural_stiffness"], s["elastic_limit_deflection"], s["elastic_limit_force"]
     x = np.linspace(max(0.0, dy - Fy / S) if S > 0 else 0.0, dy, 20)
@@ -98,6 +101,9 @@ def force_deflection(ax, d, F, s) -> None:
         ax.plot([dr["deflection"] * 1e6, dr["deflection_after"] * 1e6],
                 [dr["force_before"] * 1e3, dr["force_after"] * 1e3], "v-", color="C3", ms=5,
                 label="load drops" if k == 0 else None)
+    if np.isfinite(s.get("flexural_stress_conventional", np.nan)):
+        ax.axvline((s["conventional_deflection"] - s["toe_deflection"]) * 1e6, color="C2", lw=0.8, ls="-.",
+                   label=f"ISO 178 conventional deflection: {s['flexural_stress_conventional'] / 1e6:.3g} MPa")
     ax.legend(fontsize=7)
 
 

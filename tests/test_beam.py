@@ -158,7 +158,8 @@ def test_strip_bends_alike_on_both_engines(strip):
         for k in ("flexural_modulus", "flexural_modulus_timoshenko", "flexural_modulus_chord",
                   "flexural_modulus_chord_indenter", "flexural_yield", "first_drop_deflection",
                   "load_drops", "failure_side", "residual_deflection", "beam_height", "span", "n_particles",
-                  "drop_mechanisms", "first_drop_mechanism"):
+                  "drop_mechanisms", "first_drop_mechanism", "flexural_strength", "flexural_stress_conventional",
+                  "strength_in_test", "conventional_deflection"):
             assert k in s, k
         assert 1e9 < s["flexural_modulus_chord"] < 5e9
         shares = [s[f"travel_share_{m}"] for m in ("bending", "supports", "indenter")]

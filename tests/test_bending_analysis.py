@@ -368,3 +368,31 @@ def test_chord_window_reached_before_the_first_drop_or_not():
     assert out["flexural_modulus_chord"] == bd.chord_modulus(d, F, l, w, h) < 0.8 * E
     straight = bd.curve(d, S * d, l, w, h, loading, ~loading)
     assert straight["chord_window_complete"] and straight["flexural_modulus_chord"] == pytest.approx(E, rel=1e-9)
+
+
+def test_conventional_stress_and_strength_of_a_beam_that_does_not_break():
+    """ISO 178's stress at the conventional deflection (3.5 % outer-fibre strain, carried over from its
+    1.5 h on a 16 h span) on a bilinear curve with known slopes, and the flexural strength at the peak:
+    inside the test when the force falls before the end, flagged when it still rises there."""
+    l, w, h = L, W, H
+    S = euler_stiffness()
+    sC = bd.CONVENTIONAL_STRAIN * l * l / (6 * h)
+    assert bd.CONVENTIONAL_STRAIN == pytest.approx(6 * 1.5 * h / (16 * h) ** 2 * h)
+    d = np.linspace(0.0, 1.5 * sC, 3001)
+    dy = 0.3 * sC
+    F = loading_curve(d, S, dy, 0.2 * S)
+    loading = np.ones(len(d), bool)
+    out = bd.curve(d, F, l, w, h, loading, ~loading)
+    expect = 3 * l * (S * dy + 0.2 * S * (sC - dy)) / (2 * w * h * h)
+    assert out["flexural_stress_conventional"] == pytest.approx(expect, rel=1e-9)
+    assert out["conventional_deflection"] == pytest.approx(sC, rel=1e-12)
+    assert out["flexural_strength"] == pytest.approx(3 * l * F[-1] / (2 * w * h * h), rel=1e-12)
+    assert not out["strength_in_test"]
+    # the loading stops short of the conventional deflection: no value
+    short = d < 0.9 * sC
+    assert math.isnan(bd.conventional_stress(d[short], F[short], l, w, h))
+    # a curve that peaks inside the test and falls: the strength is the peak's stress
+    G = np.where(d < sC, F, F[np.searchsorted(d, sC)] - 0.5 * S * (d - sC))
+    peak = bd.curve(d, G, l, w, h, loading, ~loading)
+    assert peak["strength_in_test"]
+    assert peak["flexural_strength"] == pytest.approx(bd.flexural_stress(G.max(), l, w, h), rel=1e-12)

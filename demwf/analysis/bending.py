@@ -72,6 +72,16 @@ What each function computes, and from which source:
   than the sampling: the span's spring-back lags the force).
 * :func:`residual_deflection` — the deflection at which the force on the
   way back up first falls to ``threshold`` times the peak force.
+* :func:`conventional_stress` — ISO 178's flexural stress at the
+  conventional deflection, for a beam that neither breaks nor gives way
+  within the test: the standard's conventional deflection is ``1.5 h`` on
+  its standard span ``l = 16 h``, an outer-fibre strain ``6 h s / l^2`` of
+  ``9/256 = 3.5 %``; on a beam of other proportions (E4: ``l = 3.5 h``,
+  where ``1.5 h`` is 15 um) the stress is taken at that strain, the
+  standard's definition carried over by strain rather than by deflection.
+  Beside it ``flexural_strength``, ISO 178's flexural strength: the stress
+  at the largest force of the loading (a test that ends with the force
+  still rising reports the stress at its end: ``strength_in_test`` false).
 """
 
 from __future__ import annotations
@@ -480,6 +490,25 @@ def chord_modulus(d, F, l, w, h, strains=CHORD_STRAINS) -> float:
     return float(flexural_modulus(np.polyfit(d[sel], F[sel], 1)[0], l, w, h))
 
 
+#: ISO 178's conventional deflection 1.5 h on its standard span 16 h, as an outer-fibre strain: 6 * 1.5 / 16^2
+CONVENTIONAL_STRAIN = 9.0 / 256.0
+
+
+def conventional_stress(d, F, l, w, h, strain: float = CONVENTIONAL_STRAIN) -> float:
+    """The flexural stress [Pa] at the outer-fibre strain ``strain`` [-] (ISO 178's conventional deflection
+    by default, see the module docstring): ``3 l F / (2 w h^2)`` with ``F`` [N] interpolated in the loading
+    samples at the deflection ``strain l^2 / (6 h)`` (``d`` [m] from the first contact, increasing in time;
+    span ``l``, width ``w``, height ``h`` [m]).  NaN when the loading ends before it."""
+    d, F = np.asarray(d, float), np.asarray(F, float)
+    at = strain * l * l / (6.0 * h)
+    past = np.nonzero(d >= at)[0]
+    if len(past) == 0 or past[0] == 0:
+        return math.nan
+    k = past[0]
+    Fk = F[k - 1] + (F[k] - F[k - 1]) * (at - d[k - 1]) / (d[k] - d[k - 1])
+    return float(flexural_stress(Fk, l, w, h))
+
+
 def curve(d, F, l, w, h, loading, unloading, poisson: float = 0.25, min_drop: float = 0.05,
           n_sigma: float = 8.0) -> dict:
     """Everything that follows from a force–deflection record alone (see the module docstring).
@@ -495,7 +524,10 @@ def curve(d, F, l, w, h, loading, unloading, poisson: float = 0.25, min_drop: fl
     the first drop and the flexural yield stress there (NaN with
     ``first_drop_reason`` when no drop is found; ``first_drop_deflection``
     from the corrected zero, ``first_drop_deflection_contact`` from the
-    first contact, which does not depend on the fitted toe), the chord modulus of ISO
+    first contact, which does not depend on the fitted toe), ISO 178's flexural strength (the stress at the
+    largest force; ``strength_in_test`` false when the force still rises at the end of the loading) and its
+    stress at the conventional deflection (:func:`conventional_stress`; ``conventional_deflection`` [m] from the
+    first contact, NaN when the loading stops short of it), the chord modulus of ISO
     178 (:func:`chord_modulus`, from the first contact; ``chord_window_complete`` false when the
     loading before the first drop ends below the window's upper strain: the chord then holds samples
     from after the drop), the peak force and
@@ -544,5 +576,9 @@ def curve(d, F, l, w, h, loading, unloading, poisson: float = 0.25, min_drop: fl
     k = int(np.argmax(Fl))
     out["max_force"], out["max_force_deflection"] = float(Fl[k]), float(dl[k] - x0)
     out["max_deflection"] = float(dl.max() - x0)
+    out["flexural_strength"] = float(flexural_stress(Fl[k], l, w, h))
+    out["strength_in_test"] = bool(k < len(Fl) - max(3, len(Fl) // 50))  # the peak before the last 2 %
+    out["flexural_stress_conventional"] = conventional_stress(dl, Fl, l, w, h)
+    out["conventional_deflection"] = CONVENTIONAL_STRAIN * l * l / (6.0 * h)
     out["residual_deflection"] = residual_deflection(d[unloading], F[unloading]) - x0
     return out
