@@ -35,8 +35,16 @@ Departures from the source, each measured (docs/bending.md):
   ``tool_rolling_friction``; the source's 1e-4 for every pair lets the
   strip slide along x off the supports at 0.2 m/s: the bumpy contacts push
   it sideways, and spheres on the supports roll like bearings);
-- the indenter moves at 5 mm/s (``speed``; the source's 1 mm/s costs five
-  times the steps, the speed study is in the docs);
+- the indenter moves at 20 mm/s (``speed``; the source's 1 mm/s costs
+  twenty times the steps): with epsd2 the full beams' force curves at 20
+  and 5 mm/s lie within 0.15-0.42 % of the peak of each other over 0.3 um
+  and their chord moduli within 0.09 % (three beams), and 2.5 mm/s moves
+  the chord by 0.2 % (measured,
+  docs/bending.md; with cdt the strength depends on the speed);
+- the indenter goes down 1.2 um (``depth``), past ISO 178's conventional
+  deflection (3.5 % outer-fibre strain, 0.69 um of the span's deflection on
+  the full beam), since with epsd2 the beams show no load drop within it:
+  the summary's ``flexural_stress_conventional`` is the strength then;
 - the rolling resistance is epsd2 (``rolling``, an elastic-plastic spring
   with the same coefficients), not the source's cdt (a constant torque
   against the relative rotation): with cdt the full beam gives way early,
@@ -111,10 +119,12 @@ PARAMS = (
           "resolution)", lo=0.0),
     Param("span", E4["span"], "m", "distance between the support axes (the source's 34 um)", lo=0.0),
     Param("tool_radius", E4["tool_radius"], "m", "radius of the supports and the indenter", lo=0.0),
-    Param("speed", 5e-3, "m/s", "indenter speed down (the source's 1 mm/s; 5 mm/s is quasi-static: docs/bending.md)",
+    Param("speed", 2e-2, "m/s", "indenter speed down (the source's 1 mm/s; with epsd2 20 mm/s is quasi-static: "
+          "chord within 0.09 % of 5 mm/s on three full beams; with cdt the strength depends on it: docs/bending.md)",
           lo=0.0),
     Param("unload_speed", None, "m/s", "indenter speed back up (default: speed)", lo=0.0),
-    Param("depth", 0.3e-6, "m", "indenter travel below first contact", lo=0.0),
+    Param("depth", 1.2e-6, "m", "indenter travel below first contact (the default takes E4's beam past ISO "
+          "178's conventional deflection, 3.5 % outer-fibre strain: flexural_stress_conventional)", lo=0.0),
     Param("gap", 5e-9, "m", "start gap between the indenter and the highest sphere under it", lo=0.0),
     Param("settle", 1e-6, "s", "rest on the supports before the indenter moves", lo=0.0, lo_open=False),
     Param("preload", 10e-9, "m", "indenter travel past first contact while the settling drag is still on (the "
