@@ -1,6 +1,7 @@
 """The E4 beam specimen on the reference engine (a small beam), and what is refused before anything runs."""
 
 import json
+import math
 import os
 from pathlib import Path
 
@@ -138,9 +139,10 @@ def strip(tmp_path_factory):
 
 
 def test_strip_bends_alike_on_both_engines(strip):
-    """The same periodic strip, bent on both engines (span 12 um, 5 mm/s, 60 nm of indenter travel, epsd2 rolling
-    resistance): the chord modulus (ISO 178) from the beam's own deflection agrees within 5 % (measured: LIGGGHTS
-    -0.3 % against the reference engine), the one from the indenter's travel within 10 % (+7.6 %: it holds the
+    """The same periodic strip, bent on both engines (span 12 um, the default 20 mm/s, 60 nm of indenter travel,
+    epsd2 rolling resistance): the chord modulus (ISO 178) from the beam's own deflection agrees within 5 %
+    (measured: LIGGGHTS -0.34 % against the reference engine; -0.33 % at 5 mm/s), the one from the indenter's
+    travel within 10 % (+7.5 %; +7.6 % at 5 mm/s: it holds the
     contact under the indenter, a 1 deg mesh on LIGGGHTS whose edges double-count, docs/tools.md, and the
     exact cylinder on the reference engine; with cdt it was +4.3 %); both runs are stable and the strip stays on
     its supports."""
@@ -159,8 +161,10 @@ def test_strip_bends_alike_on_both_engines(strip):
                   "flexural_modulus_chord_indenter", "flexural_yield", "first_drop_deflection",
                   "load_drops", "failure_side", "residual_deflection", "beam_height", "span", "n_particles",
                   "drop_mechanisms", "first_drop_mechanism", "flexural_strength", "flexural_stress_conventional",
-                  "strength_in_test", "conventional_deflection"):
+                  "strength_in_test", "conventional_deflection", "failure_travel", "failure_deflection",
+                  "failure_stress"):
             assert k in s, k
+        assert math.isnan(s["failure_time"]) == math.isnan(s["failure_travel"])  # where failure starts, on the records
         assert 1e9 < s["flexural_modulus_chord"] < 5e9
         shares = [s[f"travel_share_{m}"] for m in ("bending", "supports", "indenter")]
         assert sum(shares) == pytest.approx(1.0, rel=1e-9) and shares[0] > 0.3  # the span carries a third at least

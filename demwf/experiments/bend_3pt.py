@@ -417,7 +417,11 @@ def _mechanisms(result, d, beam, sink, F, load, span, found) -> dict:
     Also the shares of the travel at the peak force and the bending limit: the span's largest deflection
     while loading (from the first contact: no fitted zero), the force, the outer-fibre stress and
     the indenter's travel there; ``bending_limit_reached`` when the span has sprung back by more than 2 % of
-    it by the end of loading (the travel then goes into local crushing: docs/bending.md)."""
+    it by the end of loading (the travel then goes into local crushing: docs/bending.md).
+
+    Where failure starts (``failure_time``: opened contacts, rearrangements or local crushing), the records at
+    that time: ``failure_travel`` and ``failure_deflection`` (the span's) [m] from the first contact and the
+    outer-fibre stress ``failure_stress`` [Pa]; NaN when nothing fails."""
     t = result.time[load]
     drops = bd.drop_mechanisms(d[load], beam[load], sink.mean(axis=0)[load], F[load])
     for x in drops:
@@ -446,6 +450,13 @@ def _mechanisms(result, d, beam, sink, F, load, span, found) -> dict:
             x_fail = (-0.5 if grew[0] >= grew[1] else 0.5) * span
         out.update(failure_side="compressive", failure_detector="local crushing", failure_time=first["time"],
                    failure_x=x_fail)
+    # where failure starts, on the records: the indenter's travel, the span's deflection and the stress there
+    ft = out.get("failure_time", found.get("failure_time", math.nan))
+    out.update(failure_travel=math.nan, failure_deflection=math.nan, failure_stress=math.nan)
+    if math.isfinite(ft):
+        k = int(np.argmin(np.abs(result.time - ft)))
+        out.update(failure_travel=float(d[k]), failure_deflection=float(beam[k]),
+                   failure_stress=float(bd.flexural_stress(F[k], span, w, h)))
     return out
 
 
