@@ -52,7 +52,8 @@ SHOWN = (
     "contact_half_width", "line_contact_modulus", "line_hardness", "max_depth", "unloading_reason",
     "flexural_stiffness", "flexural_modulus", "flexural_modulus_timoshenko", "elastic_limit_deflection",
     "elastic_limit_stress", "n_load_drops", "first_drop_deflection", "first_drop_force", "flexural_yield",
-    "first_drop_reason", "flexural_strength", "flexural_stress_conventional", "failure_side", "residual_deflection", "beam_width", "beam_height", "span",
+    "first_drop_reason", "flexural_strength", "flexural_stress_conventional", "failure_side",
+    "residual_deflection", "beam_width", "beam_height", "span",
     "n_particles", "packing_fraction", "coordination", "bed_height", "kinetic_energy", "max_speed", "rms_speed",
     "settle_rms_speed", "stable",
 )
@@ -69,7 +70,8 @@ UNITS = {
     "flexural_stiffness": "N/m", "flexural_modulus": "Pa", "flexural_modulus_timoshenko": "Pa",
     "elastic_limit_deflection": "m", "elastic_limit_stress": "Pa", "first_drop_deflection": "m",
     "first_drop_force": "N", "flexural_yield": "Pa", "flexural_strength": "Pa",
-    "flexural_stress_conventional": "Pa", "conventional_deflection": "m", "residual_deflection": "m", "beam_width": "m",
+    "flexural_stress_conventional": "Pa", "conventional_deflection": "m", "residual_deflection": "m",
+    "beam_width": "m",
     "beam_height": "m", "span": "m",
 }
 
