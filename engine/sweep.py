@@ -16,8 +16,12 @@ see that module), restructured for speed:
   loops (ymm square roots, divisions and FMAs);
 * **scatter**: forces and torques added to both particles in list order
   (the order of the scalar loop), histories written back;
+* **walls** (planes, cylinders) by the same route: a thread first gathers
+  the wall contacts of its whole range into a wall block (the wall is a
+  partner of zero radius and spin), runs the same law with the wall
+  variants of cohesion and rolling, and scatters them;
 * **one sweep per step**: with a half list (j > i) particle i's force is
-  complete once its row is scattered, so its walls, body forces, the second
+  complete once its row is scattered, so its body forces, the second
   half-kick, the next step's kick and drift, the displacement check and the
   force zeroing follow in the same sweep;
 * **threads** own contiguous particle ranges (balanced by list entries);
@@ -42,7 +46,7 @@ from numba import njit, prange
 
 from . import bonds as BD
 from . import kernels as K
-from .kernels import FAST, FLAGS, _contact, _wall_gap
+from .kernels import FAST, FLAGS, _wall_gap
 
 #: contacts per block (the block of one thread stays in the L1/L2 cache)
 BLK = 64
@@ -66,8 +70,9 @@ PAD = 8
 
 
 def block_buffers(threads: int, nw: int):
-    """Per-thread arrays: block floats (T, NFIELD*BLK), block ints (T, 3*BLK), wall forces, largest displacement."""
-    return (np.zeros((threads, NFIELD * BLK)), np.zeros((threads, 3 * BLK), np.uint32),
+    """Per-thread arrays: block floats (T, 2, NFIELD*BLK) and ints (T, 2, 3*BLK) (a pair block and a wall
+    block), wall forces, largest displacement."""
+    return (np.zeros((threads, 2, NFIELD * BLK)), np.zeros((threads, 2, 3 * BLK), np.uint32),
             np.zeros((threads, nw + PAD, 3)), np.zeros(threads * PAD))
 
 
@@ -109,8 +114,14 @@ def _fill_params(b, mats):
 
 
 @njit(**FAST)
-def _law(nb_, b, model, shear_update, dt):
-    """The contact law of :func:`engine.kernels._contact` (pairs) over one block, part by part."""
+def _law(nb_, b, model, shear_update, dt, wall):
+    """The contact law of :func:`engine.kernels._contact` over one block of pairs or (``wall``) of
+    particle-wall contacts, part by part.
+
+    A wall block holds the wall as a partner of zero radius and spin (RJ, WJ = 0) with RADSUM = REFF = the
+    particle's radius: the normal and tangential parts are then the pair law's; cohesion and the rolling
+    spin differ (LIGGGHTS' wall variants) and are branches outside the loops.
+    """
     tang, coh, roll, limf, tred = model[0], model[1], model[2], model[3], model[4]
     # whole vectors only (the lanes past nb_ hold stale values and are never scattered)
     nb_ = (nb_ + 7) // 8 * 8
@@ -150,7 +161,19 @@ def _law(nb_, b, model, shear_update, dt):
             b[FCAP + m] = b[FN + m]
     elif coh == 2:
         for m in range(nb_):
-            Fc = -b[GAM + m] * (4.0 * math.pi * b[REFF + m] * b[DELTAN + m])
+            if wall:  # (a loop-invariant branch: LLVM unswitches it)
+                A = 2.0 * math.pi * b[RI + m] * b[DELTAN + m]
+            else:
+                A = 4.0 * math.pi * b[REFF + m] * b[DELTAN + m]
+            Fc = -b[GAM + m] * A
+            b[FTOT + m] = b[FN + m] + Fc
+            b[FCAP + m] = b[FN + m] + Fc if tred else b[FN + m]
+    elif wall:
+        scale = 1.0 if coh == 1 else 2.0
+        for m in range(nb_):
+            ri = b[RI + m]
+            dist = ri - scale * b[DELTAN + m]
+            Fc = -b[GAM + m] * (math.pi * (ri * ri - dist * dist))
             b[FTOT + m] = b[FN + m] + Fc
             b[FCAP + m] = b[FN + m] + Fc if tred else b[FN + m]
     else:
@@ -215,7 +238,18 @@ def _law(nb_, b, model, shear_update, dt):
         cri, crj = b[CRI + m], b[CRJ + m]
         b[TIX + m], b[TIY + m], b[TIZ + m] = -cri * tor1, -cri * tor2, -cri * tor3
         b[TJX + m], b[TJY + m], b[TJZ + m] = -crj * tor1, -crj * tor2, -crj * tor3
-    # rolling (rolling_model_cdt.h / rolling_model_epsd2.h)
+    # rolling (rolling_model_cdt.h / rolling_model_epsd2.h); against a wall the relative spin is the
+    # particle's, scaled by its contact radius (engine.kernels._contact): kept in the spin fields of j
+    if roll != 0 and wall:
+        for m in range(nb_):
+            rinv = 1.0 / math.sqrt(b[RSQ + m])
+            cri = b[CRI + m]
+            b[WJX + m] = -(cri * b[WIX + m]) * rinv
+            b[WJY + m] = -(cri * b[WIY + m]) * rinv
+            b[WJZ + m] = -(cri * b[WIZ + m]) * rinv
+            b[WIX + m] = 0.0
+            b[WIY + m] = 0.0
+            b[WIZ + m] = 0.0
     if roll == 1:
         for m in range(nb_):
             rwx, rwy, rwz = b[WIX + m] - b[WJX + m], b[WIY + m] - b[WJY + m], b[WIZ + m] - b[WJZ + m]
@@ -302,7 +336,7 @@ def _flush(nb_, b, bi, P, hist, rollh, typ, mats, T, model, shear_update, dt, ow
     if upto >= 2:
         _gather2(nb_, b, bi, rollh, typ, mats, T, model[2] == 2)
     if upto >= 3:
-        _law(nb_, b, model, shear_update, dt)
+        _law(nb_, b, model, shear_update, dt, False)
     if upto >= 4:
         nd = _scatter(nb_, b, bi, P, hist, rollh, model, own_end, dj, dv, nd)
     return nd
@@ -310,58 +344,98 @@ def _flush(nb_, b, bi, P, hist, rollh, typ, mats, T, model, shear_update, dt, ow
 
 # --------------------------------------------------------------- finish
 @njit(**FAST)
-def _finish(a, b_, ext, want_ext, P, I, pwf, pwl, W, wkind, wtyp, whist, wforce, mats, model, gravity,
-            shear_update, dt, mode, step, dmax, t, upto):
-    """Walls, body forces and integration of the particles a..b_-1 whose ``ext`` flag equals ``want_ext``.
+def _wall_scatter(nb_, b, bi, P, whist, wforce, model):
+    """Add a wall block's forces and torques to its particles (in gather order) and wall totals, histories
+    written back."""
+    for m in range(nb_):
+        i = bi[II + m]
+        w = bi[JJ + m]
+        Fx, Fy, Fz = b[FX + m], b[FY + m], b[FZ + m]
+        P[i, 3, 0] += Fx
+        P[i, 3, 1] += Fy
+        P[i, 3, 2] += Fz
+        P[i, 4, 0] += b[TIX + m]
+        P[i, 4, 1] += b[TIY + m]
+        P[i, 4, 2] += b[TIZ + m]
+        wforce[w, 0] -= Fx
+        wforce[w, 1] -= Fy
+        wforce[w, 2] -= Fz
+    if model[0] == 1:
+        for m in range(nb_):
+            i, w = bi[II + m], bi[JJ + m]
+            whist[i, w, 0], whist[i, w, 1], whist[i, w, 2] = b[H0 + m], b[H1 + m], b[H2 + m]
+    if model[2] == 2:
+        for m in range(nb_):
+            i, w = bi[II + m], bi[JJ + m]
+            whist[i, w, 3], whist[i, w, 4], whist[i, w, 5] = b[HR0 + m], b[HR1 + m], b[HR2 + m]
 
-    ``upto`` below 5 skips all of it, 5 skips the walls (:func:`profile`).
+
+@njit(**FAST)
+def _walls(a, b_, P, I, pwf, pwl, W, wkind, wtyp, whist, wforce, mats, model, shear_update, dt, b, bi):
+    """Wall contacts of the particles a..b_-1, gathered into the wall block (a wall is a partner of zero
+    radius and spin), the block law, scattered in gather order (each particle's walls in list order).
+
+    They depend only on the particle's own state, so a thread does all of its range's walls before its
+    pair rows, in full blocks (a wall block per group of finished particles held 10-15 contacts and
+    cost more than the scalar law it replaced).
+    """
+    x = P[:, 0]
+    rad, mass, typ = I[0], I[1], I[2]
+    wpt, wdir, wrad, wlen, wvel = W[0], W[1], W[2][:, 0], W[2][:, 1], W[3]
+    m = 0
+    for q in range(pwf[a], pwf[b_]):  # the entries of the particles a..b_-1 (in particle order)
+        w = pwl[0, q]
+        i = pwl[1, q]
+        ri = rad[i]
+        dx, dy, dz, dist, ok = _wall_gap(x, i, w, wkind, wpt, wdir, wrad, wlen)
+        if not ok or dist >= ri or dist == 0.0:
+            for s in range(6):
+                whist[i, w, s] = 0.0
+            continue
+        ti = int(typ[i])
+        tw = wtyp[w]
+        b[DX + m], b[DY + m], b[DZ + m], b[RSQ + m] = dx, dy, dz, dist * dist  # sqrt(dist^2) == dist
+        b[VRX + m] = P[i, 1, 0] - wvel[w, 0]
+        b[VRY + m] = P[i, 1, 1] - wvel[w, 1]
+        b[VRZ + m] = P[i, 1, 2] - wvel[w, 2]
+        b[WIX + m], b[WIY + m], b[WIZ + m] = P[i, 2, 0], P[i, 2, 1], P[i, 2, 2]
+        b[WJX + m], b[WJY + m], b[WJZ + m] = 0.0, 0.0, 0.0
+        b[RI + m], b[RJ + m], b[RADSUM + m], b[REFF + m], b[MEFF + m] = ri, 0.0, ri, ri, mass[i]
+        b[H0 + m], b[H1 + m], b[H2 + m] = whist[i, w, 0], whist[i, w, 1], whist[i, w, 2]
+        b[HR0 + m], b[HR1 + m], b[HR2 + m] = whist[i, w, 3], whist[i, w, 4], whist[i, w, 5]
+        b[ES + m], b[GS + m], b[CN + m], b[CT + m] = mats[0, ti, tw], mats[1, ti, tw], mats[2, ti, tw], mats[3, ti, tw]
+        b[MU + m], b[GAM + m], b[MUR + m] = mats[4, ti, tw], mats[5, ti, tw], mats[6, ti, tw]
+        bi[II + m], bi[JJ + m] = i, w
+        m += 1
+        if m == BLK:
+            _law(m, b, model, shear_update, dt, True)
+            _wall_scatter(m, b, bi, P, whist, wforce, model)
+            m = 0
+    if m > 0:
+        _law(m, b, model, shear_update, dt, True)
+        _wall_scatter(m, b, bi, P, whist, wforce, model)
+
+
+@njit(**FAST)
+def _finish(a, b_, ext, want_ext, P, I, mode, step, gravity, dt, dmax, t, upto):
+    """Body forces and integration of the particles a..b_-1 whose ``ext`` flag equals ``want_ext`` (their
+    pair and wall forces are complete).
+
+    ``upto`` below 5 skips it (:func:`profile`).
     ``mode`` 0: forces only (a run's setup); 1: forces and the second
     half-kick (the last step of a call); 2: also the next step's kick and
     drift (step ``step``), the displacement since the last rebuild (largest
     square into ``dmax[t*PAD]``) and the force zeroing.
     """
-    x = P[:, 0]
-    rad, mass, typ, pmode, step0 = I[0], I[1], I[2], I[3], I[4]
-    tang, coh, rollm, limf, tred = model[0], model[1], model[2], model[3], model[4]
-    gx, gy, gz, c = gravity[0], gravity[1], gravity[2], gravity[3]
-    wpt, wdir, wrad, wlen, wvel = W[0], W[1], W[2][:, 0], W[2][:, 1], W[3]
-    dtf = 0.5 * dt
-    d2max = dmax[t * PAD]
     if upto < 5:
         return
-    qw = 1 if upto >= 6 else 0
+    rad, mass, pmode, step0 = I[0], I[1], I[3], I[4]
+    gx, gy, gz, c = gravity[0], gravity[1], gravity[2], gravity[3]
+    dtf = 0.5 * dt
+    d2max = dmax[t * PAD]
     for i in range(a, b_):
         if ext[i] != want_ext:
             continue
-        for q in range(pwf[i], pwf[i] + qw * (pwf[i + 1] - pwf[i])):
-            w = pwl[q]
-            dx, dy, dz, dist, ok = _wall_gap(x, i, w, wkind, wpt, wdir, wrad, wlen)
-            if not ok or dist >= rad[i] or dist == 0.0:
-                for s in range(6):
-                    whist[i, w, s] = 0.0
-                continue
-            ti = int(typ[i])
-            tw = wtyp[w]
-            (Fx, Fy, Fz, Tix, Tiy, Tiz, _a, _b, _c, whist[i, w, 0], whist[i, w, 1], whist[i, w, 2],
-             _d, _e, _f) = _contact(
-                (dx, dy, dz, dist, rad[i], rad[i], 0.0),
-                (P[i, 1, 0] - wvel[w, 0], P[i, 1, 1] - wvel[w, 1], P[i, 1, 2] - wvel[w, 2],
-                 P[i, 2, 0], P[i, 2, 1], P[i, 2, 2], 0.0, 0.0, 0.0),
-                rad[i], mass[i],
-                (mats[0, ti, tw], mats[1, ti, tw], mats[2, ti, tw], mats[3, ti, tw], mats[4, ti, tw],
-                 mats[5, ti, tw], mats[6, ti, tw]),
-                (tang, coh, rollm, limf, tred, True, shear_update), dt,
-                (whist[i, w, 0], whist[i, w, 1], whist[i, w, 2]), (whist[i, w, 3], whist[i, w, 4], whist[i, w, 5]))
-            whist[i, w, 3], whist[i, w, 4], whist[i, w, 5] = _d, _e, _f
-            P[i, 3, 0] += Fx
-            P[i, 3, 1] += Fy
-            P[i, 3, 2] += Fz
-            P[i, 4, 0] += Tix
-            P[i, 4, 1] += Tiy
-            P[i, 4, 2] += Tiz
-            wforce[w, 0] -= Fx
-            wforce[w, 1] -= Fy
-            wforce[w, 2] -= Fz
         mi = mass[i]
         P[i, 3, 0] += mi * gx - c * P[i, 1, 0]
         P[i, 3, 1] += mi * gy - c * P[i, 1, 1]
@@ -402,17 +476,20 @@ def _finish(a, b_, ext, want_ext, P, I, pwf, pwl, W, wkind, wtyp, whist, wforce,
 def _sweep_range(t, r0, r1, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, reset_on_sep,
                  gravity, W, wkind, wtyp, whist, pwf, pwl, ext, bfl, bin_, wforce, dmax, dj, dv,
                  shear_update, dt, mode, step, upto):
-    """Rows r0..r1-1 of thread t: gather, law, scatter block by block, then finish the complete particles.
+    """Rows r0..r1-1 of thread t: their walls, then gather, law, scatter block by block, finishing the
+    complete particles on the way.
 
     Returns the number of deferred contributions.
     """
     rad, typ = I[0], I[2]
-    b = bfl[t]
-    bi = bin_[t]
+    b, bw = bfl[t, 0], bfl[t, 1]
+    bi, biw = bin_[t, 0], bin_[t, 1]
     wf = wforce[t]
     T = mats.shape[1]
     if T == 1:
         _fill_params(b, mats)
+    if upto >= 6 and pwf[r1] > pwf[r0]:
+        _walls(r0, r1, P, I, pwf, pwl, W, wkind, wtyp, whist, wf, mats, model, shear_update, dt, bw, biw)
     Lx, Ly, Lz = Lp[0], Lp[1], Lp[2]
     hx, hy, hz = hL[0], hL[1], hL[2]
     m = np.uint64(0)
@@ -426,8 +503,7 @@ def _sweep_range(t, r0, r1, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, ma
                        dv, nd, upto)
             m = np.uint64(0)
             if i - done >= FINISH:
-                _finish(done, i, ext, False, P, I, pwf, pwl, W, wkind, wtyp, whist, wf, mats, model, gravity,
-                        shear_update, dt, mode, step, dmax, t, upto)
+                _finish(done, i, ext, False, P, I, mode, step, gravity, dt, dmax, t, upto)
                 done = i
         xi0, xi1, xi2 = P[i, 0, 0], P[i, 0, 1], P[i, 0, 2]
         vi0, vi1, vi2 = P[i, 1, 0], P[i, 1, 1], P[i, 1, 2]
@@ -482,14 +558,12 @@ def _sweep_range(t, r0, r1, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, ma
     if m > 0:
         nd = _flush(np.int64(m), b, bi, P, hist, rollh, typ, mats, T, model, shear_update, dt, r1, dj,
                    dv, nd, upto)
-    _finish(done, r1, ext, False, P, I, pwf, pwl, W, wkind, wtyp, whist, wf, mats, model, gravity,
-            shear_update, dt, mode, step, dmax, t, upto)
+    _finish(done, r1, ext, False, P, I, mode, step, gravity, dt, dmax, t, upto)
     return nd
 
 
 @njit(**FAST)
-def _finish_ext(t, ranges, P, I, pwf, pwl, W, wkind, wtyp, whist, wforce, mats, model, gravity, shear_update, dt,
-                mode, step, dmax, ext, dj, dv, ndef, upto):
+def _finish_ext(t, ranges, P, I, gravity, dt, mode, step, dmax, ext, dj, dv, ndef, upto):
     """Second region of thread t: add the deferred contributions to its particles, then finish them."""
     r0, r1 = ranges[t], ranges[t + 1]
     for s in range(t):
@@ -502,8 +576,7 @@ def _finish_ext(t, ranges, P, I, pwf, pwl, W, wkind, wtyp, whist, wforce, mats, 
                 P[j, 4, 0] += dv[s, q, 3]
                 P[j, 4, 1] += dv[s, q, 4]
                 P[j, 4, 2] += dv[s, q, 5]
-    _finish(r0, r1, ext, True, P, I, pwf, pwl, W, wkind, wtyp, whist, wforce[t], mats, model, gravity,
-            shear_update, dt, mode, step, dmax, t, upto)
+    _finish(r0, r1, ext, True, P, I, mode, step, gravity, dt, dmax, t, upto)
 
 
 @njit(parallel=True, **FLAGS)
@@ -517,8 +590,7 @@ def _sweep_threads(ranges, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mat
                                      bin_, wforce, dmax, dj[t], dv[t], shear_update, dt, mode, step,
                                      upto)
     for t in prange(nt):
-        _finish_ext(t, ranges, P, I, pwf, pwl, W, wkind, wtyp, whist, wforce, mats, model, gravity, shear_update,
-                    dt, mode, step, dmax, ext, dj, dv, ndef, upto)
+        _finish_ext(t, ranges, P, I, gravity, dt, mode, step, dmax, ext, dj, dv, ndef, upto)
 
 
 @njit(**FLAGS)
@@ -582,7 +654,7 @@ def partition(first, nbr, wfirst, wlist, n, nw, threads, bfl, bin_, wft, dmax):
     dj = np.zeros((nt, cap), np.int64)
     dv = np.zeros((nt, cap, 6))
     ndef = np.zeros(nt * PAD, np.int64)
-    # per-particle wall lists (CSR by particle) from the per-wall lists
+    # per-particle wall lists (CSR by particle: (wall, particle) per entry) from the per-wall lists
     pwf = np.zeros(n + 1, np.int64)
     for w in range(nw):
         for q in range(wfirst[w], wfirst[w + 1]):
@@ -590,11 +662,12 @@ def partition(first, nbr, wfirst, wlist, n, nw, threads, bfl, bin_, wft, dmax):
     for i in range(n):
         pwf[i + 1] += pwf[i]
     fill = pwf[:-1].copy()
-    pwl = np.zeros(max(1, pwf[n]), np.int64)
+    pwl = np.zeros((2, max(1, pwf[n])), np.int64)  # (wall, particle) per entry
     for w in range(nw):
         for q in range(wfirst[w], wfirst[w + 1]):
             i = wlist[q]
-            pwl[fill[i]] = w
+            pwl[0, fill[i]] = w
+            pwl[1, fill[i]] = i
             fill[i] += 1
     return ranges, ext, pwf, pwl, dj, dv, ndef, bfl, bin_, wft, dmax, nbr.astype(np.uint32), first.astype(np.uint64)
 

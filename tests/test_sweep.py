@@ -43,8 +43,8 @@ def _run(scene, kernel, threads, steps):
 
 def _random_bed(n=1024, seed=3, tangential="history", cohesion="sjkr2", rolling="cdt", limit_force=False,
                 tangential_reduce=False):
-    """Jittered, overlapping spheres of two types moving and spinning at random, on a floor, under a moving
-    cylinder, periodic in x and y; some held fixed; one sphere 5 times larger first in its corner cell (its
+    """Jittered, overlapping spheres of two types moving and spinning at random, on a cohesive floor, under a
+    moving cohesive cylinder, periodic in x and y; some held fixed; one sphere 5 times larger first in its corner cell (its
     half-list row is longer than a block)."""
     rng = np.random.default_rng(seed)
     r = 1e-4
@@ -73,7 +73,7 @@ def _random_bed(n=1024, seed=3, tangential="history", cohesion="sjkr2", rolling=
                     "tangential_reduce": tangential_reduce},
         "interactions": {"restitution": [[0.3, 0.4, 0.5], [0.4, 0.6, 0.5], [0.5, 0.5, 0.5]],
                          "friction": [[0.2, 0.3, 0.4], [0.3, 0.1, 0.4], [0.4, 0.4, 0.4]],
-                         "cohesion_energy_density": [[1e5, 2e5, 0.0], [2e5, 5e4, 0.0], [0.0, 0.0, 0.0]],
+                         "cohesion_energy_density": [[1e5, 2e5, 3e4], [2e5, 5e4, 6e4], [3e4, 6e4, 0.0]],
                          "rolling_friction": [[0.1, 0.2, 0.1], [0.2, 0.05, 0.1], [0.1, 0.1, 0.1]]},
         "gravity": [0.0, 0.0, -9.81],
         "walls": [{"name": "floor", "kind": "plane", "type": 3, "point": [0.0, 0.0, 0.0], "direction": [0, 0, 1]},
