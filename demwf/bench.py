@@ -35,6 +35,10 @@ bending test (``demwf run bend-3pt`` on a saved formed beam).
 same state, fastest of 5 x 20 steps) on the bench bed and, with
 ``--specimen``, on a saved bed (e.g. the flattened E2 bed), 1 thread.
 
+``demwf bench threads`` — what limits the scaling on two threads: the step on 1 and 2 threads and each
+thread's share of the 2-thread sweep (:func:`engine.sweep.thread_shares`: its particle range, then its second
+region) run alone on one thread, on the bench bed and, with ``--specimen``, a saved bed.
+
 ``demwf bench compile`` — the reference engine's warm start: a fresh process
 per contact-model combination (tangential x cohesion x rolling, plus
 limitForce and tangential_reduce) runs a two-sphere scene; its
@@ -250,15 +254,9 @@ def format_end_to_end(res: dict) -> str:
     return "\n".join(lines)
 
 
-def parts_table(specimen: str | None = None, n: int = 10000) -> dict:
-    """Nanoseconds per contact of each part of the block sweep (1 thread), on the bench bed and a specimen."""
-    import numba
-
-    from engine import sweep
-
+def _profiled_scenes(specimen: str | None, n: int) -> dict:
+    """The bench bed and, with ``specimen``, a saved bed (10 steps each), by name."""
     from . import beds
-    from .engines.reference import material_table, model_codes, system_of
-    from .plan import stage_plan
     from .result import Result
     from .scene import Scene
     from .specimens import from_run
@@ -268,16 +266,34 @@ def parts_table(specimen: str | None = None, n: int = 10000) -> dict:
         h = Result(specimen).scene.header()
         h.update(particles=from_run(specimen), stages=[{"name": "run", "steps": 10}])
         scenes[f"specimen {specimen}"] = Scene.from_dict(h)
-    numba.set_num_threads(1)
+    return scenes
+
+
+def _started(scene, threads: int):
+    """A reference-engine system of ``scene`` on ``threads`` after its setup and one step, with its law."""
+    import numba
+
+    from .engines.reference import material_table, model_codes, system_of
+    from .plan import stage_plan
+
+    numba.set_num_threads(threads)
+    sp = stage_plan(scene)[0]
+    mats, model = material_table(scene, sp), model_codes(scene)
+    grav = np.array(tuple(sp.gravity) + (sp.viscous_damping,))
+    s = system_of(scene, threads, "block")
+    s.setup(mats, model, False, grav, scene.dt)
+    s.advance(1, scene.dt, mats, model, False, grav)
+    return s, (mats, model, grav, scene.dt)
+
+
+def parts_table(specimen: str | None = None, n: int = 10000) -> dict:
+    """Nanoseconds per contact of each part of the block sweep (1 thread), on the bench bed and a specimen."""
+    from engine import sweep
+
     rows = []
-    for name, scene in scenes.items():
-        sp = stage_plan(scene)[0]
-        mats, model = material_table(scene, sp), model_codes(scene)
-        grav = np.array(tuple(sp.gravity) + (sp.viscous_damping,))
-        s = system_of(scene, 1, "block")
-        s.setup(mats, model, False, grav, scene.dt)
-        s.advance(1, scene.dt, mats, model, False, grav)
-        cum = sweep.profile(s, mats, model, grav, scene.dt)
+    for name, scene in _profiled_scenes(specimen, n).items():
+        s, law = _started(scene, 1)
+        cum = sweep.profile(s, *law)
         prev, parts = 0.0, {}
         for k, v in cum.items():
             parts[k] = v - prev  # a difference of two timings: noise can make a small part negative
@@ -285,6 +301,42 @@ def parts_table(specimen: str | None = None, n: int = 10000) -> dict:
         rows.append({"scene": name, "n": len(scene.particles), "contacts": s.contacts, "entries": len(s.nbr),
                      "wall_contacts": int(s.S[2][-1]), "step": prev, "parts": parts})
     return {"rows": rows}
+
+
+def threads_table(specimen: str | None = None, n: int = 10000, threads: int = 2) -> dict:
+    """What limits the threads' scaling: the 1-thread step, the ``threads``-thread step, and each thread's share
+    (its range, its second region) run alone on one thread, on the bench bed and a specimen."""
+    from engine import sweep
+
+    rows = []
+    for name, scene in _profiled_scenes(specimen, n).items():
+        s1, law = _started(scene, 1)
+        one = sweep.thread_shares(s1, *law)["step"]
+        s, law = _started(scene, threads)
+        sh = sweep.thread_shares(s, *law)
+        r = s.S[0]
+        nt = len(r) - 1
+        alone = max(sh[f"range {t}"] for t in range(nt)) + max(sh[f"second region {t}"] for t in range(nt))
+        rows.append({"scene": name, "n": len(scene.particles), "threads": nt,
+                     "entries": [int(s.first[r[t + 1]] - s.first[r[t]]) for t in range(nt)],
+                     "second_region_fraction": float(s.S[1].mean()), "step_1": one, "step": sh["step"],
+                     "shares": {k: v for k, v in sh.items() if k != "step"}, "ideal": alone,
+                     "speedup": one / sh["step"], "ideal_speedup": one / alone, "together_over_alone": sh["step"] / alone})
+    return {"rows": rows}
+
+
+def format_threads(res: dict) -> str:
+    lines = []
+    for r in res["rows"]:
+        lines.append(f"{r['scene']}: {r['n']} spheres, {r['threads']} threads, list entries per range {r['entries']}, "
+                     f"{100 * r['second_region_fraction']:.1f} % of the particles in the second region")
+        lines.append(f"  step on 1 thread {r['step_1'] * 1e6:8.1f} us, on {r['threads']} {r['step'] * 1e6:8.1f} us: "
+                     f"speed-up {r['speedup']:.2f}")
+        for k, v in r["shares"].items():
+            lines.append(f"  {k + ' alone':<26} {v * 1e6:8.1f} us")
+        lines.append(f"  slowest range + slowest second region, alone: {r['ideal'] * 1e6:.1f} us (speed-up "
+                     f"{r['ideal_speedup']:.2f}); together they take {r['together_over_alone']:.2f}x that")
+    return "\n".join(lines)
 
 
 def format_parts(res: dict) -> str:

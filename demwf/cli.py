@@ -17,6 +17,7 @@
     demwf bench setup [--sizes 10000,50000,200000]
     demwf bench indent|bend [--preset small|full] [--specimen RUN_DIR] [--parallel 2]
     demwf bench parts [--specimen RUN_DIR]
+    demwf bench threads [--specimen RUN_DIR] [--parallel 2]
     demwf bench compile
 
 For an experiment, a value list ``--set mu=0.1,0.2`` runs one scene per value
@@ -377,6 +378,12 @@ def cmd_bench(args) -> int:
         res = bench.parts_table(args.specimen)
         print(json.dumps(res, sort_keys=True) if args.json else bench.format_parts(res))
         return 0
+    if args.what == "threads":
+        if args.parallel < 2:
+            raise InputError(f"--parallel = {args.parallel}: allowed range [2, inf) threads for bench threads")
+        res = bench.threads_table(args.specimen, threads=args.parallel)
+        print(json.dumps(res, sort_keys=True) if args.json else bench.format_threads(res))
+        return 0
     if args.what == "compile":
         res = bench.compile_table()
         print(json.dumps(res, sort_keys=True) if args.json else bench.format_compile(res))
@@ -423,7 +430,8 @@ def build_parser() -> argparse.ArgumentParser:
                                 "speed for what --set does not give, drop contact sub-models that cannot act "
                                 "(a scene file: only that), and print the choices (demwf.auto)")
     p = sub.add_parser("bench", help="reference engine vs LIGGGHTS: speed on a settled bed, or setup time and memory")
-    p.add_argument("what", nargs="?", default="speed", choices=("speed", "setup", "indent", "bend", "parts", "compile"))
+    p.add_argument("what", nargs="?", default="speed", choices=("speed", "setup", "indent", "bend", "parts", "threads",
+                                                                     "compile"))
     p.add_argument("--sizes", default=None, help="particle counts (default 1000,10000,50000; setup: 10000,50000,200000)")
     p.add_argument("--steps", type=int, default=None, help="steps per run (default 2e7 / N, at least 200)")
     p.add_argument("--repeats", type=int, default=1, help="runs per configuration; the fastest counts")
@@ -431,9 +439,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="indent, bend: the preset of indent-bed or bend-3pt")
     p.add_argument("--specimen", default=None, metavar="RUN_DIR",
                    help="indent: a flattened E2 bed, bend: a formed beam (default: made as demwf run does); "
-                   "parts: a saved bed profiled beside the bench bed")
+                   "parts, threads: a saved bed profiled beside the bench bed")
     p.add_argument("--parallel", type=int, default=2,
-                   help="indent, bend: reference threads = LIGGGHTS ranks (default 2)")
+                   help="indent, bend: reference threads = LIGGGHTS ranks; threads: the threads (default 2)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench)
     p = sub.add_parser("analyse", help="analyse a force-depth or force-deflection table demwf did not produce")

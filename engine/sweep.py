@@ -812,3 +812,54 @@ def _repeat(steps, S, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, mo
     for s in range(steps):
         sweep(S, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, False, gravity, W, wkind, wtyp,
               whist, wforce, True, dt, 2, step + 1 + s, upto)
+
+
+def thread_shares(system, mats, model, gravity, dt, steps=20, repeats=15) -> dict:
+    """Seconds per step of the whole sweep on the system's threads, and of each thread's share of it (its
+    range, then its second region) run alone on one thread; interleaved, the fastest of ``repeats``.
+
+    If the shares were independent, the step would take the slowest range plus the slowest second
+    region; the measured step over that sum is the cost of running them at the same time.
+    """
+    import numba
+
+    Lp, hL = periodic_lengths(system.lo, system.hi, system.per)
+    arrays = (system.P, system.hist, system.rollh, system.touch, system.whist, system.W)
+    saved = [a.copy() for a in arrays]
+    nt = system.S[0].shape[0] - 1
+    threads = numba.get_num_threads()
+    args = (system.S, system.P, system.I, system.pk, system.hist, system.rollh, system.touch, Lp, hL, mats, model,
+            gravity, system.W, system.wkind, system.wtyp, system.whist, dt, system.step)
+    best = {}
+    try:
+        for _ in range(repeats):
+            runs = [("step", None, False)] + [(f"{'second region' if sec else 'range'} {t}", t, sec)
+                                              for t in range(nt) for sec in (False, True)]
+            for name, t, sec in runs:
+                numba.set_num_threads(threads if t is None else 1)
+                t0 = time.perf_counter()
+                if t is None:
+                    _repeat(steps, system.S, system.P, system.I, system.first, system.nbr, system.pk, system.hist,
+                            system.rollh, system.touch, Lp, hL, mats, model, gravity, system.W, system.wkind,
+                            system.wtyp, system.whist, system.wforce, dt, system.step, 6)
+                else:
+                    _repeat_share(steps, t, sec, *args)
+                best[name] = min(best.get(name, np.inf), (time.perf_counter() - t0) / steps)
+                for a, b in zip(arrays, saved):
+                    a[:] = b
+    finally:
+        numba.set_num_threads(threads)
+    return best
+
+
+@njit(**FLAGS)
+def _repeat_share(steps, t, second, S, P, I, pk, hist, rollh, touch, Lp, hL, mats, model, gravity, W, wkind, wtyp,
+                  whist, dt, step):
+    ranges, ext, pwf, pwl, dj, dv, ndef, bfl, bin_, wft, dmax, nbr, first = S
+    for s in range(steps):
+        if second:
+            _finish_ext(t, ranges, P, I, gravity, dt, 2, step + 1 + s, dmax, ext, dj, dv, ndef, 6)
+        else:
+            ndef[t * PAD] = _sweep_range(t, ranges[t], ranges[t + 1], P, I, first, nbr, pk, hist, rollh, touch, Lp,
+                                         hL, mats, model, False, gravity, W, wkind, wtyp, whist, pwf, pwl, ext, bfl,
+                                         bin_, wft, dmax, dj[t], dv[t], True, dt, 2, step + 1 + s, 6)

@@ -50,6 +50,7 @@ def existing(tmp_path_factory):
     (["run", "pair-tensile", "--engine", "reference", "--threads", "0"], ["--threads = 0", "[1, inf)"]),
     (["run", "impact", "--set", "angle=95"], ["angle = 95", "[0, 90)"]),
     (["bench", "--sizes", "10,x"], ["--sizes", "comma-separated"]),
+    (["bench", "threads", "--parallel", "1"], ["--parallel = 1", "[2, inf)"]),
     (["generate", "force-law"], ["needs no engine"]),
 ])
 def test_bad_input_one_line_nothing_touched(existing, args, words):

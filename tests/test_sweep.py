@@ -135,6 +135,25 @@ def test_bench_parts_and_compile_report_each_part():
     assert out["model"] == "history/doubled/epsd2/limitForce/tangential_reduce" and out["compile_time"] < 2.0
 
 
+@pytest.mark.skipif(max(THREADS) < 2, reason="needs two numba threads")
+def test_bench_threads_times_each_share_and_restores_the_state():
+    """`demwf bench threads`: the 2-thread partition splits the list entries evenly, each share is timed alone,
+    and the measurements leave the system's state as they found it."""
+    from demwf import bench
+    from engine import sweep
+
+    res = bench.threads_table(n=1000, threads=2)
+    (row,) = res["rows"]
+    assert row["threads"] == 2 and abs(row["entries"][0] - row["entries"][1]) <= 0.1 * sum(row["entries"])
+    assert set(row["shares"]) == {"range 0", "range 1", "second region 0", "second region 1"}
+    assert all(v > 0 for v in row["shares"].values()) and row["step"] > 0 and 0 < row["second_region_fraction"] < 0.5
+    assert "together they take" in bench.format_threads(res)
+    s, law = bench._started(beds.lattice(1000, steps=10), 2)
+    before = s.P.copy()
+    sweep.thread_shares(s, *law, steps=2, repeats=1)
+    assert np.array_equal(s.P, before) and numba.get_num_threads() == 2
+
+
 def test_bench_speed_table_interleaves_and_reports_ratios(monkeypatch):
     """`demwf bench` runs the four configurations in turn per round and keeps the fastest of each; the ratios
     are those of the kept rates (real LIGGGHTS and reference processes on a small lattice bed)."""
