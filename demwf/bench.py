@@ -58,6 +58,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from numba import njit, prange
 
 
 def _worker(engine: str, n: int, steps: int, par: int) -> dict:
@@ -322,7 +323,78 @@ def threads_table(specimen: str | None = None, n: int = 10000, threads: int = 2)
                      "second_region_fraction": float(s.S[1].mean()), "step_1": one, "step": sh["step"],
                      "shares": {k: v for k, v in sh.items() if k != "step"}, "ideal": alone,
                      "speedup": one / sh["step"], "ideal_speedup": one / alone, "together_over_alone": sh["step"] / alone})
-    return {"rows": rows}
+    return {"rows": rows, "host": host_probe() if threads == 2 else None}
+
+
+def host_probe(sizes_mb=(0.25, 2.0, 8.0, 64.0), repeats=5) -> dict:
+    """Whether the host's cores are independent: a compute-only loop (registers only) on 1 and 2 threads, and
+    each of 2 threads streaming its own array of ``sizes_mb`` against one thread alone (fastest of ``repeats``,
+    1 and 2 threads interleaved)."""
+    import numba
+
+    threads = numba.get_num_threads()
+    try:
+        _compute(2, 1000)
+        t1, t2 = _fastest(repeats, _compute, (1, 20_000_000), (2, 20_000_000))  # the same work on 1 and 2 threads
+        stream = {}
+        for mb in sizes_mb:
+            a = np.zeros((2, int(mb * 1e6 / 8)))
+            passes = max(1, int(2e8 / a.shape[1]))
+            _stream(a[:, :1000], 1, 2)
+            s1, s2 = _fastest(repeats, _stream, (a, passes, 1), (a, passes, 2))
+            stream[mb] = s2 / s1
+    finally:
+        numba.set_num_threads(threads)
+    return {"compute_speedup": t1 / t2, "stream_slowdown": stream}
+
+
+def _fastest(repeats, f, args1, args2):
+    """Fastest of ``repeats`` of ``f(*args1)`` on 1 thread and ``f(*args2)`` on 2, interleaved."""
+    import time
+
+    import numba
+
+    best = [np.inf, np.inf]
+    for _ in range(repeats):
+        for k, args in enumerate((args1, args2)):
+            numba.set_num_threads(k + 1)
+            t0 = time.perf_counter()
+            f(*args)
+            best[k] = min(best[k], time.perf_counter() - t0)
+    return best
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def _compute(nt, reps):
+    out = np.zeros(nt)
+    for t in prange(nt):
+        x = np.arange(8) * 1e-3 + t
+        acc = np.zeros(8)
+        for r in range(reps // nt):
+            for k in range(8):
+                x[k] = x[k] * 0.9999999 + 1e-7
+                acc[k] += np.sqrt(x[k])
+        out[t] = acc.sum()
+    return out
+
+
+@njit(parallel=True, cache=True)
+def _stream(a, passes, nt):
+    for t in prange(nt):
+        x = a[t]
+        for r in range(passes):
+            for k in range(x.shape[0]):
+                x[k] += 1e-9
+    return a[0, 0]
+
+
+def format_probe(p: dict) -> str:
+    lines = [f"host: a compute-only loop on 2 threads runs {p['compute_speedup']:.2f}x as fast as on 1 (2.00: "
+             "independent cores)"]
+    for mb, f in p["stream_slowdown"].items():
+        lines.append(f"host: 2 threads streaming {mb:g} MB each take {f:.2f}x as long as 1 thread alone (1.00: "
+                     "nothing shared)")
+    return "\n".join(lines)
 
 
 def format_threads(res: dict) -> str:
@@ -336,6 +408,8 @@ def format_threads(res: dict) -> str:
             lines.append(f"  {k + ' alone':<26} {v * 1e6:8.1f} us")
         lines.append(f"  slowest range + slowest second region, alone: {r['ideal'] * 1e6:.1f} us (speed-up "
                      f"{r['ideal_speedup']:.2f}); together they take {r['together_over_alone']:.2f}x that")
+    if res.get("host"):
+        lines.append(format_probe(res["host"]))
     return "\n".join(lines)
 
 

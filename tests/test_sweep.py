@@ -147,7 +147,8 @@ def test_bench_threads_times_each_share_and_restores_the_state():
     assert row["threads"] == 2 and abs(row["entries"][0] - row["entries"][1]) <= 0.1 * sum(row["entries"])
     assert set(row["shares"]) == {"range 0", "range 1", "second region 0", "second region 1"}
     assert all(v > 0 for v in row["shares"].values()) and row["step"] > 0 and 0 < row["second_region_fraction"] < 0.5
-    assert "together they take" in bench.format_threads(res)
+    assert "together they take" in bench.format_threads(res) and "host: a compute-only loop" in bench.format_threads(res)
+    assert res["host"]["compute_speedup"] > 0 and set(res["host"]["stream_slowdown"]) == {0.25, 2.0, 8.0, 64.0}
     s, law = bench._started(beds.lattice(1000, steps=10), 2)
     before = s.P.copy()
     sweep.thread_shares(s, *law, steps=2, repeats=1)
