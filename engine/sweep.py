@@ -830,11 +830,11 @@ def thread_shares(system, mats, model, gravity, dt, steps=20, repeats=15) -> dic
     threads = numba.get_num_threads()
     args = (system.S, system.P, system.I, system.pk, system.hist, system.rollh, system.touch, Lp, hL, mats, model,
             gravity, system.W, system.wkind, system.wtyp, system.whist, dt, system.step)
+    runs = [("step", None, False)] + [(f"{'second region' if sec else 'range'} {t}", t, sec)
+                                      for t in range(nt) for sec in (False, True)]
     best = {}
     try:
         for _ in range(repeats):
-            runs = [("step", None, False)] + [(f"{'second region' if sec else 'range'} {t}", t, sec)
-                                              for t in range(nt) for sec in (False, True)]
             for name, t, sec in runs:
                 numba.set_num_threads(threads if t is None else 1)
                 t0 = time.perf_counter()
