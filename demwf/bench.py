@@ -340,7 +340,7 @@ def host_probe(sizes_mb=(0.25, 2.0, 8.0, 64.0), repeats=5) -> dict:
         for mb in sizes_mb:
             a = np.zeros((2, int(mb * 1e6 / 8)))
             passes = max(1, int(2e8 / a.shape[1]))
-            _stream(a[:, :1000], 1, 2)
+            _stream(np.zeros((2, 1000)), 1, 2)  # compiled for C-contiguous arrays, as timed
             s1, s2 = _fastest(repeats, _stream, (a, passes, 1), (a, passes, 2))
             stream[mb] = s2 / s1
     finally:

@@ -346,7 +346,8 @@ def _flush(nb_, b, bi, P, hist, rollh, typ, mats, T, model, shear_update, dt, ow
 @njit(**FAST)
 def _wall_scatter(nb_, b, bi, P, whist, wforce, model):
     """Add a wall block's forces and torques to its particles (in gather order) and wall totals, histories
-    written back."""
+    written back.  (The first loop repeats :func:`_scatter`'s additions to i on purpose: a helper shared by
+    both would take arrays and pay reference counting per call in the hot loop.)"""
     for m in range(nb_):
         i = bi[II + m]
         w = bi[JJ + m]
