@@ -20,7 +20,7 @@ if [ ! -x .venv/bin/python ]; then
   # system site packages: reuse what the machine already has, install the rest
   python3 -m venv --system-site-packages .venv
 fi
-.venv/bin/python -m pip install -q --disable-pip-version-check -e . 2>&1 | grep -v -i "warning" || true
+.venv/bin/python -m pip install -q --disable-pip-version-check -e '.[test]' 2>&1 | grep -v -i "warning" || true
 .venv/bin/python -c "import demwf, numba, h5py" || { echo "install.sh: demwf did not install" >&2; exit 1; }
 echo "install.sh: demwf installed in .venv ($(liggghts -log none -h 2>/dev/null | head -1 | cut -c1-60))"
 if [ "${1:-}" != "--no-run" ]; then

@@ -86,7 +86,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .kernels import FLAGS
+from demwf_engine.kernels import FLAGS
 
 NPAR = 12
 NSTATE = 10

@@ -44,9 +44,9 @@ import time
 import numpy as np
 from numba import njit, prange
 
-from . import bonds as BD
-from . import kernels as K
-from .kernels import FAST, FLAGS, _wall_gap
+from demwf_engine import bonds as BD
+from demwf_engine import kernels as K
+from demwf_engine.kernels import FAST, FLAGS, _wall_gap
 
 #: contacts per block (the block of one thread stays in the L1/L2 cache)
 BLK = 64

@@ -34,9 +34,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import bonds as BD
-from . import kernels as K
-from . import sweep as B
+from demwf_engine import bonds as BD
+from demwf_engine import kernels as K
+from demwf_engine import sweep as B
 
 
 class LostParticle(Exception):

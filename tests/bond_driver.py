@@ -11,8 +11,9 @@ import math
 
 import numpy as np
 
-from demwf import bonds as bondlib
-from engine import bonds as BD
+from demwf.engines.reference.bonds import kernel_arrays, qconj
+from demwf.scene import bonds as bondlib
+from demwf_engine import bonds as BD
 
 
 def rotation(axis, angle):
@@ -25,7 +26,7 @@ def rigid_rotation(law, axis, steps_per_turn, turns, preload=True, r=1e-4, L0=2.
     model = bondlib.BondModel(law=law, normal_stiffness_per_area=1e14, shear_stiffness_per_area=1e14, radius=5e-5)
     table = bondlib.BondTable([1], [2], [L0])
     x0 = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, L0]])
-    Bd = bondlib.kernel_arrays(model, table, np.array([1, 2]), x0)
+    Bd = kernel_arrays(model, table, np.array([1, 2]), x0)
     if preload:  # a loaded bond: shear along x, tension, a bending and a twisting moment (in the start frame)
         if law == "parallel":
             Bd[3][0, :8] = (1e-4, 2e-4, 0.0, 0.0, 3e-9, 0.0, 5e-9, 0.0)
@@ -33,7 +34,7 @@ def rigid_rotation(law, axis, steps_per_turn, turns, preload=True, r=1e-4, L0=2.
             kn, kt = model.stiffnesses()["axial"], model.stiffnesses()["shear"]
             kb, ktw = model.stiffnesses()["bending"], model.stiffnesses()["twisting"]
             table = bondlib.BondTable([1], [2], [L0 - 1e-4 / kn])
-            Bd = bondlib.kernel_arrays(model, table, np.array([1, 2]), x0)
+            Bd = kernel_arrays(model, table, np.array([1, 2]), x0)
             lj = 0.5 * table.length[0]
             t = 2e-4 / kt / lj  # tilt of j's reference direction that gives a shear displacement along x
             Bd[3][0, 3:6] = (-math.sin(t), 0.0, math.cos(t))
@@ -41,7 +42,7 @@ def rigid_rotation(law, axis, steps_per_turn, turns, preload=True, r=1e-4, L0=2.
             th = np.array([0.0, 5e-9 / kb, 3e-9 / ktw])
             ang = np.linalg.norm(th)
             q = np.concatenate([[math.cos(ang / 2)], math.sin(ang / 2) * th / ang])
-            Bd[3][0, 6:10] = bondlib.qconj(q)
+            Bd[3][0, 6:10] = qconj(q)
     dt = 2 * math.pi / w / steps_per_turn
     dth = w * dt
     P = np.zeros((2, 10, 3))

@@ -20,7 +20,8 @@ CASES = [
 
 
 def scene_of(exp_name, overrides):
-    from demwf import beds, experiments
+    from demwf import experiments
+    from demwf.specimens import beds
 
     if exp_name == "press":
         return beds.press(**overrides)
@@ -30,7 +31,8 @@ def scene_of(exp_name, overrides):
 
 def render(exp_name, overrides, substitute):
     from demwf import experiments
-    from demwf.engines import RunOptions, liggghts_deck as liggghts
+    from demwf.engines import RunOptions
+    from demwf.engines.liggghts import deck as liggghts
 
     scene = scene_of(exp_name, overrides)
     template = experiments.get(exp_name).template if exp_name != "press" else "base.in.j2"

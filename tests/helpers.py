@@ -2,8 +2,8 @@
 
 from pathlib import Path
 
-from demwf import runs
 from demwf.engines import RunOptions
+from demwf.workflows import runs
 
 
 def run_on(engine, scene, directory, **options):

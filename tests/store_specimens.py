@@ -11,8 +11,9 @@ from pathlib import Path
 
 import h5py
 
-from demwf import experiments, runs
+from demwf import experiments
 from demwf.engines import RunOptions
+from demwf.workflows import runs
 
 HERE = Path(__file__).resolve().parent
 SPECIMENS = {  # name in tests/data -> (experiment, parameters, engine)

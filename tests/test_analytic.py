@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from demwf import analytic
+from demwf.physics import analytic
 
 R, G, NU, RHO = 1e-6, 2.83e11, 0.28, 4240.0
 E = analytic.youngs_from_shear(G, NU)

@@ -8,10 +8,12 @@ import sys
 import numpy as np
 import pytest
 
-from demwf import analytic, auto, experiments, runs
-from demwf.charts import time_step_limit
+from demwf import experiments
 from demwf.engines import RunOptions
 from demwf.experiments.pair_common import pair_law
+from demwf.physics import analytic, economy
+from demwf.physics.stability import time_step_limit
+from demwf.workflows import auto, runs
 
 
 def _choices(name, given=None):
@@ -27,12 +29,12 @@ def test_driven_pair_takes_the_largest_step_and_a_damping_bounded_speed(runs_roo
     law = pair_law(p)
     gn = analytic.normal_damping_coefficient(law.equilibrium_overlap(), law.Es, law.Rs,
                                              analytic.effective_mass(*sc.masses[:2]), p["restitution"])
-    assert ch["velocity"].value == pytest.approx(auto.TOLERANCE * law.pull_off()[1] / gn, rel=1e-12)
+    assert ch["velocity"].value == pytest.approx(economy.TOLERANCE * law.pull_off()[1] / gn, rel=1e-12)
     # run with the choices: the pull-off force within the stated tolerance, at a small part of the default's steps
     q = {**p, "dt_fraction": ch["dt_fraction"].value, "velocity": ch["velocity"].value}
     fast = runs.run_experiment(exp, q, engine="reference", root=runs_root, options=RunOptions(progress=False))
     slow = runs.run_experiment(exp, p, engine="reference", root=runs_root, options=RunOptions(progress=False))
-    assert abs(fast.summary["pull_off_force_rel_error"]) < 1.5 * auto.TOLERANCE
+    assert abs(fast.summary["pull_off_force_rel_error"]) < 1.5 * economy.TOLERANCE
     assert fast.summary["steps"] < slow.summary["steps"] / 20
 
 
@@ -40,7 +42,7 @@ def test_impact_step_is_a_tenth_of_its_peak_hertz_limit(runs_root):
     exp, p, sc, ch = _choices("impact")
     from demwf.experiments.impact import critical_step_expected
 
-    assert ch["dt_fraction"].value == pytest.approx(auto.SAFETY * critical_step_expected(p) / sc.rayleigh_step)
+    assert ch["dt_fraction"].value == pytest.approx(economy.SAFETY * critical_step_expected(p) / sc.rayleigh_step)
     s = runs.run_experiment(exp, {**p, "dt_fraction": ch["dt_fraction"].value}, engine="reference",
                             root=runs_root, options=RunOptions(progress=False)).summary
     assert s["stable"] and abs(s["max_force_rel_error"]) < 5e-3
@@ -50,7 +52,7 @@ def test_bonded_chain_step_follows_the_bonds():
     exp, p, sc, ch = _choices("beam-bonded", {"test": "wave", "law": "harmonic", "n_bonds": "30"})
     lim = time_step_limit(sc)
     assert lim["set_by"] == "bonds"
-    assert ch["dt_fraction"].value == pytest.approx(auto.SAFETY * lim["dt_critical"] / sc.rayleigh_step)
+    assert ch["dt_fraction"].value == pytest.approx(economy.SAFETY * lim["dt_critical"] / sc.rayleigh_step)
 
 
 def test_a_given_parameter_is_never_changed():
@@ -80,17 +82,17 @@ def test_least_physics_drops_rolling_where_nothing_spins_and_the_run_is_unchange
     or with rolling friction that can act, it is kept; a zero cohesion energy density drops the cohesion."""
     exp = experiments.get("pair-shear")
     held = _with_rolling(runs.build(exp, exp.resolve({"clamps": "four"})))
-    lean, dropped = auto.least_physics(held)
+    lean, dropped = economy.least_physics(held)
     assert lean.contact.rolling == "none" and [c.name for c in dropped] == ["contact.rolling"]
     free = _with_rolling(runs.build(exp, exp.resolve({"clamps": "four", "rotation": "free"})))
-    assert auto.least_physics(free)[0].contact.rolling == "cdt"
-    assert auto.least_physics(_with_rolling(free, 0.0))[0].contact.rolling == "none"
+    assert economy.least_physics(free)[0].contact.rolling == "cdt"
+    assert economy.least_physics(_with_rolling(free, 0.0))[0].contact.rolling == "none"
     it = free.interactions.model_copy(update={"cohesion_energy_density": [[0.0] * 2] * 2}).model_dump()
-    assert auto.least_physics(free.replace(interactions=it))[0].contact.cohesion == "none"
+    assert economy.least_physics(free.replace(interactions=it))[0].contact.cohesion == "none"
     opts = RunOptions(progress=False)
     full = runs.run_scene(held, "pair-shear", "reference", opts, runs_root)
     cheap = runs.run_scene(lean, "pair-shear", "reference", opts, runs_root)
-    from demwf.result import Result
+    from demwf.results.result import Result
 
     ra, rb = Result(full.path), Result(cheap.path)
     assert ra.probe_names and ra.probe_names == rb.probe_names

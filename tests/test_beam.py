@@ -8,10 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from demwf import InputError, analytic, experiments, runs, stability
-from demwf.beams import E4, STABLE_RMS_SPEED, rigid_split
+from demwf import InputError, experiments
 from demwf.engines import RunOptions
-from demwf.result import Result
+from demwf.physics import analytic, stability
+from demwf.results.result import Result
+from demwf.specimens.beams import E4, STABLE_RMS_SPEED, rigid_split
+from demwf.workflows import runs
 
 OPTS = RunOptions(progress=False)
 
@@ -108,7 +110,7 @@ def _settle_rms(spec, dt, tmp_path, engine="reference"):
 
 
 def test_unstable_step_is_found_by_the_linearised_beam(beam, tmp_path):
-    """The time-step limit of the formed beam from its linearised contacts (demwf.stability: Hertz and Mindlin
+    """The time-step limit of the formed beam from its linearised contacts (demwf.physics.stability: Hertz and Mindlin
     at the actual overlap of 0.28 r, rotations, the contact damping of the stiffest modes) is 0.11 T_R, far
     below the Rayleigh rule's 0.3 T_R (the source's step).  The engine agrees: started at rest under the
     settling drag, the beam's deformation stays below the stable bound at 0.8 times the limit and heats up at

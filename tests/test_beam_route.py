@@ -1,17 +1,17 @@
-"""The source's route to E4's beam (demwf.beam_route): insertion on LIGGGHTS while the cohesion ramps.
+"""The source's route to E4's beam (demwf.workflows.beam_route): insertion on LIGGGHTS while the cohesion ramps.
 
 The quick test runs the whole route on 40 spheres in a few seconds; the slow one forms a full beam each
 way and compares them (docs/bending.md, "The source's route")."""
 
 import json
 
-import numpy as np
 import pytest
 
-from demwf import beam_route, experiments
+from demwf import experiments
 from demwf.engines import RunOptions
 from demwf.errors import InputError
-from demwf.specimens import from_run
+from demwf.specimens.sources import from_run
+from demwf.workflows import beam_route
 
 TINY = dict(beam_route.ROUTE, length=15e-6, insert_depth=5e-6, t_fill=6e-6, batch=7, t_ramp=0.3e-6, t_land=3e-6, batch_every=0.5e-6)
 
@@ -54,7 +54,7 @@ def test_inserted_beam_matches_the_loose_column_beam(tmp_path):
     route"): 748 against 730 spheres (+2.5 %), packing fraction 0.556 against 0.549 (+1.3 %), coordination
     7.89 against 8.11 (-2.7 %), mean overlap 0.2784 um on both, length 48.5 against 48.0 um.  Asserted: the
     count, length and coordination within 5 %, packing within 3 %, mean overlap within 1 %."""
-    from demwf import runs
+    from demwf.workflows import runs
 
     ins = beam_route.form({"seed": 1, "n": 1000, "periodic_width": True}, tmp_path / "insert")
     exp = experiments.get("form-beam")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from demwf.analysis import bending as bd
-from demwf.specimens import lattice
+from demwf.specimens.recipes import lattice
 
 L, W, H = 34e-6, 10e-6, 10e-6
 E = 20e9
@@ -287,10 +287,10 @@ def test_nonaffine_rearrangement_found_where_planted():
 
 
 def test_rattlers_are_not_held_and_not_counted_as_rearranged():
-    """demwf.beams.held: a sphere with 4 contacts carries load, its 1-contact neighbours do not; and
+    """demwf.specimens.beams.held: a sphere with 4 contacts carries load, its 1-contact neighbours do not; and
     ``rearrangements(among=...)`` leaves out spheres the mask excludes (the planted slip of the test above,
     reported without the mask, is not reported when that sphere is masked out)."""
-    from demwf.beams import held
+    from demwf.specimens.beams import held
 
     r = np.full(6, 1e-6)
     x = np.array([[0, 0, 0], [1.9, 0, 0], [-1.9, 0, 0], [0, 1.9, 0], [0, -1.9, 0], [6, 0, 0]], float) * 1e-6

@@ -3,13 +3,14 @@ step of the bonds against the measured stability boundary, energy conservation."
 
 import numpy as np
 import pytest
-
-from demwf import experiments, runs
-from demwf.bonds import BondModel, create
-from demwf.particles import ParticleTable
-from demwf.scene import Scene
-from demwf.stability import bond_critical_step
 from helpers import run_on
+
+from demwf import experiments
+from demwf.physics.stability import bond_critical_step
+from demwf.scene.bonds import BondModel, create
+from demwf.scene.model import Scene
+from demwf.scene.particles import ParticleTable
+from demwf.workflows import runs
 
 EXP = experiments.get("beam-bonded")
 

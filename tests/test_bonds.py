@@ -5,15 +5,17 @@ import math
 
 import numpy as np
 import pytest
-
 from bond_driver import rigid_rotation
-from demwf import bonds as bondlib
-from demwf import experiments, runs
+from helpers import run_on
+
+from demwf import experiments
 from demwf.engines import RunOptions, check, get
 from demwf.errors import InputError
-from demwf.particles import ParticleTable
-from demwf.scene import Scene
-from helpers import run_on
+from demwf.scene import bonds as bondlib
+from demwf.scene.model import Scene
+from demwf.scene.particles import ParticleTable
+from demwf.specimens.sources import load_scene, scene_from_dict
+from demwf.workflows import runs
 
 EXP = experiments.get("pair-bonded")
 
@@ -148,7 +150,7 @@ def test_create_bonds_between_lattice_neighbours():
     t = bondlib.create(P, 1.3e-4)
     assert len(t) == 3 * n * n * (n - 1)
     assert np.allclose(t.length, a) and (t.i < t.j).all()
-    from demwf.scene import Box
+    from demwf.scene.model import Box
 
     box = Box(lo=(-0.5 * a, -0.5 * a, -0.5 * a), hi=((n - 0.5) * a, (n - 0.5) * a, (n - 0.5) * a),
               periodic=(True, False, False))
@@ -178,10 +180,10 @@ def test_bond_table_travels_with_the_scene_and_the_result(tmp_path):
     sc = _chain([[1, 2], [2, 3]])
     d = tmp_path / "scene"
     sc.save(d)
-    back = Scene.load(d)
+    back = load_scene(d)
     assert back.digest() == sc.digest() and np.array_equal(back.bonds.j, sc.bonds.j)
     out = runs.run_experiment(EXP, EXP.resolve({"mode": "tension"}), engine="reference", root=tmp_path, force=True)
-    from demwf.result import Result
+    from demwf.results.result import Result
 
     res = Result(out.path)
     assert res.bond_table(final=False).broken.tolist() == [0]
@@ -214,18 +216,18 @@ def test_a_bonded_specimen_starts_the_next_run_with_its_bonds(tmp_path):
     """The final state and the bond table of a run (a broken bond flagged) start a new scene: particles and
     bonds = {specimen = RUN_DIR}; the broken bond stays broken and carries nothing."""
     out = runs.run_experiment(EXP, EXP.resolve({"mode": "tension"}), engine="reference", root=tmp_path, force=True)
-    from demwf.result import Result
+    from demwf.results.result import Result
 
     first = Result(out.path).scene
     data = first.header()
     data.update(particles={"specimen": str(out.path)}, bonds={"specimen": str(out.path)},
                 stages=[dict(name="again", steps=100)], motions={})
-    sc = Scene.from_dict(data)
+    sc = scene_from_dict(data)
     assert sc.bonds.broken.tolist() == [1]
     res = run_on("reference", sc, tmp_path / "again")
     assert not np.abs(res.bond_probe(0)["force"]).any()
     with pytest.raises(InputError, match="bonds.specimen"):
-        Scene.from_dict({**data, "bonds": {"specimen": str(tmp_path / "nowhere")}})
+        scene_from_dict({**data, "bonds": {"specimen": str(tmp_path / "nowhere")}})
 
 
 def test_bonds_from_a_contact_radius_in_a_scene_file(tmp_path):
@@ -244,10 +246,10 @@ bonds = {contact_radius = 1.3e-4}
 '''
     f = tmp_path / "grid.toml"
     f.write_text(toml)
-    sc = Scene.load(f)
+    sc = load_scene(f)
     assert len(sc.bonds) == 2 * (2 * 3 + 3 * 2) + 3 * 3  # 12 per layer along x and y, 9 between the layers
     with pytest.raises(InputError, match="bonds.contact_radius = -1"):
-        Scene.load(f, {"bonds.contact_radius": -1})
+        load_scene(f, {"bonds.contact_radius": -1})
 
 
 @pytest.mark.parametrize("law", ["parallel", "objective"])
@@ -270,7 +272,7 @@ def test_a_run_continued_from_its_specimen_carries_the_bond_loads(tmp_path, law)
 def test_a_broken_bond_is_not_written_for_liggghts(tmp_path):
     """A bond flagged broken (by an earlier run) is left out of LIGGGHTS' data file and carries nothing on
     either engine: the same trajectories as the chain without it."""
-    from demwf.bonds import BondTable
+    from demwf.scene.bonds import BondTable
 
     sc = _chain([[1, 2], [2, 3]])
     t = sc.bonds

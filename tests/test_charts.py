@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from demwf import charts
 from demwf.errors import DemwfError
+from demwf.workflows import charts
 
 
 def test_pareto_front_and_order_on_known_points():
@@ -50,7 +50,7 @@ def test_stability_map_both_engines_fail_at_the_bonds_limit(tmp_path):
 def test_impact_stability_map_same_on_both_engines(tmp_path):
     """A contact-only map: energy growth marks the fast impact at 0.5 T_R unstable on both engines, the slow one
     stays stable, and the expected limit is the Hertz contact at its peak overlap."""
-    from demwf import charts
+    from demwf.workflows import charts
 
     out = charts.stability_map("impact", ["0.5", "2"], "velocity", ["0.2", "200"], engines=("reference", "liggghts"),
                                root=tmp_path / "runs", out_dir=tmp_path / "map")
@@ -92,7 +92,8 @@ def test_a_model_choice_is_charted_against_one_of_its_values(tmp_path):
     t = out["table"]
     f = t[t["property"] == "pull_off_force"].set_index("cohesion")
     assert f.loc["sjkr", "rel_error"] == 0.0
-    from demwf import experiments, runs
+    from demwf import experiments
+    from demwf.workflows import runs
 
     exp = experiments.get("pair-tensile")
     ana = {c: runs.run_experiment(exp, exp.resolve({"cohesion": c}), engine="reference",

@@ -6,10 +6,11 @@ import h5py
 import numpy as np
 import pytest
 
+from demwf import EngineError, Result, Scene, experiments
 from demwf.engines import RunOptions
-from demwf import EngineError, Result, Scene, experiments, runs
-from demwf.engines import liggghts
-from demwf.result import ResultWriter
+from demwf.engines.liggghts import engine as liggghts
+from demwf.results.result import ResultWriter
+from demwf.workflows import runs
 
 SUB = 0.06
 

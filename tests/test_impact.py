@@ -13,8 +13,9 @@ import math
 
 import pytest
 
+from demwf import experiments
 from demwf.engines import RunOptions
-from demwf import experiments, runs
+from demwf.workflows import runs
 
 GLASS = {"youngs_modulus": "4.8e10", "poisson": "0.2", "density": "2800", "radius": "0.01"}
 AL = {"youngs_modulus": "7e10", "poisson": "0.33", "density": "2699", "radius": "0.1"}

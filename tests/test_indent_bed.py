@@ -9,8 +9,9 @@ import sys
 import numpy as np
 import pytest
 
-from demwf import InputError, experiments, runs
+from demwf import InputError, experiments
 from demwf.engines import RunOptions
+from demwf.workflows import runs
 
 OPTS = RunOptions(progress=False)
 
@@ -126,7 +127,7 @@ def test_analyse_indentation_cli(tmp_path):
 
 def test_flatten_end_depth_places_the_plate(specimen):
     """With end_depth the plate's travel ends that far below the bed's 99th-percentile sphere top (E3's plate)."""
-    from demwf.specimens import from_run
+    from demwf.specimens.sources import from_run
 
     _, fo = specimen
     pour_dir = fo.summary["parameters"]["specimen"]
@@ -145,7 +146,7 @@ def test_step_above_the_damped_limit_is_warned(specimen):
     """The bed's contacts with their damping limit the step (E2 small: below the source's 1e-6 s,
     docs/indentation.md); the summary warns above the limit, not under it."""
     from demwf.experiments.indent_bed import _step_check
-    from demwf.stability import critical_step
+    from demwf.physics.stability import critical_step
 
     root, spec = specimen
     exp = experiments.get("indent-bed")

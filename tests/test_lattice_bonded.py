@@ -2,8 +2,9 @@
 
 import pytest
 
-from demwf import experiments, runs
+from demwf import experiments
 from demwf.errors import EngineError
+from demwf.workflows import runs
 
 EXP = experiments.get("lattice-bonded")
 #: a short test: 0.1 ms of settling, 2 um into the lattice, restitution LIGGGHTS accepts
@@ -49,10 +50,10 @@ def test_bond_instability_shows_as_breakage(tmp_path, frac, broken):
     (915 of 992 measured) while no sphere moves faster than 5 mm/s: a numerical collapse that a speed
     criterion does not see."""
     import numpy as np
-
-    from demwf.particles import ParticleTable
-    from demwf.stability import bond_critical_step
     from helpers import run_on
+
+    from demwf.physics.stability import bond_critical_step
+    from demwf.scene.particles import ParticleTable
 
     sc = EXP.build_scene(EXP.resolve({**SHORT, "dt_fraction": frac}))
     P = sc.particles

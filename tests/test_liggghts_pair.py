@@ -5,8 +5,10 @@ import json
 import numpy as np
 import pytest
 
+from demwf import Result, experiments
 from demwf.engines import RunOptions
-from demwf import Result, analytic, experiments, runs
+from demwf.physics import analytic
+from demwf.workflows import runs
 
 SUB = 0.06  # LIGGGHTS needs e > 0.05; the source's 1e-4 is substituted
 

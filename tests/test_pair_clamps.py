@@ -9,8 +9,9 @@ clamp-free test, and the stiffness against the clamps' travel must be the bridge
 import numpy as np
 import pytest
 
-from demwf import Result, experiments, runs
+from demwf import Result, experiments
 from demwf.engines import RunOptions
+from demwf.workflows import runs
 
 SUB = 0.06  # LIGGGHTS needs e > 0.05
 

@@ -11,8 +11,10 @@ import numpy as np
 import pytest
 
 from demwf import InputError, Scene
-from demwf.particles import ParticleTable
-from demwf.specimens import count_contacts, lattice, loose_column
+from demwf.physics.contacts import count_contacts
+from demwf.scene.particles import ParticleTable
+from demwf.specimens.recipes import lattice, loose_column
+from demwf.specimens.sources import load_scene, scene_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "cylinder_press.toml"
@@ -107,17 +109,16 @@ def test_csv_and_hdf5_sources(tmp_path):
     t.to_csv(tmp_path / "bed.csv")
     t.save(tmp_path / "bed.h5")
     for name in ("bed.csv", "bed.h5"):
-        s = _scene({"file": name}) if False else Scene.from_dict(
-            dict(_scene(t).header(), particles={"file": name}), base=tmp_path)
+        s = scene_from_dict(dict(_scene(t).header(), particles={"file": name}), base=tmp_path)
         assert s.particles == t
     (tmp_path / "broken.csv").write_text("id,radius,x,y,z\n1,1e-4,0,0,1e-4\n2,-1e-4,3e-4,0,1e-4\n")
     with pytest.raises(InputError, match=r"particles row 1 \(id 2\): radius = -0.0001"):
-        Scene.from_dict(dict(_scene(t).header(), particles={"file": "broken.csv"}), base=tmp_path)
+        scene_from_dict(dict(_scene(t).header(), particles={"file": "broken.csv"}), base=tmp_path)
     (tmp_path / "nan.csv").write_text("id,radius,x,y,z\n1,1e-4,0,zero,1e-4\n")
     with pytest.raises(InputError, match=r"row 1 column y: not a finite number \('zero'\)"):
         ParticleTable.load(tmp_path / "nan.csv")
     with pytest.raises(InputError, match="no such file"):
-        Scene.from_dict(dict(_scene(t).header(), particles={"file": "missing.csv"}), base=tmp_path)
+        scene_from_dict(dict(_scene(t).header(), particles={"file": "missing.csv"}), base=tmp_path)
 
 
 def test_recipes():
@@ -158,7 +159,7 @@ def test_user_scene_file_runs_and_bad_tables_touch_nothing(tmp_path):
     assert s["n_particles"] == 240 and s["steps"] == 2710 and s["tool_max_force"] > 1e-3
     for f in ("scene.json", "particles.h5", "result.h5", "summary.json"):
         assert (run / f).exists()
-    assert Scene.load(run) == Scene.load(EXAMPLE, sets)
+    assert load_scene(run) == load_scene(EXAMPLE, sets)
     before = snapshot(tmp_path / "runs")
     text = EXAMPLE.read_text()
     cases = {
@@ -183,7 +184,8 @@ def test_user_scene_file_runs_and_bad_tables_touch_nothing(tmp_path):
 
 def test_generate_deck_does_not_grow_with_n(tmp_path):
     """The deck holds no per-particle line: 1 000 and 50 000 particles give decks of the same length."""
-    from demwf import beds, runs
+    from demwf.specimens import beds
+    from demwf.workflows import runs
 
     decks = {}
     for n in (1000, 50000):

@@ -14,8 +14,9 @@ import time
 import numpy as np
 import pytest
 
-from demwf import experiments, runs
+from demwf import experiments
 from demwf.engines import RunOptions
+from demwf.workflows import runs
 
 pytestmark = pytest.mark.slow
 SEEDS = (1, 2, 3)
@@ -62,8 +63,8 @@ def test_loose_column_bed_equals_insertion_bed(tmp_path):
     inserted bed is denser), coordination -3.1 % (within the seed scatter: +-2.8 % at two standard errors),
     bed height +1.3 %.  Asserted: packing within 1.5 %, coordination within 5 %, height within 3 %
     (at t_form = 0.08 s the column's coordination was 8 % lower: this test would fail there)."""
-    from demwf.engines.liggghts_insertion import pour
-    from demwf.specimens import bed_statistics
+    from demwf.engines.liggghts.insertion import pour
+    from demwf.specimens.statistics import bed_statistics
 
     exp = experiments.get("pour")
     column = [_pour(tmp_path, "liggghts", seed=s) for s in SEEDS]

@@ -2,8 +2,9 @@
 
 import pytest
 
-from demwf import InputError, experiments, runs
+from demwf import InputError, experiments
 from demwf.engines import RunOptions
+from demwf.workflows import runs
 
 
 def _run(root, engine="reference", **kw):

@@ -1,10 +1,10 @@
 """Reference engine: a plane moving on a piecewise schedule presses a held sphere (analytic check)."""
 
 import numpy as np
-
-from demwf import Scene, analytic
-
 from helpers import run_on
+
+from demwf import Scene
+from demwf.physics import analytic
 
 R, E, NU, RHO = 1e-3, 1e9, 0.3, 2500.0
 V1, V2, N1, N2 = 0.01, 0.02, 400, 400

@@ -8,13 +8,15 @@ unchanged.  The specimens the bulk experiments need are deterministic: the store
 and a lattice bed run for zero steps (its final state is its initial state, bit for bit, on any machine).
 """
 
+from pathlib import Path
+
 import pytest
 
-from demwf import experiments, runs
-from demwf.beds import lattice
+from demwf import experiments
 from demwf.engines import RunOptions
 from demwf.engines import get as engine
-from pathlib import Path
+from demwf.specimens.beds import lattice
+from demwf.workflows import runs
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -71,8 +73,8 @@ def test_run_hash_pinned(key, bed):
 
 
 def test_compute_hash_pinned():
-    from hashlib import sha256
     import json
+    from hashlib import sha256
 
     for (name, overrides), expected in PINNED_COMPUTE.items():
         exp = experiments.get(name)

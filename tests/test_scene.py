@@ -7,6 +7,7 @@ import sys
 import pytest
 
 from demwf import InputError, Scene, experiments
+from demwf.specimens.sources import load_scene
 
 
 def _scene():
@@ -30,7 +31,7 @@ def test_json_round_trip_and_hash_stable(tmp_path):
     again = Scene.from_json(s.to_json(), particles=s.particles)
     assert again == s
     s.save(tmp_path)
-    assert Scene.load(tmp_path) == s and Scene.load(tmp_path / "scene.json") == s
+    assert load_scene(tmp_path) == s and load_scene(tmp_path / "scene.json") == s
     assert again.digest() == s.digest()
     code = ("from demwf import experiments; e = experiments.get('pair-tensile'); "
             "print(e.build_scene(e.resolve()).digest())")
@@ -82,7 +83,7 @@ steps = 1000
 def test_toml_user_file(tmp_path):
     path = tmp_path / "scene.toml"
     path.write_text(TOML_SCENE)
-    s = Scene.load(path)
+    s = load_scene(path)
     assert s.particles.radius[0] == 1e-4 and s.materials[0].G == 9e7
     assert Scene.from_json(s.to_json(), particles=s.particles) == s
 
@@ -131,8 +132,9 @@ def test_fields_added_later_leave_old_hashes_alone():
     """A scene that uses no bond, stage force, prescribed spin or bond probe has the header (and the hash, so
     the finished runs and specimens) it had before those fields existed: pair-tensile's default scene hashed
     04b403277c8b23fd on the reference engine with demwf at commit 6dcdcbd."""
-    from demwf import engines, experiments, runs
+    from demwf import engines, experiments
     from demwf.engines import RunOptions
+    from demwf.workflows import runs
 
     exp = experiments.get("pair-tensile")
     p = exp.resolve({})

@@ -1,11 +1,11 @@
-"""The linearised time-step limit of a packing (demwf.stability) against closed forms."""
+"""The linearised time-step limit of a packing (demwf.physics.stability) against closed forms."""
 
 import math
 
 import numpy as np
 import pytest
 
-from demwf import analytic, stability
+from demwf.physics import analytic, stability
 
 E, NU, RHO, R = 2.304e11, 0.28, 4240.0, 1e-6
 
@@ -56,7 +56,7 @@ def test_no_contact_has_no_limit():
 
 def test_rigid_split_of_a_spinning_body():
     """A rigid body translating and spinning has no deformation speed; added noise is what is left over."""
-    from demwf.beams import rigid_split
+    from demwf.specimens.beams import rigid_split
 
     rng = np.random.default_rng(1)
     x = rng.normal(size=(200, 3)) * 1e-6

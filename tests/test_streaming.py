@@ -20,7 +20,8 @@ from demwf import Result
 
 WORKER = """
 import json, resource, sys
-from demwf import beds, runs
+from demwf.specimens import beds
+from demwf.workflows import runs
 from demwf.engines import RunOptions
 engine, steps, out = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 scene = beds.lattice(10000, steps=steps)

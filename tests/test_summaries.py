@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 
-from demwf import summaries
+from demwf.results import summaries
 
 
 def _write(root, name, s):

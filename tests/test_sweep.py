@@ -13,9 +13,10 @@ import numba
 import numpy as np
 import pytest
 
-from demwf import Scene, beds
-from demwf.engines.reference import material_table, model_codes, system_of
-from demwf.plan import stage_plan
+from demwf import Scene
+from demwf.engines.reference.arrays import material_table, model_codes, system_of
+from demwf.scene.plan import stage_plan
+from demwf.specimens import beds
 
 THREADS = sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)})
 
@@ -123,7 +124,7 @@ def test_one_step_from_identical_states_on_the_bench_bed(threads):
 def test_bench_parts_and_compile_report_each_part():
     """`demwf bench parts` separates the sweep's parts (they add up to the step) and `demwf bench compile`
     runs a model combination in a fresh process within the 2 s warm-compile budget."""
-    from demwf import bench
+    from demwf.workflows import bench
 
     res = bench.parts_table(n=1000)
     (row,) = res["rows"]
@@ -139,8 +140,8 @@ def test_bench_parts_and_compile_report_each_part():
 def test_bench_threads_times_each_share_and_restores_the_state():
     """`demwf bench threads`: the 2-thread partition splits the list entries evenly, each share is timed alone,
     and the measurements leave the system's state as they found it."""
-    from demwf import bench
-    from engine import sweep
+    from demwf.workflows import bench
+    from demwf_engine import sweep
 
     res = bench.threads_table(n=1000, threads=2)
     (row,) = res["rows"]
@@ -158,7 +159,7 @@ def test_bench_threads_times_each_share_and_restores_the_state():
 def test_bench_speed_table_interleaves_and_reports_ratios(monkeypatch):
     """`demwf bench` runs the four configurations in turn per round and keeps the fastest of each; the ratios
     are those of the kept rates (real LIGGGHTS and reference processes on a small lattice bed)."""
-    from demwf import bench
+    from demwf.workflows import bench
 
     order = []
     measure = bench.measure

@@ -10,9 +10,9 @@ import time
 import pandas as pd
 import pytest
 
-from demwf import sweeps
 from demwf.engines import RunOptions
 from demwf.errors import InputError
+from demwf.workflows import sweeps
 
 GRID = ["gamma=1e9,2e9,5e9", "velocity=1e-4,2e-4", "start_factor=1.1,1.2,1.3,1.4"]  # 24 points
 

@@ -18,7 +18,7 @@ def test_golden_deck(name, exp, overrides, sub):
 
 
 def test_strict_undefined():
-    from demwf.engines import liggghts_deck as liggghts
+    from demwf.engines.liggghts import deck as liggghts
 
     with pytest.raises(jinja2.UndefinedError):
         liggghts.render("pair_tensile.in.j2", {"scene_name": "x"})

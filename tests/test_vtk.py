@@ -6,8 +6,9 @@ import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from demwf import Result, Scene
-from demwf.meshes import for_wall
+from demwf import Result
+from demwf.scene.meshes import for_wall
+from demwf.specimens.sources import load_scene
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "cylinder_press.toml"
 
@@ -36,7 +37,7 @@ def test_export_vtk(tmp_path):
     names = {a.get("Name") for a in first.findall(".//PointData/DataArray")}
     assert {"radius", "velocity", "force", "omega", "id", "type"} <= names
     tool = header(vtk / ET.parse(vtk / "tool.pvd").getroot().find(".//DataSet").get("file"))
-    scene = Scene.load(run)
+    scene = load_scene(run)
     assert int(tool.find(".//Piece").get("NumberOfCells")) == len(for_wall(scene, scene.walls[1]))
     # a run without frames cannot be exported: one line, exit 2
     p = subprocess.run([sys.executable, "-m", "demwf.cli", "export", "vtk", str(tmp_path)], capture_output=True,

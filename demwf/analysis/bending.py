@@ -90,7 +90,8 @@ import math
 
 import numpy as np
 
-from .curves import toe_segmented_fit
+from demwf.analysis.curves import toe_segmented_fit
+from demwf.physics.contacts import contacts, separation
 
 
 def shear_coefficient(poisson: float) -> float:
@@ -320,34 +321,6 @@ def drop_mechanisms(d, beam, sink, F, share: float = 0.5, min_samples: int = 3, 
                     "force_before": x["force_before"], "force_after": x["force_after"], "travel": travel, **parts,
                     "mechanism": name})
     return out
-
-
-def separation(xi, xj, period_y):
-    """Centre vectors xj - xi [m], with the minimum image along y when the beam is periodic in y."""
-    d = xj - xi
-    if period_y:
-        d[:, 1] -= period_y * np.round(d[:, 1] / period_y)
-    return d
-
-
-def contacts(position, radius, margin: float = 0.0, period_y: float | None = None) -> np.ndarray:
-    """(M, 2) index pairs i < j of spheres whose centre distance is below ``r_i + r_j + margin`` [m]
-    (across the boundary too when the beam is periodic along y with period ``period_y`` [m])."""
-    from scipy.spatial import cKDTree
-
-    x = np.asarray(position, float)
-    r = np.asarray(radius, float)
-    if period_y:
-        big = 4.0 * float(np.ptp(x) + 10 * r.max()) + 1.0
-        xt = np.column_stack([x[:, 0] - x[:, 0].min(), np.mod(x[:, 1], period_y), x[:, 2] - x[:, 2].min()])
-        tree = cKDTree(xt, boxsize=[big, period_y, big])
-    else:
-        tree = cKDTree(x)
-    pairs = tree.query_pairs(2.0 * float(r.max()) + margin, output_type="ndarray")
-    if not len(pairs):
-        return np.zeros((0, 2), np.int64)
-    dist = np.linalg.norm(separation(x[pairs[:, 0]], x[pairs[:, 1]], period_y), axis=1)
-    return pairs[dist < r[pairs[:, 0]] + r[pairs[:, 1]] + margin]
 
 
 def opened_contacts(reference, frames, radius, z_mid: float, period_y: float | None = None) -> dict:

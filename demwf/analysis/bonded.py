@@ -4,7 +4,7 @@ The loads are those of the bond on the pair's second particle j (result
 ``/bond_probes``: force [N], moment [N m] without the lever torque); the
 imposed displacement is j's probe displacement [m], the imposed angle its
 prescribed spin times the time [rad].  The analytic values follow from the
-bond model (demwf.bonds): axial ``S_n A_b``, shear ``S_t A_b``, twisting
+bond model (demwf.scene.bonds): axial ``S_n A_b``, shear ``S_t A_b``, twisting
 ``S_t J_b``, bending ``S_n J_b`` (source) or ``S_n I_b`` (Potyondy &
 Cundall) for the stiffnesses, and for the break the loads at which the
 tensile stress ``F_n / A_b + |M_t| r_b / B`` reaches ``sigma_max`` or the
@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from ..bonds import BREAK_MODES
+from demwf.scene.bonds import BREAK_MODES
 
 #: component and sign of each stiffness: (quantity, axis)
 _STIFFNESS = {"axial_stiffness": ("force", 2), "shear_stiffness": ("force", 0), "bending_stiffness": ("moment", 0),

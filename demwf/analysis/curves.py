@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from ..errors import InputError
+from demwf.errors import InputError
 
 
 def _hinge_sse(x, y, b):

@@ -41,7 +41,7 @@ import math
 
 import numpy as np
 
-from .curves import read_xy_table, segmented_fit
+from demwf.analysis.curves import read_xy_table, segmented_fit
 
 #: the Mesarovic–Fleck ratio a/R at which plasticity is fully developed
 MESAROVIC_FLECK = 0.16

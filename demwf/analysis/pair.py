@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from .. import analytic
+from demwf.physics import analytic
 
 
 def geometry(result) -> dict[str, np.ndarray]:

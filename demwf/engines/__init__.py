@@ -16,21 +16,32 @@ An engine is an object with
     the reference engine);
 ``run(scene, run_dir, writer, options) -> dict``
     run the scene, streaming samples and frames into the
-    :class:`~demwf.result.ResultWriter`, and return the metadata.
+    :class:`~demwf.results.result.ResultWriter`, and return the metadata; it holds at least
+    ``engine``, ``engine_version``, ``wall_time`` [s] (the engine's whole run), ``setup_time`` [s] (before
+    its first step) and ``loop_time`` [s] (its time-stepping loops alone).
 
 :func:`check` applies the capability checks common to both, then the
 engine's own.  ``liggghts`` writes a deck and runs the external binary;
-``reference`` is demwf's Numba engine (package ``engine``).
+``reference`` is demwf's Numba engine (package ``demwf_engine``, the repository's ``engine/``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ..errors import InputError
-from ..plan import moving_walls
+from demwf.errors import InputError
+from demwf.scene.plan import moving_walls
 
 ENGINES = ("liggghts", "reference")
+
+#: the engine ``demwf run``, ``demwf sweep`` and :func:`demwf.run` use when none is named: LIGGGHTS, the
+#: production code whose decks demwf exists to write
+DEFAULT = "liggghts"
+#: the engine whose input files ``demwf generate`` writes (a LIGGGHTS deck, data file and meshes)
+GENERATES = "liggghts"
+#: the engine the many-run charts (``demwf chart``) use when none is named: the reference engine, exact walls
+#: and no process start per run
+CHART_DEFAULT = "reference"
 
 
 @dataclass(frozen=True)
@@ -46,6 +57,17 @@ class Capabilities:
     bond_contact: tuple[str, ...] = ()
     prescribed_spin: bool = False
     notes: tuple[str, ...] = field(default_factory=tuple)
+    #: what a core count means to it: "threads" (RunOptions.threads, ``--threads``) or "ranks" (MPI:
+    #: RunOptions.np_ranks, ``--np``)
+    parallelism: str = "threads"
+    #: walls as exact planes and cylinders (False: moving walls as triangle meshes)
+    exact_walls: bool = False
+    #: runs inside demwf's own process (its peak memory is that process'); False: an external program
+    in_process: bool = False
+    #: offers ``profile_parts(scene)`` and ``profile_threads(scene, threads)`` (``demwf bench parts|threads``)
+    profiling: bool = False
+    #: compiles its kernels (a warm start is worth measuring: ``demwf bench compile``)
+    compiled: bool = False
 
 
 @dataclass(frozen=True)
@@ -83,14 +105,36 @@ class RunOptions:
             raise InputError(f"--timeout = {self.timeout}: allowed range (0, inf) s")
 
 
+def names() -> tuple[str, ...]:
+    """The engines' names, as typed after ``--engine``."""
+    return ENGINES
+
+
+def with_capability(flag: str) -> list:
+    """The engines whose :class:`Capabilities` have ``flag`` set, in :data:`ENGINES` order."""
+    return [e for e in map(get, ENGINES) if getattr(e.capabilities, flag)]
+
+
+def parallel_options(name: str, cores: int) -> dict:
+    """The :class:`RunOptions` fields that run engine ``name`` on ``cores`` cores (threads or MPI ranks)."""
+    if get(name).capabilities.parallelism == "ranks":
+        return {"np_ranks": cores}
+    return {"threads": cores}
+
+
+def parallel_flags(name: str, cores: int) -> list[str]:
+    """The ``demwf run`` flags that run engine ``name`` on ``cores`` cores."""
+    return ["--np" if get(name).capabilities.parallelism == "ranks" else "--threads", str(cores)]
+
+
 def get(name: str):
     """The engine called ``name``."""
     if name == "liggghts":
-        from .liggghts import ENGINE
+        from demwf.engines.liggghts.engine import ENGINE
 
         return ENGINE
     if name == "reference":
-        from .reference import ENGINE
+        from demwf.engines.reference.engine import ENGINE
 
         return ENGINE
     raise InputError(f"--engine = {name!r}: allowed values {', '.join(ENGINES)}")

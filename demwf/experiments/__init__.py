@@ -1,159 +1,61 @@
 """Registered experiments: small recipes of scene builder, template, analyses, plots.
 
-Each experiment module defines ``EXPERIMENT``, an :class:`Experiment`.  The
-registry maps its name (as typed on the command line) to it.
+Each module of this package that defines ``EXPERIMENT`` (an :class:`~demwf.experiments.base.Experiment`) is
+registered under its name (as typed on the command line) when the registry is first read, so adding an
+experiment means adding one module.  :func:`register` adds one defined elsewhere (a plug-in, a test).
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
-from typing import Any, Callable
+import importlib
+import pkgutil
 
-from ..errors import InputError
+from demwf.errors import InputError
+from demwf.experiments.base import Bench, Chart, Experiment, Param
 
+__all__ = ["Bench", "Chart", "Experiment", "Param", "get", "names", "register", "all_experiments"]
 
-@dataclass(frozen=True)
-class Param:
-    """One experiment parameter with its unit, default and allowed range.
-
-    ``lo``/``hi`` bound the value (open bounds when ``lo_open``/``hi_open``);
-    ``choices`` lists allowed strings; ``default=None`` means "derived" (the
-    ``doc`` says from what).
-    """
-
-    name: str
-    default: Any
-    unit: str
-    doc: str
-    kind: type = float
-    lo: float | None = None
-    hi: float | None = None
-    lo_open: bool = True
-    hi_open: bool = True
-    choices: tuple[str, ...] | None = None
-
-    def range_text(self) -> str:
-        if self.choices:
-            return " | ".join(self.choices)
-        if self.kind is bool:
-            return "true | false"
-        if self.kind is str:
-            return "text"
-        lo = "-inf" if self.lo is None else f"{self.lo:g}"
-        hi = "inf" if self.hi is None else f"{self.hi:g}"
-        lb = "(" if self.lo_open or self.lo is None else "["
-        rb = ")" if self.hi_open or self.hi is None else "]"
-        return f"{lb}{lo}, {hi}{rb}"
-
-    def _fail(self, value) -> InputError:
-        value = f"{value:g}" if isinstance(value, float) else value
-        unit = f" {self.unit}" if self.unit and self.unit != "-" else ""
-        return InputError(f"{self.name} = {value}: allowed range {self.range_text()}{unit}")
-
-    def parse(self, text):
-        """Value from command-line text (or a value already typed), checked against the range."""
-        if text is None:
-            return None
-        if self.kind is bool:
-            if isinstance(text, bool):
-                value = text
-            elif str(text).lower() in ("true", "1", "yes", "on"):
-                value = True
-            elif str(text).lower() in ("false", "0", "no", "off"):
-                value = False
-            else:
-                raise self._fail(text)
-        elif self.kind is str:
-            value = str(text)
-        else:
-            try:
-                value = self.kind(text)
-            except (TypeError, ValueError):
-                raise self._fail(text) from None
-        self.check(value)
-        return value
-
-    def check(self, value):
-        if value is None:
-            return
-        if self.choices and value not in self.choices:
-            raise self._fail(value)
-        if self.kind in (int, float):
-            if not math.isfinite(value):
-                raise self._fail(value)
-            if self.lo is not None and (value < self.lo or (self.lo_open and value == self.lo)):
-                raise self._fail(value)
-            if self.hi is not None and (value > self.hi or (self.hi_open and value == self.hi)):
-                raise self._fail(value)
+_REGISTRY: dict[str, Experiment] = {}
+_DISCOVERED = False
 
 
-@dataclass(frozen=True)
-class Experiment:
-    """A registered recipe.
-
-    ``build_scene(p)`` returns a Scene (None for engine-free experiments);
-    ``analyse(result, p)`` returns a flat dict of SI numbers;
-    ``plot(result, summary, p, out_dir)`` writes PNG files and returns their paths;
-    ``compute(p, out_dir)`` replaces all three for engine-free experiments;
-    ``prepare(p, run) -> p`` makes what the scene needs first, e.g. a specimen:
-    ``run(name, params, engine)`` runs (or reuses) another experiment and
-    returns its Outcome; ``critical_step(p)`` [s], where given, is ``2 /
-    omega_max`` of the stiffest interaction the run will have when it is not
-    present at the start (an impact's contact at its peak overlap:
-    demwf.charts.time_step_limit); ``auto_speed(p, scene)``, where given,
-    returns the quasi-static loading speed ``demwf run --auto`` takes
-    (a demwf.auto.Choice, or None); ``size_economy``, where given, is the
-    measured verdict on the smallest preset (what it keeps within the
-    tolerance, what needs ``full``), printed by ``demwf run --auto``.
-    """
-
-    name: str
-    title: str
-    params: tuple[Param, ...]
-    template: str | None = None
-    build_scene: Callable | None = None
-    analyse: Callable | None = None
-    plot: Callable | None = None
-    compute: Callable | None = None
-    prepare: Callable | None = None
-    doc: str = ""
-    analysis_params: tuple[str, ...] = field(default_factory=tuple)
-    critical_step: Callable | None = None
-    auto_speed: Callable | None = None
-    size_economy: str = ""
-
-    def param(self, name: str) -> Param:
-        for p in self.params:
-            if p.name == name:
-                return p
-        raise InputError(
-            f"unknown parameter {name!r} for experiment {self.name}; allowed: {', '.join(p.name for p in self.params)}"
-        )
-
-    def resolve(self, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
-        """Defaults updated with ``overrides`` (strings or values), each checked."""
-        values = {p.name: p.default for p in self.params}
-        for name, text in (overrides or {}).items():
-            values[name] = self.param(name).parse(text)
-        return values
+def _discover() -> None:
+    global _DISCOVERED
+    if _DISCOVERED:
+        return
+    found = []
+    for info in pkgutil.iter_modules(__path__):
+        module = importlib.import_module(f"{__name__}.{info.name}")
+        if isinstance(getattr(module, "EXPERIMENT", None), Experiment):
+            found.append(module.EXPERIMENT)
+    for exp in sorted(found, key=lambda e: e.order):
+        _REGISTRY.setdefault(exp.name, exp)
+    _DISCOVERED = True
 
 
-def _registry() -> dict[str, Experiment]:
-    from . import (beam_bonded, bend_3pt, flatten, force_law, form_beam, impact, indent_bed, lattice_bonded,
-                   pair_bonded, pair_shear, pair_tensile, pour)
+def register(experiment: Experiment) -> Experiment:
+    """Register ``experiment`` under its name (replacing one registered under that name before)."""
+    if not isinstance(experiment, Experiment):
+        raise InputError(f"register({experiment!r}): an Experiment is needed")
+    _discover()
+    _REGISTRY[experiment.name] = experiment
+    return experiment
 
-    return {m.EXPERIMENT.name: m.EXPERIMENT for m in (force_law, pair_tensile, pair_shear, impact, pour, flatten,
-                                                      indent_bed, form_beam, bend_3pt, pair_bonded, beam_bonded, lattice_bonded)}
+
+def all_experiments() -> list[Experiment]:
+    """Every registered experiment, in the order ``demwf list`` shows them."""
+    _discover()
+    return sorted(_REGISTRY.values(), key=lambda e: e.order)
 
 
 def get(name: str) -> Experiment:
     """The experiment registered as ``name``."""
-    reg = _registry()
-    if name not in reg:
-        raise InputError(f"unknown experiment {name!r}; allowed: {', '.join(reg)}")
-    return reg[name]
+    _discover()
+    if name not in _REGISTRY:
+        raise InputError(f"unknown experiment {name!r}; allowed: {', '.join(names())}")
+    return _REGISTRY[name]
 
 
 def names() -> list[str]:
-    return list(_registry())
+    """The registered experiments' names, in the order ``demwf list`` shows them."""
+    return [e.name for e in all_experiments()]

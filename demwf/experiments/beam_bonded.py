@@ -28,7 +28,7 @@ crosses half the driving speed gives the front's speed, against
 k_n).
 
 Both tests report the chain's critical step ``2 / omega_max`` of its bonds
-(demwf.stability.bond_critical_step) and ``dt / dt_critical``.
+(demwf.physics.stability.bond_critical_step) and ``dt / dt_critical``.
 """
 
 from __future__ import annotations
@@ -37,14 +37,14 @@ import math
 
 import numpy as np
 
-from .. import plotting
-from ..bonds import BondTable
-from ..particles import ParticleTable
-from ..scene import Box, Material, Motion, Output, Probe, Scene, Stage, TimeStep
-from ..stability import bond_critical_step
-from . import Experiment, Param
-from .pair_bonded import PARAMS as PAIR_PARAMS
-from .pair_bonded import bond_model  # no strengths among this experiment's parameters: unbreakable
+from demwf import plotting
+from demwf.experiments import Chart, Experiment, Param
+from demwf.experiments.pair_bonded import PARAMS as PAIR_PARAMS
+from demwf.experiments.pair_bonded import bond_model  # no strengths among this experiment's parameters: unbreakable
+from demwf.physics.stability import bond_critical_step
+from demwf.scene.bonds import BondTable
+from demwf.scene.model import Box, Material, Motion, Output, Probe, Scene, Stage, TimeStep
+from demwf.scene.particles import ParticleTable
 
 _SHARED = ("law", "bending", "radius", "gap", "shear_modulus", "poisson", "density", "normal_stiffness_per_area",
            "shear_stiffness_per_area", "bond_radius", "harmonic_stiffness")
@@ -113,7 +113,7 @@ def build_scene(p):
     dt = probe.dt
     if p["test"] == "cantilever":
         if p["law"] == "harmonic":
-            from ..errors import InputError
+            from demwf.errors import InputError
 
             raise InputError("law = 'harmonic': a central spring has no bending stiffness; allowed for the "
                              "cantilever: parallel, objective")
@@ -198,6 +198,13 @@ def plot(result, summary, p, out_dir):
 EXPERIMENT = Experiment(
     name="beam-bonded",
     title="A bonded chain: cantilever under a tip load, axial wave",
+    order=110,
+    shown=(
+        ("tip_deflection", "m"),
+        ("max_force", "N"),
+    ),
+    chart=Chart("dt_fraction", ("0.02", "0.05", "0.1", "0.3", "0.6"),
+                ("tip_deflection",)),
     params=PARAMS,
     build_scene=build_scene,
     analyse=analyse,

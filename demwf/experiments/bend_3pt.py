@@ -84,22 +84,33 @@ import math
 
 import numpy as np
 
-from .. import plotting
-from ..analysis import bending as bd
-from ..beams import E4, PARTICLE, STABLE_RMS_SPEED, TOOL, beam_scene, held, rigid_split, spheres_for, step_for
-from ..errors import InputError
-from ..particles import ParticleTable
-from ..plan import stage_plan, wall_position
-from ..result import Result
-from ..scene import Material
-from ..specimens import check_compatible, from_run
-from . import Experiment, Param
+from demwf import engines, plotting
+from demwf.analysis import bending as bd
+from demwf.analysis.figures import force_deflection
+from demwf.errors import InputError
+from demwf.experiments import Bench, Chart, Experiment, Param
+from demwf.results.result import Result
+from demwf.scene.model import Material
+from demwf.scene.particles import ParticleTable
+from demwf.scene.plan import stage_plan, wall_position
+from demwf.specimens.beams import (
+    E4,
+    PARTICLE,
+    STABLE_RMS_SPEED,
+    TOOL,
+    beam_scene,
+    held,
+    rigid_split,
+    spheres_for,
+    step_for,
+)
+from demwf.specimens.sources import check_compatible, from_run
 
 INDENTER = "indenter"
 SUPPORTS = ("support_left", "support_right")
 PRESETS = {"full": {"n": 730, "width": 10e-6}, "small": {"n": 365, "width": 5e-6}}
 MID_PROBES, SUPPORT_PROBES = 3, 2
-#: the bending step as a fraction of form-beam's (demwf.beams.step_for): 3e-11 s at 1 um (docs/bending.md)
+#: the bending step as a fraction of form-beam's (demwf.specimens.beams.step_for): 3e-11 s at 1 um (docs/bending.md)
 STEP = 0.5
 #: a beam whose centre moves more than this fraction of the span across the supports has left the test
 STAY = 0.03
@@ -112,7 +123,7 @@ PARAMS = (
           kind=bool),
     Param("specimen", None, "-", "a formed beam (RUN_DIR of form-beam); default: made by form-beam", kind=str),
     Param("specimen_engine", "reference", "-", "engine that makes the beam when none is given", kind=str,
-          choices=("reference", "liggghts")),
+          choices=engines.names()),
     Param("seed", 1, "-", "random seed of the beam", kind=int, lo=0, lo_open=False),
     Param("radius", E4["radius"], "m", "sphere radius of the beam demwf forms (E4's 1 um): the preset's section "
           "holds (1 um / radius)^3 times its spheres, a finer or coarser beam of the same size (docs/sweeps.md, "
@@ -343,11 +354,11 @@ def analyse(result, p):
 
 def _stability(result, p) -> dict:
     """Whether the run stayed stable and the beam on its supports, from the particle frames split into the
-    beam's rigid motion and its deformation (demwf.beams.rigid_split).
+    beam's rigid motion and its deformation (demwf.specimens.beams.rigid_split).
 
     ``stable``: the deformation's rms speed at the end of the quenched settling is below ``STABLE_RMS_SPEED``
     over the spheres that carry the beam (``rattlers``, those with fewer than 4 contacts in the first frame,
-    are left out: demwf.beams.held); a stable step leaves 5e-10 m/s there, an unstable one heats the beam to
+    are left out: demwf.specimens.beams.held); a stable step leaves 5e-10 m/s there, an unstable one heats the beam to
     0.01-0.03 m/s that the drag cannot remove (demwf/beams.py).  While loading, the medians (and maxima) of the deformation and rigid rms
     speeds over the frames up to the peak force are reported, not judged: a beam bent at the indenter's speed
     deforms at about that speed, and slip events are brief and local.  ``beam_stayed`` is false when the
@@ -361,7 +372,7 @@ def _stability(result, p) -> dict:
 
     per = bool(result.scene.meta.get("period_y"))
 
-    # the verdict is on the spheres that carry the beam, not on rattlers that may still spin (demwf.beams.held)
+    # the verdict is on the spheres that carry the beam, not on rattlers that may still spin (demwf.specimens.beams.held)
     f0 = result.frame(0)
     keep = held(f0["position"], result.particles["radius"], result.scene.meta.get("period_y"))
 
@@ -488,8 +499,6 @@ def _opened(result, geo) -> dict:
 
 
 def plot(result, summary, p, out_dir):
-    from ..user_tables import force_deflection
-
     d, beam, F, names, sink = curves(result, p["contact_threshold"])
     files = []
     fig, ax = plotting.figure(f"bend-3pt {p['preset']} ({result.engine})", "mid-span deflection [um]", "force [mN]")
@@ -558,6 +567,40 @@ def _side_view(result, summary, threshold, out_dir):
 EXPERIMENT = Experiment(
     name="bend-3pt",
     title="E4: three-point bending of a cohesive beam (flexural modulus, yield, where failure starts)",
+    order=90,
+    shown=(
+        ("max_force", "N"),
+        ("elastic_limit_force", "N"),
+        ("flexural_stiffness", "N/m"),
+        ("flexural_modulus", "Pa"),
+        ("flexural_modulus_timoshenko", "Pa"),
+        ("elastic_limit_deflection", "m"),
+        ("elastic_limit_stress", "Pa"),
+        ("n_load_drops", ""),
+        ("first_drop_deflection", "m"),
+        ("first_drop_force", "N"),
+        ("flexural_yield", "Pa"),
+        ("first_drop_reason", ""),
+        ("flexural_strength", "Pa"),
+        ("flexural_stress_conventional", "Pa"),
+        ("failure_side", ""),
+        ("residual_deflection", "m"),
+        ("beam_width", "m"),
+        ("beam_height", "m"),
+        ("span", "m"),
+        ("n_particles", ""),
+        ("packing_fraction", ""),
+        ("coordination", ""),
+        ("bed_height", "m"),
+        ("kinetic_energy", "J"),
+        ("max_speed", "m/s"),
+        ("rms_speed", ""),
+        ("settle_rms_speed", ""),
+        ("stable", ""),
+    ),
+    chart=Chart("dt", ("1.5e-11", "3e-11", "6e-11"),
+                ("flexural_modulus", "flexural_modulus_chord", "max_force", "first_drop_deflection")),
+    bench=Bench("bend", {}, "flexural_modulus_chord_indenter"),
     params=PARAMS,
     template="base.in.j2",
     build_scene=build_scene,

@@ -18,11 +18,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import plotting
-from ..errors import InputError
-from ..result import Result
-from ..specimens import bed_statistics, from_run
-from . import Experiment, Param
+from demwf import plotting
+from demwf.errors import InputError
+from demwf.experiments import Experiment, Param
+from demwf.results.result import Result
+from demwf.specimens.sources import from_run
+from demwf.specimens.statistics import bed_statistics
 
 PARAMS = (
     Param("specimen", None, "-", "the poured bed to flatten (RUN_DIR of a pour)", kind=str),
@@ -80,7 +81,7 @@ def build_scene(p):
              walls=[w for w in h["walls"] if w["name"] != "plate"] + [plate],
              box=dict(h["box"], hi=[hi[0], hi[1], hi_z]),
              output={"every": p["output_every"], "probes": [], "particles_every": "end"})
-    from ..scene import Scene
+    from demwf.scene.model import Scene
 
     return Scene.from_dict(h)
 
@@ -104,6 +105,18 @@ def plot(result, summary, p, out_dir):
 EXPERIMENT = Experiment(
     name="flatten-bed",
     title="flatten a poured bed with a plate (the source's E2/E3 preparation)",
+    order=60,
+    shown=(
+        ("n_particles", ""),
+        ("packing_fraction", ""),
+        ("coordination", ""),
+        ("bed_height", "m"),
+        ("kinetic_energy", "J"),
+        ("max_speed", "m/s"),
+        ("rms_speed", ""),
+        ("settle_rms_speed", ""),
+        ("stable", ""),
+    ),
     params=PARAMS,
     template="base.in.j2",
     build_scene=build_scene,

@@ -16,8 +16,9 @@ import csv
 import numpy as np
 from matplotlib.colors import SymLogNorm
 
-from .. import analytic, plotting
-from . import Experiment, Param
+from demwf import plotting
+from demwf.experiments import Experiment, Param
+from demwf.physics import analytic
 
 PARAMS = (
     Param("radius", 1e-6, "m", "particle radius (both particles)", lo=0.0),
@@ -46,7 +47,7 @@ def sensible_gamma_max(p, variant) -> float:
 
 def compute(p, out_dir):
     if p["gamma_max"] <= p["gamma_min"]:
-        from ..errors import InputError
+        from demwf.errors import InputError
 
         raise InputError(f"gamma_max = {p['gamma_max']:g}: must exceed gamma_min = {p['gamma_min']:g} J/m^3")
     r = p["radius"]
@@ -104,6 +105,16 @@ def compute(p, out_dir):
 EXPERIMENT = Experiment(
     name="force-law",
     title="E0: the force-overlap law of Hertz + linear cohesion (no engine)",
+    order=10,
+    shown=(
+        ("pull_off_force", "N"),
+        ("equilibrium_overlap", "m"),
+        ("tangent_stiffness", "N/m"),
+        ("secant_stiffness", "N/m"),
+        ("bridge_modulus", "Pa"),
+        ("bridge_strength", "Pa"),
+        ("force_law_max_rel_error", ""),
+    ),
     params=PARAMS,
     compute=compute,
     doc=__doc__,

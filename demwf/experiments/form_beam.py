@@ -40,9 +40,9 @@ demwf.analysis.bending.beam_geometry), ``packing_fraction`` (sphere volumes
 less the lens overlaps, over length x width x height, envelope), ``coordination`` (contacts per particle),
 ``mean_overlap`` [m] and the analytic equilibrium overlap at the last gamma,
 ``kinetic_energy`` [J], ``max_speed`` and ``rms_speed`` [m/s] at the end, ``deformation_rms_speed`` (less
-the rigid motion, demwf.beams.rigid_split), ``rattlers`` (spheres with fewer than 4 contacts),
+the rigid motion, demwf.specimens.beams.rigid_split), ``rattlers`` (spheres with fewer than 4 contacts),
 ``held_rms_speed`` (the deformation rms speed of the other spheres) and ``stable``: that speed after the
-quench below ``demwf.beams.STABLE_RMS_SPEED`` (1e-4 m/s; at the source's time step the beam keeps 0.027 m/s
+quench below ``demwf.specimens.beams.STABLE_RMS_SPEED`` (1e-4 m/s; at the source's time step the beam keeps 0.027 m/s
 under the drag: demwf/beams.py), with a ``warning`` when not, and a ``note`` when only rattlers move (spheres
 inserted onto the beam at the last gamma keep spinning at up to 1e5 rad/s: the drag acts on translation).
 """
@@ -53,14 +53,26 @@ import math
 
 import numpy as np
 
-from .. import analytic, plotting
-from ..analysis import bending as bd
-from ..beams import (E4, PARTICLE, RATTLER_CONTACTS, STABLE_RMS_SPEED, TOOL, beam_scene, gamma_matrix, rigid_split,
-                     rms_speed, spheres_for, step_for)
-from ..beams import held as beam_held
-from ..errors import InputError
-from ..specimens import loose_column
-from . import Experiment, Param
+from demwf import plotting
+from demwf.analysis import bending as bd
+from demwf.errors import InputError
+from demwf.experiments import Experiment, Param
+from demwf.physics import analytic
+from demwf.specimens.beams import (
+    E4,
+    PARTICLE,
+    RATTLER_CONTACTS,
+    STABLE_RMS_SPEED,
+    TOOL,
+    beam_scene,
+    gamma_matrix,
+    rigid_split,
+    rms_speed,
+    spheres_for,
+    step_for,
+)
+from demwf.specimens.beams import held as beam_held
+from demwf.specimens.recipes import loose_column
 
 PARAMS = (
     Param("n", None, "-", "number of spheres (derived: the source's 729, rounded to 730, at radius 1 um, and "
@@ -126,7 +138,7 @@ def build_scene(p):
     col = loose_column(p["n"], r, (0.0, 0.0, 0.02 * r), (H, W, 10.0 * length + 20 * r), fill=p["fill"],
                        seed=p["seed"], type=PARTICLE, periodic=(False, per, False))
     pos = col.position[:, [2, 1, 0]]
-    from ..particles import ParticleTable
+    from demwf.scene.particles import ParticleTable
 
     table = ParticleTable(id=col.id, type=col.type, radius=col.radius, position=pos)
     top = float(pos[:, 0].max()) + 2 * r
@@ -262,6 +274,22 @@ def plot(result, summary, p, out_dir):
 EXPERIMENT = Experiment(
     name="form-beam",
     title="E4: a cohesive beam formed under gravity with the cohesion ramp (a specimen for bend-3pt)",
+    order=80,
+    shown=(
+        ("equilibrium_overlap", "m"),
+        ("beam_width", "m"),
+        ("beam_height", "m"),
+        ("span", "m"),
+        ("n_particles", ""),
+        ("packing_fraction", ""),
+        ("coordination", ""),
+        ("bed_height", "m"),
+        ("kinetic_energy", "J"),
+        ("max_speed", "m/s"),
+        ("rms_speed", ""),
+        ("settle_rms_speed", ""),
+        ("stable", ""),
+    ),
     params=PARAMS,
     template="base.in.j2",
     build_scene=build_scene,

@@ -37,9 +37,10 @@ import math
 
 import numpy as np
 
-from .. import analytic, plotting
-from ..scene import Scene
-from . import Experiment, Param
+from demwf import plotting
+from demwf.experiments import Chart, Experiment, Param
+from demwf.physics import analytic
+from demwf.scene.model import Scene
 
 #: the plane of a case's "ideally rigid" wall: this many times the sphere's Young's modulus
 RIGID = 1e6
@@ -138,7 +139,7 @@ def critical_step_expected(p) -> float:
     friction, the tangential spring with the spheres' rotation, ``omega_t^2 = k_t (1/m* + sum R^2/I)``
     (k_t = 8 G* sqrt(R* delta_max); sum R^2/I = 2.5/m for the plane, 5/m for two equal spheres); damped by
     the contact damping ratio zeta = sqrt(5/6) |beta(e)| of LIGGGHTS' Hertz model: (2/omega)(sqrt(1 +
-    zeta^2) - zeta) (velocity Verlet, demwf.stability)."""
+    zeta^2) - zeta) (velocity Verlet, demwf.physics.stability)."""
     q = effective(p)
     h = hertz(q)
     m, w = _materials(q)
@@ -305,6 +306,19 @@ def plot(result, summary, p, out_dir):
 EXPERIMENT = Experiment(
     name="impact",
     title="Chung & Ooi (2011) impact tests: sphere-sphere and sphere-plane, normal and oblique",
+    order=40,
+    shown=(
+        ("max_force", "N"),
+        ("max_overlap", "m"),
+        ("contact_time", "s"),
+        ("restitution_normal", ""),
+        ("restitution_tangential", ""),
+        ("rebound_angle", "deg"),
+        ("spin_after", "rad/s"),
+        ("stable", ""),
+    ),
+    chart=Chart("dt_fraction", ("0.01", "0.02", "0.05", "0.1", "0.2", "0.5", "1"),
+                ("max_force", "max_overlap", "contact_time", "restitution_normal")),
     params=PARAMS,
     template="base.in.j2",
     build_scene=build_scene,

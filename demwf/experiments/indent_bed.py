@@ -51,15 +51,17 @@ import math
 
 import numpy as np
 
-from .. import analytic, plotting
-from ..analysis import indentation as ind
-from ..errors import InputError
-from ..plan import stage_plan, wall_position
-from ..result import Result
-from ..beds import E2
-from ..scene import Material, Scene
-from ..specimens import bed_statistics, check_compatible, from_run
-from . import Experiment, Param
+from demwf import engines, plotting
+from demwf.analysis import indentation as ind
+from demwf.errors import InputError
+from demwf.experiments import Bench, Chart, Experiment, Param
+from demwf.physics import analytic
+from demwf.results.result import Result
+from demwf.scene.model import Material, Scene
+from demwf.scene.plan import stage_plan, wall_position
+from demwf.specimens.beds import E2
+from demwf.specimens.sources import check_compatible, from_run
+from demwf.specimens.statistics import bed_statistics
 
 #: per scene: indenter radius [m], forming time [s], plate speed [m/s] and time [s]; per preset: spheres, width [m]
 SCENES = {"E2": {"radius": 2e-3, "t_form": 0.27, "plate_speed": 0.01, "plate_time": 16e-3,
@@ -75,7 +77,7 @@ PARAMS = (
     Param("specimen", None, "-", "a flattened bed (RUN_DIR of flatten-bed); default: made by pour + flatten-bed",
           kind=str),
     Param("specimen_engine", "reference", "-", "engine that makes the specimen when none is given", kind=str,
-          choices=("reference", "liggghts")),
+          choices=engines.names()),
     Param("seed", 1, "-", "random seed of the pour", kind=int, lo=0, lo_open=False),
     Param("restitution", 0.01, "-", "coefficient of restitution (source 0.01; LIGGGHTS needs > 0.05)", lo=0.0,
           hi=1.0, hi_open=False),
@@ -236,10 +238,10 @@ def analyse(result, p):
 
 
 def _step_check(scene) -> dict:
-    """The bed's time-step limit from its contacts linearised with their damping (demwf.charts.time_step_limit)
+    """The bed's time-step limit from its contacts linearised with their damping (demwf.physics.stability.time_step_limit)
     and a warning when the run's step is above it: the E2 bed at the source's 1e-6 s is softened by 19-33 %
     against 2.5e-7 s (docs/indentation.md)."""
-    from ..charts import time_step_limit
+    from demwf.physics.stability import time_step_limit
 
     lim = time_step_limit(scene)["contacts"]
     out = {"dt_limit_damped": lim, "dt_over_limit": scene.dt / lim}
@@ -318,7 +320,7 @@ def plot(result, summary, p, out_dir):
 def contact_load(position, radius, Es: float) -> np.ndarray:
     """Per particle, the sum of the elastic (Hertz) normal contact forces [N] from the overlaps with the other
     particles (no periodic images; damping, tangential forces and cohesion left out)."""
-    from ..analysis.bending import contacts
+    from demwf.physics.contacts import contacts
 
     x, r = np.asarray(position, float), np.asarray(radius, float)
     pairs = contacts(x, r)
@@ -376,10 +378,10 @@ def _cross_section(result, summary, out_dir):
 
 
 def auto_speed(p, scene):
-    """The quasi-static loading speed by the inertial number (demwf.auto.inertial_speed): strain rate v / a over
+    """The quasi-static loading speed by the inertial number (demwf.physics.economy.inertial_speed): strain rate v / a over
     the contact half-width at full depth a = sqrt(2 R h), the bed's weight at its floor as the pressure,
     P = phi rho g H (phi, H: the bed's packing fraction and height)."""
-    from ..auto import INERTIAL, Choice, inertial_speed
+    from demwf.physics.economy import INERTIAL, Choice, inertial_speed
 
     P, m = scene.particles, scene.materials[0]
     bottom, top = float((P.position[:, 2] - P.radius).min()), float((P.position[:, 2] + P.radius).max())
@@ -398,6 +400,36 @@ def auto_speed(p, scene):
 EXPERIMENT = Experiment(
     name="indent-bed",
     title="E2/E3: cylindrical indentation of a cohesive bed (Oliver-Pharr, Tabor, contact width)",
+    order=70,
+    shown=(
+        ("max_force", "N"),
+        ("indentation_stiffness", "N/m"),
+        ("elastic_limit_depth", "m"),
+        ("elastic_limit_force", "N"),
+        ("indentation_modulus", "Pa"),
+        ("tabor_yield", "Pa"),
+        ("unloading_stiffness", "N/m"),
+        ("contact_depth", "m"),
+        ("indentation_modulus_unloading", "Pa"),
+        ("hardness", "Pa"),
+        ("contact_half_width", "m"),
+        ("line_contact_modulus", "Pa"),
+        ("line_hardness", "Pa"),
+        ("max_depth", "m"),
+        ("unloading_reason", ""),
+        ("n_particles", ""),
+        ("packing_fraction", ""),
+        ("coordination", ""),
+        ("bed_height", "m"),
+        ("kinetic_energy", "J"),
+        ("max_speed", "m/s"),
+        ("rms_speed", ""),
+        ("settle_rms_speed", ""),
+        ("stable", ""),
+    ),
+    chart=Chart("dt", ("2.5e-7", "5e-7", "1e-6", "2e-6"),
+                ("indentation_stiffness", "elastic_limit_depth", "indentation_modulus", "max_force")),
+    bench=Bench("indent", {"scene": "E2", "restitution": "0.06"}, "indentation_stiffness"),
     params=PARAMS,
     template="base.in.j2",
     build_scene=build_scene,

@@ -31,7 +31,7 @@ spheres at least R + 2 r away from the indenter's axis over its start),
 finite numbers and no particle left the box (the engines fail the run
 otherwise) and no sphere ever moved faster than ``stable_speed`` (default
 10 x the indenter's fastest speed: 3 m/s), ``bond_dt_critical`` (the bonds'
-2 / omega_max, demwf.stability) and ``dt_over_critical``.
+2 / omega_max, demwf.physics.stability) and ``dt_over_critical``.
 """
 
 from __future__ import annotations
@@ -40,11 +40,11 @@ import math
 
 import numpy as np
 
-from .. import plotting
-from ..bonds import BondModel, create, model_of
-from ..particles import ParticleTable
-from ..scene import Scene
-from . import Experiment, Param
+from demwf import plotting
+from demwf.experiments import Chart, Experiment, Param
+from demwf.scene.bonds import BondModel, create, model_of
+from demwf.scene.model import Scene
+from demwf.scene.particles import ParticleTable
 
 PRESETS = {"small": (8, 8, 6), "full": (16, 16, 10)}
 INDENTER = "indenter"
@@ -55,7 +55,7 @@ E1 = {"radius": 1e-4, "shear_modulus": 9e10, "poisson": 0.28, "density": 4240.0,
 PARAMS = (
     Param("preset", "small", "-", "small (8 x 8 x 6) or full (16 x 16 x 10, the source's box)", kind=str,
           choices=tuple(PRESETS)),
-    Param("bond", "parallel", "-", "bond law: harmonic, parallel or objective (demwf.bonds)", kind=str,
+    Param("bond", "parallel", "-", "bond law: harmonic, parallel or objective (demwf.scene.bonds)", kind=str,
           choices=("harmonic", "parallel", "objective")),
     Param("bending", "source", "-", "bending stiffness and stress of the bond (source or potyondy)", kind=str,
           choices=("source", "potyondy")),
@@ -166,7 +166,7 @@ def height_series(result) -> tuple[np.ndarray, np.ndarray]:
 
 
 def analyse(result, p):
-    from ..stability import bond_critical_step
+    from demwf.physics.stability import bond_critical_step
 
     sc = result.scene
     w = result.wall(INDENTER)
@@ -212,6 +212,19 @@ def plot(result, summary, p, out_dir):
 EXPERIMENT = Experiment(
     name="lattice-bonded",
     title="E1: bonded simple-cubic lattice under a cylindrical indenter",
+    order=120,
+    shown=(
+        ("max_indenter_force", "N"),
+        ("height_loss", "m"),
+        ("bonds_broken", ""),
+        ("shear_strength", "Pa"),
+        ("max_force", "N"),
+        ("n_particles", ""),
+        ("max_speed", "m/s"),
+        ("stable", ""),
+    ),
+    chart=Chart("dt_fraction", ("0.05", "0.1", "0.2", "0.3", "0.5"),
+                ("max_indenter_force", "height_loss", "bonds_broken")),
     params=PARAMS,
     build_scene=build_scene,
     analyse=analyse,

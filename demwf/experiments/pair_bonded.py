@@ -2,7 +2,7 @@
 
 Scene: two spheres of E1's material (r = 1e-4 m, G = 9e10 Pa, nu = 0.28,
 rho = 4240 kg/m^3) on the z axis with centres ``2 r + gap`` apart, joined by
-one bond (demwf.bonds) with E1's parameters read with the stiffness in
+one bond (demwf.scene.bonds) with E1's parameters read with the stiffness in
 N/mm^3 (S_n = S_t = 1e5 N/mm^3 = 1e14 N/m^3; the source's label is
 ambiguous, and at 1e5 N/m^3 the axial stiffness would be 8e-4 N/m, stretched
 2 mm by the particle's weight at E1's gravity), r_b = 5e-5 m, sigma_max =
@@ -30,7 +30,7 @@ the loads the mode does not apply), ``max_force`` [N] and ``max_moment``
 [N m] (the largest load while the bond held), ``break_force`` and
 ``break_moment`` (the same, NaN when it never broke), ``break_mode``
 (tensile, shear or intact), ``break_step``, and the analytic values
-(``analytic_*``, demwf.bonds.BondModel) with relative errors.
+(``analytic_*``, demwf.scene.bonds.BondModel) with relative errors.
 """
 
 from __future__ import annotations
@@ -39,19 +39,19 @@ import math
 
 import numpy as np
 
-from .. import plotting
-from ..analysis import bonded
-from ..bonds import BondModel, BondTable, model_of
-from ..errors import InputError
-from ..particles import ParticleTable
-from ..scene import Box, Material, Motion, Output, Probe, Scene, Stage, TimeStep
-from . import Experiment, Param
+from demwf import plotting
+from demwf.analysis import bonded
+from demwf.errors import InputError
+from demwf.experiments import Chart, Experiment, Param
+from demwf.scene.bonds import BondModel, BondTable, model_of
+from demwf.scene.model import Box, Material, Motion, Output, Probe, Scene, Stage, TimeStep
+from demwf.scene.particles import ParticleTable
 
 MODES = ("tension", "shear", "bending", "twisting", "combined")
 
 PARAMS = (
     Param("mode", "tension", "-", "the load: " + ", ".join(MODES), kind=str, choices=MODES),
-    Param("law", "parallel", "-", "bond law (demwf.bonds)", kind=str, choices=("harmonic", "parallel", "objective")),
+    Param("law", "parallel", "-", "bond law (demwf.scene.bonds)", kind=str, choices=("harmonic", "parallel", "objective")),
     Param("bending", "source", "-", "bending stiffness and stress: source (S_n J_b, M r_b / J_b) or potyondy "
           "(S_n I_b, M r_b / I_b with I_b = J_b / 2)", kind=str, choices=("source", "potyondy")),
     Param("radius", 1e-4, "m", "sphere radius (E1)", lo=0.0),
@@ -143,6 +143,15 @@ def plot(result, summary, p, out_dir):
 EXPERIMENT = Experiment(
     name="pair-bonded",
     title="Two bonded spheres loaded until the bond breaks",
+    order=100,
+    shown=(
+        ("axial_stiffness", "N/m"),
+        ("break_force", "N"),
+        ("shear_strength", "Pa"),
+        ("max_force", "N"),
+    ),
+    chart=Chart("dt_fraction", ("0.02", "0.1", "0.5", "1"),
+                ("axial_stiffness", "break_force")),
     params=PARAMS,
     build_scene=build_scene,
     analyse=analyse,

@@ -4,11 +4,23 @@ from __future__ import annotations
 
 import math
 
-from .. import analytic
-from ..errors import InputError
-from ..particles import ParticleTable
-from ..scene import MAX_STEPS, Box, ContactModel, Interactions, Material, Motion, Output, Probe, Scene, Stage, TimeStep
-from . import Param
+from demwf.errors import InputError
+from demwf.experiments import Param
+from demwf.physics import analytic
+from demwf.scene.model import (
+    MAX_STEPS,
+    Box,
+    ContactModel,
+    Interactions,
+    Material,
+    Motion,
+    Output,
+    Probe,
+    Scene,
+    Stage,
+    TimeStep,
+)
+from demwf.scene.particles import ParticleTable
 
 POS = dict(lo=0.0)
 

@@ -18,13 +18,23 @@ without rotation; ``rotation=free`` lets them roll): docs/validation.md.
 
 from __future__ import annotations
 
-from .. import analytic, plotting
-from ..errors import InputError
-from ..analysis import pair as pair_analysis
-from ..scene import Motion, Stage
-from . import Experiment, Param
-from .pair_common import (BRIDGE_PARAMS, CLAMP_PARAMS, FIXED, MATERIAL_PARAMS, bridge_geometry, equilibrium_overlap,
-                          pair_law, pair_scene, steps_for)
+from demwf import plotting
+from demwf.analysis import pair as pair_analysis
+from demwf.errors import InputError
+from demwf.experiments import Chart, Experiment, Param
+from demwf.experiments.pair_common import (
+    BRIDGE_PARAMS,
+    CLAMP_PARAMS,
+    FIXED,
+    MATERIAL_PARAMS,
+    bridge_geometry,
+    equilibrium_overlap,
+    pair_law,
+    pair_scene,
+    steps_for,
+)
+from demwf.physics import analytic
+from demwf.scene.model import Motion, Stage
 
 PARAMS = MATERIAL_PARAMS + (
     Param("mu", 0.2, "-", "sliding friction coefficient", lo=0.0),
@@ -78,6 +88,17 @@ def plot(result, summary, p, out_dir):
 EXPERIMENT = Experiment(
     name="pair-shear",
     title="E6: two cohesive particles sheared",
+    order=30,
+    shown=(
+        ("tangential_stiffness", "N/m"),
+        ("analytic_tangential_stiffness", "N/m"),
+        ("shear_plateau_force", "N"),
+        ("coulomb_limit", "N"),
+        ("bridge_shear_modulus", "Pa"),
+        ("shear_strength", "Pa"),
+    ),
+    chart=Chart("dt_fraction", ("0.02", "0.05", "0.1", "0.2", "0.5", "1"),
+                ("tangential_stiffness", "shear_plateau_force")),
     params=PARAMS,
     template="pair_shear.in.j2",
     build_scene=build_scene,

@@ -24,12 +24,22 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import analytic, plotting
-from ..analysis import pair as pair_analysis
-from ..scene import Motion, Stage
-from . import Experiment, Param
-from .pair_common import (BRIDGE_PARAMS, CLAMP_PARAMS, FIXED, MATERIAL_PARAMS, bridge_geometry, equilibrium_overlap,
-                          pair_law, pair_scene, steps_for)
+from demwf import plotting
+from demwf.analysis import pair as pair_analysis
+from demwf.experiments import Chart, Experiment, Param
+from demwf.experiments.pair_common import (
+    BRIDGE_PARAMS,
+    CLAMP_PARAMS,
+    FIXED,
+    MATERIAL_PARAMS,
+    bridge_geometry,
+    equilibrium_overlap,
+    pair_law,
+    pair_scene,
+    steps_for,
+)
+from demwf.physics import analytic
+from demwf.scene.model import Motion, Stage
 
 PARAMS = MATERIAL_PARAMS + (
     Param("mu", 1e-4, "-", "sliding friction coefficient", lo=0.0, lo_open=False),
@@ -77,8 +87,8 @@ def plot(result, summary, p, out_dir):
 
 def auto_speed(p, scene):
     """The fastest pull whose normal damping force at the equilibrium overlap, gamma_n(d_eq) v, stays below
-    demwf.auto.TOLERANCE of the pull-off force (both spheres are driven: the damping is the only rate effect)."""
-    from ..auto import TOLERANCE, Choice
+    demwf.workflows.auto.TOLERANCE of the pull-off force (both spheres are driven: the damping is the only rate effect)."""
+    from demwf.physics.economy import TOLERANCE, Choice
 
     law = pair_law(p)
     deq, (_, fpo) = law.equilibrium_overlap(), law.pull_off()
@@ -93,6 +103,18 @@ def auto_speed(p, scene):
 EXPERIMENT = Experiment(
     name="pair-tensile",
     title="E5: two cohesive particles pulled apart",
+    order=20,
+    shown=(
+        ("pull_off_force", "N"),
+        ("equilibrium_overlap", "m"),
+        ("tangent_stiffness", "N/m"),
+        ("secant_stiffness", "N/m"),
+        ("bridge_modulus", "Pa"),
+        ("bridge_strength", "Pa"),
+        ("force_law_max_rel_error", ""),
+    ),
+    chart=Chart("dt_fraction", ("0.02", "0.05", "0.1", "0.2", "0.5", "1"),
+                ("pull_off_force", "equilibrium_overlap", "tangent_stiffness", "secant_stiffness")),
     params=PARAMS,
     template="pair_tensile.in.j2",
     build_scene=build_scene,

@@ -35,11 +35,13 @@ import math
 
 import numpy as np
 
-from .. import plotting
-from ..beds import E2, bed_scene
-from ..errors import InputError
-from ..specimens import bed_statistics, check_compatible, from_run, loose_column
-from . import Experiment, Param
+from demwf import plotting
+from demwf.errors import InputError
+from demwf.experiments import Experiment, Param
+from demwf.specimens.beds import E2, bed_scene
+from demwf.specimens.recipes import loose_column
+from demwf.specimens.sources import check_compatible, from_run
+from demwf.specimens.statistics import bed_statistics
 
 PARAMS = (
     Param("n", 2000, "-", "number of spheres", kind=int, lo=1, lo_open=False),
@@ -86,7 +88,7 @@ def build_scene(p):
                        "rolling_friction": E2["rolling_friction"]})
     mat = {"radius": p["radius"], "gamma": p["gamma"], "dt": p["dt"]}
     if p["specimen"]:
-        from ..result import Result
+        from demwf.results.result import Result
 
         table = from_run(p["specimen"])
         src = Result(p["specimen"]).scene
@@ -135,6 +137,18 @@ def plot(result, summary, p, out_dir):
 EXPERIMENT = Experiment(
     name="pour",
     title="cohesive bed of E2's material poured into a periodic box (a specimen for bulk tests)",
+    order=50,
+    shown=(
+        ("n_particles", ""),
+        ("packing_fraction", ""),
+        ("coordination", ""),
+        ("bed_height", "m"),
+        ("kinetic_energy", "J"),
+        ("max_speed", "m/s"),
+        ("rms_speed", ""),
+        ("settle_rms_speed", ""),
+        ("stable", ""),
+    ),
     params=PARAMS,
     template="base.in.j2",
     build_scene=build_scene,

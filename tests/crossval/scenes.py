@@ -5,7 +5,8 @@ nu = 0.23, rho = 4000 kg/m^3, r = 0.01 m.  The rolling scenes use the E5
 micro-pair (r = 1e-6 m, G = 2.83e11 Pa, sjkr2, gamma = 5e9 J/m^3).
 """
 
-from demwf import Scene, analytic
+from demwf import Scene
+from demwf.physics import analytic
 
 ALUMINA = {"name": "alumina", "youngs_modulus": 3.8e11, "poisson": 0.23, "density": 4000.0}
 TIO2 = {"name": "TiO2", "shear_modulus": 2.83e11, "poisson": 0.28, "density": 4240.0}

@@ -10,11 +10,11 @@ docs/specimens.md.)
 """
 
 import numpy as np
-
-from demwf import experiments, runs
-from demwf.experiments.pour import analyse
-
 from helpers import run_on
+
+from demwf import experiments
+from demwf.experiments.pour import analyse
+from demwf.workflows import runs
 
 SEEDS = range(1, 7)
 

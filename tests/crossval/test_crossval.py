@@ -7,12 +7,13 @@ quantity by its largest magnitude over the run.
 
 import numpy as np
 import pytest
-
-from demwf.engines import RunOptions
-from demwf import Result, experiments, runs
-from demwf.analysis.compare import compare
-
 from helpers import run_both, run_on
+
+from demwf import Result, experiments
+from demwf.analysis.compare import compare
+from demwf.engines import RunOptions
+from demwf.workflows import runs
+
 from . import scenes
 
 CASES = {f.__name__: f for f in scenes.IMPACTS + [scenes.open_close]}

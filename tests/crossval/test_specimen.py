@@ -13,11 +13,11 @@ reference 2 vs 1 threads: 2e-12, 9e-12, 6e-17.
 
 import numpy as np
 import pytest
-
-from demwf import Result, experiments, runs
-from demwf.engines import RunOptions
-
 from helpers import run_on
+
+from demwf import Result, experiments
+from demwf.engines import RunOptions
+from demwf.workflows import runs
 
 
 @pytest.fixture(scope="module")

@@ -14,10 +14,10 @@ than LIGGGHTS' curvature of 0.256 deg are inactive; coarser ones are active).
 
 import numpy as np
 import pytest
-
-from demwf import facets
-
 from helpers import run_both, run_on
+
+from demwf.workflows import facets
+
 from . import scenes
 
 PLATES = {

@@ -1,0 +1,84 @@
+"""What the sub-commands share: reading ``--set``, run options, printing a summary."""
+
+from __future__ import annotations
+
+import itertools
+
+from demwf import experiments
+from demwf.engines import RunOptions
+from demwf.errors import InputError
+
+
+def scene_overrides(items: list[str]) -> dict:
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise InputError(f"--set {item!r}: expected PATH=VALUE (e.g. stages.0.steps=200)")
+        k, v = item.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
+def options(args, **extra) -> RunOptions:
+    return RunOptions(np_ranks=getattr(args, "np", 1), threads=getattr(args, "threads", None),
+                      substitute_restitution=args.substitute_restitution, timeout=getattr(args, "timeout", None),
+                      progress=not getattr(args, "json", False), **extra)
+
+
+def parse_sets(items: list[str]) -> dict[str, list[str]]:
+    out: dict[str, list[str]] = {}
+    for item in items or []:
+        if "=" not in item:
+            raise InputError(f"--set {item!r}: expected NAME=VALUE")
+        name, value = item.split("=", 1)
+        out[name.strip()] = [v.strip() for v in value.split(",")] if value else [""]
+    return out
+
+
+def combinations(exp, sets: dict[str, list[str]]) -> list[dict]:
+    names = list(sets)
+    combos = []
+    for values in itertools.product(*(sets[n] for n in names)):
+        combos.append(exp.resolve(dict(zip(names, values))))
+    return combos
+
+
+def fmt(v) -> str:
+    return f"{v:.6g}" if isinstance(v, float) else str(v)
+
+
+def shown(s: dict) -> tuple[tuple[str, str], ...]:
+    """The (key, unit) pairs to print of summary ``s``: those its experiment shows (``Experiment.shown``)."""
+    name = s.get("experiment", "")
+    return experiments.get(name).shown if name in experiments.names() else ()
+
+
+def print_summary(s: dict, keys: tuple[tuple[str, str], ...] | None = None) -> None:
+    """Print a run's summary: where it is, its engine figures, then ``keys`` ((key, unit) pairs; default: its
+    experiment's shown keys), or every number when none of them is in it."""
+    state = "reused" if s.get("reused") else "new"
+    print(f"{s['experiment']} ({state} run) -> {s['run_dir']}")
+    if "engine" in s:
+        subs = s.get("substitutions") or {}
+        print(f"  engine {s['engine']} {s.get('engine_version', '')}: {s['steps']} steps, "
+              f"{s['particle_steps']} particle-steps, {s['wall_time']:.3g} s, dt {s['dt']:.4g} s")
+        if "prepare_time" in s:
+            print(f"  time before the first step: {s['prepare_time'] + s.get('setup_time', 0.0):.3g} s "
+                  f"(demwf {s['prepare_time']:.3g} s, engine setup {s.get('setup_time', 0.0):.3g} s)")
+        for k, v in subs.items():
+            print(f"  SUBSTITUTION {k}: {v['requested']} -> {v['used']}")
+    units = dict(shown(s) if keys is None else keys)
+    keys = [k for k in units if k in s] or [k for k in s if isinstance(s[k], float)]
+    keys += [k for k in sorted(s) if k.endswith(("_max_force", "_final_force_z")) and k not in keys]
+    for k in keys:
+        extra = ""
+        if f"analytic_{k}" in s and k != "tangential_stiffness":
+            extra = f"   (analytic {s[f'analytic_{k}']:.6g}, rel. error {s[f'{k}_rel_error']:+.2e})"
+        elif k == "tangential_stiffness":
+            extra = f"   (rel. error {s['tangential_stiffness_rel_error']:+.2e})"
+        elif k == "shear_plateau_force":
+            extra = f"   (vs Coulomb limit: {s['plateau_rel_error']:+.2e})"
+        unit = units.get(k) or ("N" if k.endswith(("_max_force", "_final_force_z")) else "")
+        print(f"  {k:28s} {fmt(s[k]):>14s} {unit}{extra}")
+    if s.get("warning"):
+        print(f"  WARNING: {s['warning']}")

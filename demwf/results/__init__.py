@@ -1,0 +1,1 @@
+"""Results: the streamed result file (writer and reader), run directories read back, summaries, VTK."""

@@ -1,0 +1,1 @@
+"""Specimens: particle recipes, particles from files and finished runs, bed statistics, E2 beds, E4 beams."""

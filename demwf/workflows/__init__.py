@@ -1,0 +1,1 @@
+"""Many runs: run directories, sweeps, charts, the benchmark, the automatic choices, studies."""
