@@ -5,7 +5,7 @@ in any loop.  The contact laws reproduce LIGGGHTS-PUBLIC 3.8.0 as coded in
 ``surface_model_default.h``, ``normal_model_hertz.h``, ``cohesion_model_sjkr.h``,
 ``cohesion_model_sjkr2.h``, ``tangential_model_history.h``,
 ``tangential_model_no_history.h``, ``rolling_model_cdt.h`` and
-``rolling_model_epsd2.h`` (summarised in docs/physics.md),
+``rolling_model_epsd2.h`` (summarised in docs/reports/physics.md),
 including the details that differ from textbook Hertz–Mindlin:
 
 * damping acts on the half-step velocity that the force evaluation sees;

@@ -41,7 +41,7 @@ import math
 
 import numpy as np
 
-from demwf.analysis.curves import read_xy_table, segmented_fit
+from demwf.analysis.curves import segmented_fit
 
 #: the Mesarovic–Fleck ratio a/R at which plasticity is fully developed
 MESAROVIC_FLECK = 0.16
@@ -237,8 +237,3 @@ def curve(h, F, R, loading, unloading, min_recovery: float = 0.0) -> dict:
     out["max_depth"], out["max_force"] = float(hl[k]), float(Fl[k])
     out.update(oliver_pharr(h[unloading], F[unloading], R, min_recovery=min_recovery))
     return out
-
-
-def read_table(path, depth_column=None, force_column=None):
-    """(depth, force) columns of a user's table as read (:func:`.curves.read_xy_table`)."""
-    return read_xy_table(path, depth_column, force_column, "depth", "force")

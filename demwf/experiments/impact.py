@@ -150,7 +150,7 @@ def critical_step_expected(p) -> float:
         mass = analytic.sphere_mass(q["radius"], q["density"])
         rot = (2.5 if q["wall"] else 5.0) / mass
         omega = max(omega, math.sqrt(float(analytic.mindlin_stiffness(d, Gs, h["Rs"])) * (1.0 / h["ms"] + rot)))
-    zeta = math.sqrt(5.0 / 6.0) * abs(float(analytic.damping_beta(q["restitution"])))
+    zeta = analytic.SQRT_5_6 * abs(float(analytic.damping_beta(q["restitution"])))
     return 2.0 / omega * (math.sqrt(1.0 + zeta**2) - zeta)
 
 

@@ -3,9 +3,9 @@
 Every function is vectorised over numpy arrays and takes SI units.  The
 formulas follow the LIGGGHTS-PUBLIC 3.8.0 source (``normal_model_hertz.h``,
 ``tangential_model_history.h``, ``cohesion_model_sjkr.h``,
-``cohesion_model_sjkr2.h``) as summarised in docs/physics.md;
+``cohesion_model_sjkr2.h``) as summarised in docs/reports/physics.md;
 the Rayleigh step is the one the source thesis uses (see
-docs/physics.md).
+docs/reports/physics.md).
 
 Sign convention: a positive normal force pushes the particles apart
 (repulsion); cohesion makes it negative (attraction).  The overlap ``d`` is the
@@ -29,6 +29,10 @@ AREA_VARIANTS = ("sjkr", "doubled", "sjkr2")
 def youngs_from_shear(G, nu):
     """Young's modulus E = 2 G (1 + nu) [Pa] from the shear modulus G [Pa]."""
     return 2.0 * G * (1.0 + nu)
+
+
+#: sqrt(5/6): the factor of LIGGGHTS' Hertz damping, gamma = -2 sqrt(5/6) beta sqrt(S m*) (Tsuji et al. 1992)
+SQRT_5_6 = math.sqrt(5.0 / 6.0)
 
 
 def effective_youngs(E1, nu1, E2, nu2):
@@ -117,12 +121,12 @@ def damping_beta(e):
 
 def normal_damping_coefficient(d, Es, Rs, ms, e):
     """gamma_n = -2 sqrt(5/6) beta sqrt(S_n m*) [N s/m] (LIGGGHTS hertz)."""
-    return -2.0 * math.sqrt(5.0 / 6.0) * damping_beta(e) * np.sqrt(hertz_stiffness(d, Es, Rs) * ms)
+    return -2.0 * SQRT_5_6 * damping_beta(e) * np.sqrt(hertz_stiffness(d, Es, Rs) * ms)
 
 
 def tangential_damping_coefficient(d, Gs, Rs, ms, e):
     """gamma_t = -2 sqrt(5/6) beta sqrt(S_t m*) [N s/m] (LIGGGHTS hertz)."""
-    return -2.0 * math.sqrt(5.0 / 6.0) * damping_beta(e) * np.sqrt(mindlin_stiffness(d, Gs, Rs) * ms)
+    return -2.0 * SQRT_5_6 * damping_beta(e) * np.sqrt(mindlin_stiffness(d, Gs, Rs) * ms)
 
 
 # ------------------------------------------------------------------ cohesion

@@ -13,7 +13,7 @@ lies inside the true surface (the mesh's vertices are on it): at overlaps
 comparable to it the mesh force is far below the exact one at a facet's
 middle; near an edge two facets may both push.  The resulting table (ratio
 of the mesh force to the exact force, per facet angle, overlap and position)
-is in docs/tools.md, with the default facet angle chosen from it.
+is in docs/reports/tools.md, with the default facet angle chosen from it.
 """
 
 from __future__ import annotations
@@ -106,7 +106,7 @@ def summary(table):
     return g.agg(["mean", "min", "max"]).reset_index()
 
 
-if __name__ == "__main__":  # python -m demwf.workflows.facets: the table of docs/tools.md
+if __name__ == "__main__":  # python -m demwf.workflows.facets: the table of docs/reports/tools.md
     import pandas as pd
 
     pd.set_option("display.width", 200)

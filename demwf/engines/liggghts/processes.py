@@ -47,14 +47,3 @@ def stop(proc: subprocess.Popen, grace: float = 5.0) -> None:
         except (ProcessLookupError, PermissionError):
             pass
         return
-
-
-def group_alive(pgid: int) -> bool:
-    """True while any process of group ``pgid`` exists."""
-    try:
-        os.killpg(pgid, 0)
-        return True
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True

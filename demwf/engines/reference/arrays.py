@@ -61,8 +61,8 @@ def material_table(scene, sp) -> np.ndarray:
             M[1, a, b] = analytic.effective_shear(ma.E, ma.poisson, mb.E, mb.poisson)
             beta = analytic.damping_beta(it.restitution[a][b])
             # gamma_n = -2 sqrt(5/6) beta sqrt(S_n m*), S_n = 2 E* sqrt(R* d): one root per contact in the kernel
-            M[2, a, b] = -2.0 * math.sqrt(5.0 / 6.0) * beta * math.sqrt(2.0 * M[0, a, b])
-            M[3, a, b] = -2.0 * math.sqrt(5.0 / 6.0) * beta * math.sqrt(8.0 * M[1, a, b])
+            M[2, a, b] = -2.0 * analytic.SQRT_5_6 * beta * math.sqrt(2.0 * M[0, a, b])
+            M[3, a, b] = -2.0 * analytic.SQRT_5_6 * beta * math.sqrt(8.0 * M[1, a, b])
     M[4] = sp.friction
     M[5] = sp.cohesion_energy_density
     M[6] = sp.rolling_friction
