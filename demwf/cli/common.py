@@ -72,8 +72,10 @@ def print_summary(s: dict, keys: tuple[tuple[str, str], ...] | None = None) -> N
     keys += [k for k in sorted(s) if k.endswith(("_max_force", "_final_force_z")) and k not in keys]
     for k in keys:
         extra = ""
-        if f"analytic_{k}" in s and k != "tangential_stiffness":
-            extra = f"   (analytic {s[f'analytic_{k}']:.6g}, rel. error {s[f'{k}_rel_error']:+.2e})"
+        err = s.get(f"{k}_rel_error", s.get(f"{k}_error"))
+        if f"analytic_{k}" in s and k != "tangential_stiffness" and isinstance(s[f"analytic_{k}"], float):
+            extra = f"   (analytic {s[f'analytic_{k}']:.6g}" + (f", rel. error {err:+.2e})" if isinstance(err, float)
+                                                                else ")")
         elif k == "tangential_stiffness":
             extra = f"   (rel. error {s['tangential_stiffness_rel_error']:+.2e})"
         elif k == "shear_plateau_force":

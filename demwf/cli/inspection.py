@@ -21,6 +21,9 @@ def cmd_show(args) -> int:
         print(json.dumps(res, sort_keys=True) if args.json else summaries.format_spread(res))
         return 0
     path = Path(args.run_dir[0])
+    if summaries.unfinished(path):
+        raise InputError(f"RUN_DIR = {str(path)!r}: an unfinished run (failed or interrupted); its log and inputs "
+                         "are kept there, it has no summary")
     s = summaries.load([path])[0]
     s["reused"] = True
     if args.json:

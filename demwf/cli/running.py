@@ -113,8 +113,8 @@ def add(sub) -> None:
         if name == "generate":
             p.add_argument("-o", "--output", metavar="DIR", help="directory for deck.in and scene.json")
             continue
-        p.add_argument("--engine", default=engines.DEFAULT, choices=engines.names(),
-                       help=f"engine (default {engines.DEFAULT})")
+        p.add_argument("--engine", default=engines.DEFAULT,
+                       help=f"engine: {', '.join(engines.names())} (default {engines.DEFAULT})")
         p.add_argument("--np", type=int, default=1, help="MPI ranks for LIGGGHTS (default 1)")
         p.add_argument("--threads", type=int, default=None,
                        help="threads of the reference engine (default: 1 below 2000 particles, else all cores)")

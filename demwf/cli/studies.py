@@ -65,8 +65,8 @@ def add(sub) -> None:
     p.add_argument("experiment", metavar="EXPERIMENT|SCENE_FILE")
     p.add_argument("--grid", action="append", required=True, metavar="NAME=V1,V2,...",
                    help="values of one parameter (an experiment's, or a dotted path of a scene file)")
-    p.add_argument("--engine", action="append", default=None, choices=engines.names(),
-                   help=f"engine(s) (repeat for several; default {engines.DEFAULT})")
+    p.add_argument("--engine", action="append", default=None,
+                   help=f"engine(s): {', '.join(engines.names())} (repeat for several; default {engines.DEFAULT})")
     p.add_argument("--workers", type=int, default=1, help="points run at once (default 1)")
     p.add_argument("--executor", default="local", choices=("local", "dask"),
                    help="local processes, or a dask.distributed cluster (default local)")
@@ -91,8 +91,8 @@ def add(sub) -> None:
     p.add_argument("--stiffness", default=None, metavar="NAME=V1,V2,...",
                    help="stability: the stiffness parameter and its values")
     p.add_argument("--set", action="append", metavar="NAME=VALUE", help="a fixed parameter")
-    p.add_argument("--engine", action="append", default=None, choices=engines.names(),
-                   help=f"engine(s) (default {engines.CHART_DEFAULT})")
+    p.add_argument("--engine", action="append", default=None,
+                   help=f"engine(s): {', '.join(engines.names())} (default {engines.CHART_DEFAULT})")
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--auto", action="store_true",
                    help="speed-accuracy: add the value demwf run --auto chooses for the knob (starred)")

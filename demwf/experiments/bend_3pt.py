@@ -1,6 +1,6 @@
 """E4 — three-point bending of a cohesive beam: flexural modulus, flexural yield and where failure starts.
 
-Scene E4 (docs/physics.md, demwf/beams.py): the beam of ``form-beam`` (E4's
+Scene E4 (docs/reports/physics.md, demwf/specimens/beams.py): the beam of ``form-beam`` (E4's
 material, sjkr2 cohesion 1e10 J/m^3 between particles) lies on two
 cylinders (r = 5 um, axes along y, ``span`` apart, the very stiff tool
 material, no cohesion with the tools); a third cylinder above mid-span moves
@@ -17,10 +17,10 @@ down by ``gap + preload`` and holds for ``settle`` with the drag still on
 (the first touch kicks nothing and the beam rests against all three tools
 before anything is measured); the drag is off from the loading on.
 
-Departures from the source, each measured (docs/bending.md):
+Departures from the source, each measured (docs/reports/bending.md):
 
 - the time step is 3e-11 s, not the source's 2.22e-10 s, which is unstable
-  for the formed beam on both engines (demwf/beams.py, demwf/stability.py),
+  for the formed beam on both engines (demwf/specimens/beams.py, demwf/physics/stability.py),
   nor form-beam's 6e-11 s, at which the full beam is stable but gives way
   early and numerically (its chord modulus 42 % low); at 3e-11 s the moduli
   are converged (within 0.5 % of 1.5e-11 s on the full beam, and within
@@ -40,7 +40,7 @@ Departures from the source, each measured (docs/bending.md):
   and 5 mm/s lie within 0.15-0.42 % of the peak of each other over 0.3 um
   and their chord moduli within 0.09 % (three beams), and 2.5 mm/s moves
   the chord by 0.2 % (measured,
-  docs/bending.md; with cdt the strength depends on the speed);
+  docs/reports/bending.md; with cdt the strength depends on the speed);
 - the indenter goes down 1.2 um (``depth``), past ISO 178's conventional
   deflection (3.5 % outer-fibre strain, 0.69 um of the span's deflection on
   the full beam), since with epsd2 the beams show no load drop within it:
@@ -51,12 +51,12 @@ Departures from the source, each measured (docs/bending.md):
   crushing at the tools, at a load that depends on the step (within 0.15 um
   0.079, 0.114 and 0.157 mN at 3e-11, 1.5e-11 and 7.5e-12 s, seed 2); with
   epsd2 the same beam carries 0.271 mN with no drop within 0.15 um at
-  3e-11 and 1.5e-11 s alike (measured: docs/bending.md).
+  3e-11 and 1.5e-11 s alike (measured: docs/reports/bending.md).
 
 Further simplifications: the depth is set (``depth``) instead of a time at
 constant speed; the supports are fixed exact cylinders on both engines
 (LIGGGHTS: infinite ``ycylinder`` primitives); the moving indenter is a
-faceted mesh on LIGGGHTS (``facet_angle``, docs/tools.md) and the exact
+faceted mesh on LIGGGHTS (``facet_angle``, docs/reports/tools.md) and the exact
 cylinder on the reference engine.  Because the indenter's contact compliance
 is in series with the beam, the deflection is measured two ways: the
 indenter's travel from first contact (the source's) and the beam's own
@@ -89,7 +89,6 @@ from demwf.analysis import bending as bd
 from demwf.analysis.figures import force_deflection
 from demwf.errors import InputError
 from demwf.experiments import Bench, Chart, Experiment, Param
-from demwf.results.result import Result
 from demwf.scene.model import Material
 from demwf.scene.particles import ParticleTable
 from demwf.scene.plan import stage_plan, wall_position
@@ -104,13 +103,13 @@ from demwf.specimens.beams import (
     spheres_for,
     step_for,
 )
-from demwf.specimens.sources import check_compatible, from_run
+from demwf.specimens.sources import check_compatible, open_run
 
 INDENTER = "indenter"
 SUPPORTS = ("support_left", "support_right")
 PRESETS = {"full": {"n": 730, "width": 10e-6}, "small": {"n": 365, "width": 5e-6}}
 MID_PROBES, SUPPORT_PROBES = 3, 2
-#: the bending step as a fraction of form-beam's (demwf.specimens.beams.step_for): 3e-11 s at 1 um (docs/bending.md)
+#: the bending step as a fraction of form-beam's (demwf.specimens.beams.step_for): 3e-11 s at 1 um (docs/reports/bending.md)
 STEP = 0.5
 #: a beam whose centre moves more than this fraction of the span across the supports has left the test
 STAY = 0.03
@@ -119,19 +118,19 @@ PARAMS = (
     Param("preset", "small", "-", "small (half the width: 365 spheres in 5 x 10 um) or full (the source's 730 in "
           "10 x 10 um)", kind=str, choices=("small", "full")),
     Param("periodic_width", True, "-", "the beam periodic along y (a strip of the box's width) instead of free "
-          "sides, when demwf forms it (a free beam of frictionless spheres rolls off the supports: docs/bending.md)",
+          "sides, when demwf forms it (a free beam of frictionless spheres rolls off the supports: docs/reports/bending.md)",
           kind=bool),
     Param("specimen", None, "-", "a formed beam (RUN_DIR of form-beam); default: made by form-beam", kind=str),
     Param("specimen_engine", "reference", "-", "engine that makes the beam when none is given", kind=str,
           choices=engines.names()),
     Param("seed", 1, "-", "random seed of the beam", kind=int, lo=0, lo_open=False),
     Param("radius", E4["radius"], "m", "sphere radius of the beam demwf forms (E4's 1 um): the preset's section "
-          "holds (1 um / radius)^3 times its spheres, a finer or coarser beam of the same size (docs/sweeps.md, "
+          "holds (1 um / radius)^3 times its spheres, a finer or coarser beam of the same size (docs/reports/sweeps.md, "
           "resolution)", lo=0.0),
     Param("span", E4["span"], "m", "distance between the support axes (the source's 34 um)", lo=0.0),
     Param("tool_radius", E4["tool_radius"], "m", "radius of the supports and the indenter", lo=0.0),
     Param("speed", 2e-2, "m/s", "indenter speed down (the source's 1 mm/s; with epsd2 20 mm/s is quasi-static: "
-          "chord within 0.09 % of 5 mm/s on three full beams; with cdt the strength depends on it: docs/bending.md)",
+          "chord within 0.09 % of 5 mm/s on three full beams; with cdt the strength depends on it: docs/reports/bending.md)",
           lo=0.0),
     Param("unload_speed", None, "m/s", "indenter speed back up (default: speed)", lo=0.0),
     Param("depth", 1.2e-6, "m", "indenter travel below first contact (the default takes E4's beam past ISO "
@@ -139,24 +138,24 @@ PARAMS = (
     Param("gap", 5e-9, "m", "start gap between the indenter and the highest sphere under it", lo=0.0),
     Param("settle", 1e-6, "s", "rest on the supports before the indenter moves", lo=0.0, lo_open=False),
     Param("preload", 10e-9, "m", "indenter travel past first contact while the settling drag is still on (the "
-          "first touch then kicks nothing: docs/bending.md)", lo=0.0, lo_open=False),
+          "first touch then kicks nothing: docs/reports/bending.md)", lo=0.0, lo_open=False),
     Param("gravity", 9.81, "m/s^2", "gravity along -z (E4's 9.81)", lo=0.0, lo_open=False),
     Param("damping_time", 1e-8, "s", "m/c of the viscous drag while the beam settles (0: none; off when loading)",
           lo=0.0, lo_open=False),
-    Param("facet_angle", 1.0, "deg", "indenter mesh facet angle on LIGGGHTS (docs/tools.md)", lo=0.0, hi=30.0,
+    Param("facet_angle", 1.0, "deg", "indenter mesh facet angle on LIGGGHTS (docs/reports/tools.md)", lo=0.0, hi=30.0,
           hi_open=False),
     Param("frames", 40, "-", "particle frames during loading (opened contacts)", kind=int, lo=2, lo_open=False),
     Param("sample_travel", 1e-9, "m", "indenter travel between two force samples", lo=0.0),
     Param("tool_friction", 0.5, "-", "friction between the beam and the tools (E4's 1e-4 lets the beam slide off "
-          "the supports: docs/bending.md)", lo=0.0, lo_open=False),
+          "the supports: docs/reports/bending.md)", lo=0.0, lo_open=False),
     Param("tool_rolling_friction", 0.5, "-", "rolling friction between the beam and the tools (E4's 1e-4 lets the "
           "spheres on the supports roll like bearings)", lo=0.0, lo_open=False),
     Param("rolling", "epsd2", "-", "rolling resistance: epsd2 (an elastic-plastic spring; the beam's strength "
           "converges in the step) or cdt (the source's constant torque; the strength then depends on the step: "
-          "docs/bending.md)", kind=str, choices=("cdt", "epsd2")),
+          "docs/reports/bending.md)", kind=str, choices=("cdt", "epsd2")),
     Param("restitution", E4["restitution"], "-", "coefficient of restitution", lo=0.0, hi=1.0, hi_open=False),
     Param("dt", None, "s", "time step (derived: 3e-11 s x the sphere radius / 1 um, 0.041 T_R, where the full "
-          "beam's moduli converge: docs/bending.md; the beam is formed at form-beam's own step, 6e-11 s x r / 1 um)",
+          "beam's moduli converge: docs/reports/bending.md; the beam is formed at form-beam's own step, 6e-11 s x r / 1 um)",
           lo=0.0),
     Param("beam_poisson", 0.25, "-", "the beam's Poisson ratio in the Timoshenko correction", lo=-1.0, hi=0.5),
     Param("contact_threshold", 0.01, "-", "first contact: force above this fraction of the peak", lo=0.0, hi=1.0),
@@ -208,10 +207,11 @@ def build_scene(p):
     if not p["specimen"]:
         raise InputError("specimen: a formed beam is needed (run through demwf, which makes one, or --set "
                          "specimen=runs/form-beam/<hash>)")
-    src = Result(p["specimen"]).scene
+    spec = open_run(p["specimen"], kinds=("form-beam",))
+    src = spec.scene
     check_compatible(src, [Material(name="TiO2", shear_modulus=E4["shear_modulus"], poisson=E4["poisson"],
                                     density=E4["density"])], where=f"specimen = {p['specimen']!r}")
-    table = from_run(p["specimen"])
+    table = spec.final_table()
     x = table.position.copy()
     r = table.radius
     R, l = p["tool_radius"], p["span"]
@@ -359,7 +359,7 @@ def _stability(result, p) -> dict:
     ``stable``: the deformation's rms speed at the end of the quenched settling is below ``STABLE_RMS_SPEED``
     over the spheres that carry the beam (``rattlers``, those with fewer than 4 contacts in the first frame,
     are left out: demwf.specimens.beams.held); a stable step leaves 5e-10 m/s there, an unstable one heats the beam to
-    0.01-0.03 m/s that the drag cannot remove (demwf/beams.py).  While loading, the medians (and maxima) of the deformation and rigid rms
+    0.01-0.03 m/s that the drag cannot remove (demwf/specimens/beams.py).  While loading, the medians (and maxima) of the deformation and rigid rms
     speeds over the frames up to the peak force are reported, not judged: a beam bent at the indenter's speed
     deforms at about that speed, and slip events are brief and local.  ``beam_stayed`` is false when the
     beam's centre of mass moved more than ``STAY`` of the span (1 um at E4's 34 um, about a sphere radius
@@ -428,7 +428,7 @@ def _mechanisms(result, d, beam, sink, F, load, span, found) -> dict:
     Also the shares of the travel at the peak force and the bending limit: the span's largest deflection
     while loading (from the first contact: no fitted zero), the force, the outer-fibre stress and
     the indenter's travel there; ``bending_limit_reached`` when the span has sprung back by more than 2 % of
-    it by the end of loading (the travel then goes into local crushing: docs/bending.md).
+    it by the end of loading (the travel then goes into local crushing: docs/reports/bending.md).
 
     Where failure starts (``failure_time``: opened contacts, rearrangements or local crushing), the records at
     that time: ``failure_travel`` and ``failure_deflection`` (the span's) [m] from the first contact and the
@@ -589,13 +589,7 @@ EXPERIMENT = Experiment(
         ("beam_height", "m"),
         ("span", "m"),
         ("n_particles", ""),
-        ("packing_fraction", ""),
-        ("coordination", ""),
-        ("bed_height", "m"),
-        ("kinetic_energy", "J"),
-        ("max_speed", "m/s"),
-        ("rms_speed", ""),
-        ("settle_rms_speed", ""),
+        ("settle_rms_speed", "m/s"),
         ("stable", ""),
     ),
     chart=Chart("dt", ("1.5e-11", "3e-11", "6e-11"),
@@ -611,5 +605,5 @@ EXPERIMENT = Experiment(
     analysis_params=("contact_threshold", "beam_poisson"),
     size_economy=("small (the default) kept: half the source's periodic width keeps the automatic flexural "
                   "modulus within 3.5 % and the peak force per width within 2 % of full; its chord modulus is +79 % "
-                  "(quote full for it; measured at 6e-11 s; docs/sweeps.md)"),
+                  "(quote full for it; measured at 6e-11 s; docs/reports/sweeps.md)"),
 )

@@ -21,8 +21,7 @@ import numpy as np
 from demwf import plotting
 from demwf.errors import InputError
 from demwf.experiments import Experiment, Param
-from demwf.results.result import Result
-from demwf.specimens.sources import from_run
+from demwf.specimens.sources import open_run
 from demwf.specimens.statistics import bed_statistics
 
 PARAMS = (
@@ -43,8 +42,8 @@ PARAMS = (
 def source_scene(p):
     if not p["specimen"]:
         raise InputError("specimen: a finished pour is needed (--set specimen=runs/pour/<hash>)")
-    table = from_run(p["specimen"])
-    return Result(p["specimen"]).scene, table
+    spec = open_run(p["specimen"], kinds=("pour",))
+    return spec.scene, spec.final_table()
 
 
 def build_scene(p):
@@ -113,9 +112,6 @@ EXPERIMENT = Experiment(
         ("bed_height", "m"),
         ("kinetic_energy", "J"),
         ("max_speed", "m/s"),
-        ("rms_speed", ""),
-        ("settle_rms_speed", ""),
-        ("stable", ""),
     ),
     params=PARAMS,
     template="base.in.j2",

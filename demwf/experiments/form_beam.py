@@ -1,6 +1,6 @@
 """Form a cohesive beam of scene E4's material (a specimen for ``bend-3pt``).
 
-Scene E4 (docs/physics.md, demwf/beams.py): spheres r = 1e-6 m, G = 9e10 Pa,
+Scene E4 (docs/reports/physics.md, demwf/specimens/beams.py): spheres r = 1e-6 m, G = 9e10 Pa,
 restitution 0.5, friction and rolling friction 1e-4, sjkr2 cohesion between
 particles.  The source inserted spheres into a 50 x 10 x 10 um box under
 gravity along -x with gamma = 1e6 J/m^3 until the box was full (627), then
@@ -25,9 +25,9 @@ viscous, the same on both engines) quenches the vibration; at 0.05 m/s the
 drag is 1e-5 of a cohesive contact force.)  Instead of refilling the
 room the cohesion frees, the column holds the final number from the start
 (default 730, the source's 729 rounded); the beam it makes is measured, not
-assumed (docs/bending.md compares it with the source's).
+assumed (docs/reports/bending.md compares it with the source's).
 
-``radius`` resolves the same box finer or coarser (docs/sweeps.md,
+``radius`` resolves the same box finer or coarser (docs/reports/sweeps.md,
 resolution): the default count keeps the volume (730 (1 um / r)^3), and the
 forming is the one above made dynamically similar (times, the drag's m/c and
 the step in proportion to r, the forming gravity to 1 / r: the weight
@@ -43,7 +43,7 @@ less the lens overlaps, over length x width x height, envelope), ``coordination`
 the rigid motion, demwf.specimens.beams.rigid_split), ``rattlers`` (spheres with fewer than 4 contacts),
 ``held_rms_speed`` (the deformation rms speed of the other spheres) and ``stable``: that speed after the
 quench below ``demwf.specimens.beams.STABLE_RMS_SPEED`` (1e-4 m/s; at the source's time step the beam keeps 0.027 m/s
-under the drag: demwf/beams.py), with a ``warning`` when not, and a ``note`` when only rattlers move (spheres
+under the drag: demwf/specimens/beams.py), with a ``warning`` when not, and a ``note`` when only rattlers move (spheres
 inserted onto the beam at the last gamma keep spinning at up to 1e5 rad/s: the drag acts on translation).
 """
 
@@ -78,13 +78,13 @@ PARAMS = (
     Param("n", None, "-", "number of spheres (derived: the source's 729, rounded to 730, at radius 1 um, and "
           "730 (1 um / radius)^3 for other radii, the same volume)", kind=int, lo=2, lo_open=False),
     Param("radius", E4["radius"], "m", "sphere radius (E4's 1 um; smaller spheres resolve the same box finer: "
-          "docs/sweeps.md, resolution)", lo=0.0),
+          "docs/reports/sweeps.md, resolution)", lo=0.0),
     Param("width", E4["box"][1], "m", "box width along y (the source's 10 um)", lo=0.0),
     Param("height", E4["box"][2], "m", "box height along z (the source's 10 um)", lo=0.0),
     Param("fill", 0.4, "-", "solid fraction of the loose column", lo=0.0, hi=0.45, hi_open=False),
     Param("seed", 1, "-", "random seed of the column", kind=int, lo=0, lo_open=False),
     Param("periodic_width", False, "-", "periodic along y (a strip of the box's width, no side walls) instead of "
-          "a free beam (docs/bending.md: a free beam of frictionless spheres rolls off the supports)", kind=bool),
+          "a free beam (docs/reports/bending.md: a free beam of frictionless spheres rolls off the supports)", kind=bool),
     Param("gravity_form", None, "m/s^2", "gravity along -x while the column packs (derived: 1e6 m/s^2 x 1 um / "
           "radius)", lo=0.0),
     Param("t_compact", None, "s", "packing time at gamma = 1e6 J/m^3 (derived: 2e-5 s x radius / 1 um)", lo=0.0),
@@ -97,7 +97,7 @@ PARAMS = (
           "radius / 1 um)", lo=0.0, lo_open=False),
     Param("restitution", E4["restitution"], "-", "coefficient of restitution", lo=0.0, hi=1.0, hi_open=False),
     Param("dt", None, "s", "time step (derived: 6e-11 s x radius / 1 um, 0.081 T_R; the source's 2.22e-10 s is "
-          "unstable for the formed beam: docs/bending.md)", lo=0.0),
+          "unstable for the formed beam: docs/reports/bending.md)", lo=0.0),
     Param("output_every", 2000, "steps", "interval of the output samples", kind=int, lo=1, lo_open=False),
 )
 
@@ -279,15 +279,12 @@ EXPERIMENT = Experiment(
         ("equilibrium_overlap", "m"),
         ("beam_width", "m"),
         ("beam_height", "m"),
-        ("span", "m"),
         ("n_particles", ""),
         ("packing_fraction", ""),
         ("coordination", ""),
-        ("bed_height", "m"),
         ("kinetic_energy", "J"),
         ("max_speed", "m/s"),
-        ("rms_speed", ""),
-        ("settle_rms_speed", ""),
+        ("rms_speed", "m/s"),
         ("stable", ""),
     ),
     params=PARAMS,

@@ -1,13 +1,13 @@
 """E2/E3 — cylindrical indentation of a cohesive bed: moduli, yield and hardness, on both engines.
 
-Scenes E2 and E3 (docs/physics.md): a bed of E2's material in a box periodic
+Scenes E2 and E3 (docs/reports/physics.md): a bed of E2's material in a box periodic
 in x and y on a floor; a cylinder (axis along y, across the periodic width,
 the bed's material) moves down at 8 mm/s, and back up.  The bed is a
 specimen, formed once and reused by every indentation run on it:
 
 1. ``pour`` — the spheres fall as a loose column and form for the source's
    0.27 s (E3: 0.35 s) at friction 1e-4, then settle at 0.2 / 0.1 (the source
-   inserted them at a rate from above: docs/specimens.md compares the beds);
+   inserted them at a rate from above: docs/reports/specimens.md compares the beds);
 2. ``flatten-bed`` — the source's plate (E2: 0.01 m/s for 16 ms from the
    highest sphere; E3: 0.07 m/s for 6 ms, ending 50 um, half a radius,
    below the 99th-percentile sphere top — from the highest sphere its
@@ -25,7 +25,7 @@ engines indent the same bed.  Presets: ``full`` is the source's size (E2:
 ``small`` (the default) keeps the material, the bed height, the depth
 direction and the indenter, and narrows the box (E2: 4 000 spheres in
 6 x 1 mm; E3: 12 000 in 9 x 1 mm) — the periodic images of the indenter come
-closer (docs/indentation.md measures what that changes).
+closer (docs/reports/indentation.md measures what that changes).
 
 Simplified from the source, and why: the source reversed the indenter at
 once at 40 mm/s; the force then collapses within a sample and the unloading
@@ -56,11 +56,10 @@ from demwf.analysis import indentation as ind
 from demwf.errors import InputError
 from demwf.experiments import Bench, Chart, Experiment, Param
 from demwf.physics import analytic
-from demwf.results.result import Result
 from demwf.scene.model import Material, Scene
 from demwf.scene.plan import stage_plan, wall_position
 from demwf.specimens.beds import E2
-from demwf.specimens.sources import check_compatible, from_run
+from demwf.specimens.sources import check_compatible, open_run
 from demwf.specimens.statistics import bed_statistics
 
 #: per scene: indenter radius [m], forming time [s], plate speed [m/s] and time [s]; per preset: spheres, width [m]
@@ -69,6 +68,9 @@ SCENES = {"E2": {"radius": 2e-3, "t_form": 0.27, "plate_speed": 0.01, "plate_tim
           "E3": {"radius": 3e-3, "t_form": 0.35, "plate_speed": 0.07, "plate_time": 6e-3, "plate_end_depth": 5e-5,
                  "full": (40000, 30e-3), "small": (12000, 9e-3)}}
 INDENTER = "indenter"
+
+#: the runs a specimen of indent-bed may be: a flattened bed, or a poured one
+SPECIMEN_KINDS = ("flatten-bed", "pour")
 
 PARAMS = (
     Param("scene", "E2", "-", "the source's scene", kind=str, choices=("E2", "E3")),
@@ -83,14 +85,14 @@ PARAMS = (
           hi=1.0, hi_open=False),
     Param("radius", None, "m", "indenter radius (default: the scene's, E2 2 mm, E3 3 mm)", lo=0.0),
     Param("depth", 3e-4, "m", "indentation depth below first contact", lo=0.0),
-    Param("speed", 2e-3, "m/s", "loading speed (the source's 8e-3; the moduli depend on it: docs/indentation.md)",
+    Param("speed", 2e-3, "m/s", "loading speed (the source's 8e-3; the moduli depend on it: docs/reports/indentation.md)",
           lo=0.0),
     Param("unload_speed", 1e-4, "m/s", "speed of the first part of the unloading (its recovery is below a micrometre)",
           lo=0.0),
     Param("hold", 2e-2, "s", "hold at the largest depth (the bed creeps)", lo=0.0, lo_open=False),
     Param("source_unloading", False, "-", "the source's unloading: no hold, back up at once at 40 mm/s", kind=bool),
     Param("gap", 2e-5, "m", "start gap between the indenter and the highest sphere under it", lo=0.0),
-    Param("facet_angle", 1.0, "deg", "indenter mesh facet angle on LIGGGHTS (docs/tools.md)", lo=0.0, hi=30.0,
+    Param("facet_angle", 1.0, "deg", "indenter mesh facet angle on LIGGGHTS (docs/reports/tools.md)", lo=0.0, hi=30.0,
           hi_open=False),
     Param("frames", 40, "-", "particle frames during loading (contact width)", kind=int, lo=2, lo_open=False),
     Param("sample_travel", 1e-6, "m", "indenter travel between two samples of the force", lo=0.0),
@@ -126,8 +128,8 @@ def build_scene(p):
     if not p["specimen"]:
         raise InputError("specimen: a flattened bed is needed (run through demwf, which makes one, or --set "
                          "specimen=runs/flatten-bed/<hash>)")
-    src = Result(p["specimen"]).scene
-    table = from_run(p["specimen"])
+    spec = open_run(p["specimen"], kinds=SPECIMEN_KINDS)
+    src, table = spec.scene, spec.final_table()
     R = _radius(p)
     lo, hi = np.array(src.box.lo), np.array(src.box.hi)
     L = hi - lo
@@ -225,7 +227,7 @@ def analyse(result, p):
     out.update(ind.curve(h, F, R, load, un, min_recovery=2 * vu * p["dt"]))
     hy = out["elastic_limit_depth"]
     out.update(_contact_width(result, p, R, w, z0, hy))
-    spec = Result(p["specimen"]) if p.get("specimen") else None
+    spec = open_run(p["specimen"], kinds=SPECIMEN_KINDS) if p.get("specimen") else None
     if spec is not None:
         f = spec.final
         st = bed_statistics(f["position"], spec.particles["radius"], spec.particles["mass"], f["velocity"],
@@ -240,7 +242,7 @@ def analyse(result, p):
 def _step_check(scene) -> dict:
     """The bed's time-step limit from its contacts linearised with their damping (demwf.physics.stability.time_step_limit)
     and a warning when the run's step is above it: the E2 bed at the source's 1e-6 s is softened by 19-33 %
-    against 2.5e-7 s (docs/indentation.md)."""
+    against 2.5e-7 s (docs/reports/indentation.md)."""
     from demwf.physics.stability import time_step_limit
 
     lim = time_step_limit(scene)["contacts"]
@@ -248,7 +250,7 @@ def _step_check(scene) -> dict:
     if scene.dt > lim:
         out["warning"] = (f"dt = {scene.dt:.3g} s is above the bed's damped time-step limit {lim:.3g} s: the "
                           f"moduli are not converged (E2: 19-33 % low at 1e-6 s); --set dt={0.3 * lim:.2g} or less "
-                          "(docs/indentation.md)")
+                          "(docs/reports/indentation.md)")
     return out
 
 
@@ -394,7 +396,7 @@ def auto_speed(p, scene):
     v = inertial_speed(a, 2.0 * float(P.radius.mean()), m.density, pressure)
     return Choice("speed", v, f"inertial number (v/a) d sqrt(rho/P) <= {INERTIAL:g} with a = sqrt(2 R h) = "
                   f"{a:.3g} m and P = phi rho g H = {pressure:.3g} Pa (the bed's weight at its floor); necessary, "
-                  "not sufficient: this bed creeps at any speed (docs/indentation.md)")
+                  "not sufficient: this bed creeps at any speed (docs/reports/indentation.md)")
 
 
 EXPERIMENT = Experiment(
@@ -421,11 +423,6 @@ EXPERIMENT = Experiment(
         ("packing_fraction", ""),
         ("coordination", ""),
         ("bed_height", "m"),
-        ("kinetic_energy", "J"),
-        ("max_speed", "m/s"),
-        ("rms_speed", ""),
-        ("settle_rms_speed", ""),
-        ("stable", ""),
     ),
     chart=Chart("dt", ("2.5e-7", "5e-7", "1e-6", "2e-6"),
                 ("indentation_stiffness", "elastic_limit_depth", "indentation_modulus", "max_force")),
@@ -441,5 +438,5 @@ EXPERIMENT = Experiment(
     auto_speed=auto_speed,
     size_economy=("small (the default) kept: the 6 mm box keeps the loading stiffness within 2.1 % and the "
                   "Tabor yield of full; its elastic-limit depth is +32 % and the moduli taken there -14 to -26 % "
-                  "(quote full for them; docs/sweeps.md)"),
+                  "(quote full for them; docs/reports/sweeps.md)"),
 )

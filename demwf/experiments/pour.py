@@ -1,6 +1,6 @@
 """Pour: a cohesive bed of scene E2's material formed under gravity in a periodic box on a floor.
 
-Scene E2 (docs/physics.md): r = 1e-4 m, G = 9e7 Pa, gamma = 1e4 J/m^3
+Scene E2 (docs/reports/physics.md): r = 1e-4 m, G = 9e7 Pa, gamma = 1e4 J/m^3
 (sjkr2), restitution 0.01, friction and rolling friction 1e-4 while the bed
 forms, then 0.2 and 0.1; gravity -9.81 m/s^2; dt = 1e-6 s; periodic in x
 and y.  The source inserted 10 000 spheres at 5e4 /s into a 15 x 1 x 6 mm
@@ -14,13 +14,13 @@ random, no overlaps) that falls onto the floor as a whole and forms for the
 source's 0.27 s at low friction.  Against the source's route (insertion at
 E2's rate from above, LIGGGHTS, 3 seeds) the bed has the same coordination
 (-3.1 %, within the seed scatter) and height (+1.3 %) and a 0.9 % lower
-packing fraction (docs/specimens.md).
+packing fraction (docs/reports/specimens.md).
 
 Stages: ``form`` (t_form, low friction), ``settle`` (t_settle, 0.2 / 0.1).
 With ``specimen = RUN_DIR`` the bed of a finished pour continues instead
 (same box; its material must match): the same two stages run from that
 state, e.g. ``--set t_form=0 --set t_settle=1e-4`` for 100 more steps.
-Contact history starts at zero (see docs/specimens.md).
+Contact history starts at zero (see docs/reports/specimens.md).
 
 Summary: ``n_particles``, ``packing_fraction`` (solid fraction between 0.25
 and 0.75 of the bed height, exact sphere-slab volumes), ``coordination``
@@ -40,7 +40,7 @@ from demwf.errors import InputError
 from demwf.experiments import Experiment, Param
 from demwf.specimens.beds import E2, bed_scene
 from demwf.specimens.recipes import loose_column
-from demwf.specimens.sources import check_compatible, from_run
+from demwf.specimens.sources import check_compatible, open_run
 from demwf.specimens.statistics import bed_statistics
 
 PARAMS = (
@@ -88,10 +88,8 @@ def build_scene(p):
                        "rolling_friction": E2["rolling_friction"]})
     mat = {"radius": p["radius"], "gamma": p["gamma"], "dt": p["dt"]}
     if p["specimen"]:
-        from demwf.results.result import Result
-
-        table = from_run(p["specimen"])
-        src = Result(p["specimen"]).scene
+        spec = open_run(p["specimen"], kinds=("pour",))
+        table, src = spec.final_table(), spec.scene
         hi = src.box.hi
         scene = bed_scene(f"pour-continue-{len(table)}", table, hi, stages, experiment="pour", p=mat,
                           every=p["output_every"], particles_every=_frames(p["particles_every"]),
@@ -145,9 +143,6 @@ EXPERIMENT = Experiment(
         ("bed_height", "m"),
         ("kinetic_energy", "J"),
         ("max_speed", "m/s"),
-        ("rms_speed", ""),
-        ("settle_rms_speed", ""),
-        ("stable", ""),
     ),
     params=PARAMS,
     template="base.in.j2",

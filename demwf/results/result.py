@@ -59,6 +59,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from demwf.errors import InputError
+
 SCHEMA_VERSION = 2
 STATE = ("position", "velocity", "omega", "force")
 #: samples buffered in memory before they are appended to the file
@@ -514,3 +516,43 @@ class Result:
             "dt": float(a["dt"]),
             "substitutions": self.substitutions,
         }
+
+
+def open_run(path, where: str = "specimen", kinds: tuple[str, ...] = ()) -> Result:
+    """The result of the finished run at ``path`` (its directory or its ``result.h5``), or an InputError naming
+    ``where`` (the parameter that gave the path) and what is wrong with it.
+
+    ``kinds``, where given, are the experiments whose runs may serve here: a run of another registered
+    experiment (its summary names experiment parameters) is refused; a run of a scene of one's own (``demwf run
+    SCENE_FILE``, a recipe bed) is taken as it is.
+    """
+    text = str(path)
+    if not text:
+        raise InputError(f"{where}: empty; give a run directory (runs/<experiment>/<hash>)")
+    p = Path(path)
+    if not p.exists():
+        raise InputError(f"{where} = {text!r}: no such file or directory")
+    run_dir = p if p.is_dir() else p.parent
+    if ".failed-" in run_dir.name or ".interrupted-" in run_dir.name or run_dir.name.endswith(".part"):
+        raise InputError(f"{where} = {text!r}: an unfinished run (failed or interrupted); use a finished one")
+    file = p / "result.h5" if p.is_dir() else p
+    if not file.is_file():
+        raise InputError(f"{where} = {text!r}: not a run directory (it holds no result.h5)")
+    try:
+        res = Result(file)
+    except OSError:
+        raise InputError(f"{where} = {text!r}: {file.name} is not a readable HDF5 file (truncated, or not a "
+                         "result file)") from None
+    except (FileNotFoundError, ValueError) as exc:
+        raise InputError(f"{where} = {text!r}: {exc}") from None
+    summary = run_dir / "summary.json"
+    if kinds and summary.is_file():
+        try:
+            s = json.loads(summary.read_text())
+        except ValueError:
+            s = {}
+        made_by = s.get("experiment")
+        if "parameters" in s and made_by not in kinds:
+            raise InputError(f"{where} = {text!r}: a run of {made_by}; expected a run of {' or '.join(kinds)} "
+                             "(or of a scene of your own)")
+    return res

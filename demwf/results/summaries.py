@@ -32,9 +32,18 @@ def load(run_dirs) -> list[dict]:
     out = []
     for d in map(Path, run_dirs):
         f = d / "summary.json"
+        if not d.exists():
+            raise InputError(f"RUN_DIR = {str(d)!r}: no such file or directory")
+        if not d.is_dir():
+            raise InputError(f"RUN_DIR = {str(d)!r}: not a directory (give the run's directory)")
         if not f.exists():
-            raise InputError(f"RUN_DIR = {d}: holds no summary.json (not a finished demwf run)")
-        s = json.loads(f.read_text())
+            raise InputError(f"RUN_DIR = {str(d)!r}: holds no summary.json (not a finished demwf run)")
+        try:
+            s = json.loads(f.read_text())
+        except (ValueError, UnicodeDecodeError):
+            raise InputError(f"RUN_DIR = {str(d)!r}: its summary.json is not valid JSON (truncated?)") from None
+        if not isinstance(s, dict):
+            raise InputError(f"RUN_DIR = {str(d)!r}: its summary.json holds no summary")
         s.setdefault("run_dir", str(d))
         out.append(s)
     return out

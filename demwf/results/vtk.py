@@ -27,15 +27,12 @@ def export(run_dir, out_dir=None, every: int = 1) -> Path:
     from pyevtk.hl import pointsToVTK, unstructuredGridToVTK
     from pyevtk.vtk import VtkGroup, VtkTriangle
 
-    from demwf.results.result import Result
+    from demwf.results.result import open_run
     from demwf.scene.meshes import for_wall
     from demwf.scene.plan import stage_plan, wall_position
 
     run_dir = Path(run_dir)
-    try:
-        res = Result(run_dir)
-    except (FileNotFoundError, ValueError, OSError) as exc:
-        raise InputError(f"RUN_DIR = {str(run_dir)!r}: not a finished run ({exc})") from None
+    res = open_run(run_dir, "RUN_DIR")
     if res.n_frames == 0:
         raise InputError(f"RUN_DIR = {str(run_dir)!r}: the run kept no particle frames (particles_every = 'none'); "
                          "run it with particles_every set")

@@ -22,9 +22,10 @@ SUFFIXES = (".toml", ".json")
 
 
 def is_scene_file(target) -> bool:
-    """True when ``target`` names a scene file or a directory with one (rather than an experiment)."""
+    """True when ``target`` names a scene file or a directory (rather than an experiment, whose names hold no
+    path separator): a bad one is then refused by :func:`read` as a scene, not as an unknown experiment."""
     p = Path(target)
-    return p.suffix in SUFFIXES or (p.is_dir() and (p / SCENE_FILE).exists())
+    return p.suffix in SUFFIXES or p.is_dir() or "/" in str(target)
 
 
 def read(path) -> tuple[dict, Path]:
@@ -42,12 +43,16 @@ def read(path) -> tuple[dict, Path]:
         raise InputError(f"scene = {str(path)!r}: no such file")
     elif path.suffix not in SUFFIXES:
         raise InputError(f"scene = {str(path)!r}: allowed: a .toml or .json file, or a directory with {SCENE_FILE}")
+    if path.stat().st_size == 0:
+        raise InputError(f"scene = {str(path)!r}: empty file")
     try:
         text = path.read_text()
         data = tomllib.loads(text) if path.suffix == ".toml" else json.loads(text)
     except (tomllib.TOMLDecodeError, json.JSONDecodeError, UnicodeDecodeError) as exc:
+        reason = str(exc).splitlines()[0] if isinstance(exc, (tomllib.TOMLDecodeError, json.JSONDecodeError)) \
+            else "not text"
         raise InputError(f"scene = {str(path)!r}: not valid {'TOML' if path.suffix == '.toml' else 'JSON'} "
-                         f"({exc})") from None
+                         f"({reason})") from None
     if not isinstance(data, dict):
         raise InputError(f"scene = {str(path)!r}: expected a table of fields (name, materials, particles, ...)")
     if "particles" not in data and (path.parent / PARTICLES_FILE).exists() and path.name == SCENE_FILE:

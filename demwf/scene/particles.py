@@ -167,8 +167,9 @@ class ParticleTable:
         path = Path(path)
         try:
             df = pd.read_csv(path, skipinitialspace=True, comment="#")
-        except (OSError, ValueError) as exc:
-            raise InputError(f"{where}.file = {str(path)!r}: cannot read CSV ({exc})") from None
+        except (OSError, ValueError, UnicodeDecodeError) as exc:
+            reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise InputError(f"{where}.file = {str(path)!r}: cannot read CSV ({reason})") from None
         df.columns = [c.strip() for c in df.columns]
         missing = [c for c in ("id", "radius", "x", "y", "z") if c not in df.columns]
         if missing:
@@ -252,13 +253,18 @@ class ParticleTable:
         path = Path(path)
         if not path.exists():
             raise InputError(f"{where}.file = {str(path)!r}: no such file")
+        if not path.is_file():
+            raise InputError(f"{where}.file = {str(path)!r}: not a file (a directory?); give a CSV or HDF5 table")
+        if path.stat().st_size == 0:
+            raise InputError(f"{where}.file = {str(path)!r}: empty file")
         if path.suffix.lower() in (".csv", ".txt"):
             return cls.from_csv(path, where)
         try:
             with h5py.File(path, "r") as h5:
                 return cls.read_h5(h5["particles"] if "particles" in h5 else h5, where)
-        except OSError as exc:
-            raise InputError(f"{where}.file = {str(path)!r}: not an HDF5 or CSV file ({exc})") from None
+        except OSError:
+            raise InputError(f"{where}.file = {str(path)!r}: not a readable HDF5 file (truncated?) nor a CSV "
+                             "table (.csv, .txt)") from None
 
 
 # ------------------------------------------------------------------ helpers

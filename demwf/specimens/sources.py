@@ -5,7 +5,7 @@ angular velocities; ids, types, radii and groups from its scene) starts
 another scene: ``particles = {specimen = "runs/pour/<hash>"}`` or
 ``--set specimen=RUN_DIR``.  Contact history does not travel: LIGGGHTS'
 ``read_data`` cannot take it, so a continued run starts with zero tangential
-and rolling history on both engines (see docs/specimens.md).
+and rolling history on both engines (see docs/reports/specimens.md).
 
 A scene file names its particles (and bonds) by source; :func:`load_scene` and
 :func:`scene_from_dict` read the sources into tables *before* the Scene is
@@ -17,7 +17,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from demwf.errors import InputError
-from demwf.results.result import Result
+from demwf.results.result import open_run
 from demwf.scene import files
 from demwf.scene.bonds import BondTable
 from demwf.scene.model import Scene
@@ -39,7 +39,7 @@ def from_source(spec: dict, base: Path) -> ParticleTable:
     if key == "specimen":
         if len(spec) > 1:
             raise InputError(f"particles: unknown field {sorted(set(spec) - {'specimen'})[0]!r} beside specimen")
-        return from_run(_resolve(spec["specimen"], base))
+        return from_run(_resolve(spec["specimen"], base), "particles.specimen")
     name = spec["recipe"]
     if name not in RECIPES:
         raise InputError(f"particles.recipe = {name!r}: allowed values {', '.join(RECIPES)}")
@@ -61,24 +61,15 @@ def _resolve(path, base: Path) -> Path:
     return p if p.is_absolute() else Path(base) / p
 
 
-def from_run(run_dir) -> ParticleTable:
-    """The final state of a finished run as a particle table (ids, types, radii, groups from its scene)."""
-    run_dir = Path(run_dir)
-    try:
-        res = Result(run_dir)
-    except (FileNotFoundError, ValueError, OSError) as exc:
-        raise InputError(f"specimen = {str(run_dir)!r}: not a finished run with a complete result ({exc})") from None
-    return res.final_table()
+def from_run(run_dir, where: str = "specimen", kinds: tuple[str, ...] = ()) -> ParticleTable:
+    """The final state of a finished run as a particle table (ids, types, radii, groups from its scene);
+    bad runs are refused by :func:`open_run`."""
+    return open_run(run_dir, where, kinds).final_table()
 
 
 def bonds_from_run(run_dir):
     """The bond table after a finished run (broken bonds flagged, the state carried on), or an InputError."""
-    run_dir = Path(run_dir)
-    try:
-        table = Result(run_dir).bond_table(final=True)
-    except (FileNotFoundError, ValueError, OSError) as exc:
-        raise InputError(f"bonds.specimen = {str(run_dir)!r}: not a finished run with a complete result "
-                         f"({exc})") from None
+    table = open_run(run_dir, "bonds.specimen").bond_table(final=True)
     if table is None:
         raise InputError(f"bonds.specimen = {str(run_dir)!r}: the run had no bonds")
     return table

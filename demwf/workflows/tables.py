@@ -35,7 +35,12 @@ def _positive(args, names, what):
 def _read(path: Path, x_column, y_column, x_name, x_scale, y_scale):
     if not path.exists():
         raise InputError(f"FILE = {str(path)!r}: no such file")
-    x, y = read_xy_table(path, x_column, y_column, x_name, "force")
+    if not path.is_file():
+        raise InputError(f"FILE = {str(path)!r}: not a file (a directory?); give a CSV or number table")
+    try:
+        x, y = read_xy_table(path, x_column, y_column, x_name, "force")
+    except UnicodeDecodeError:
+        raise InputError(f"FILE = {str(path)!r}: not a text table (a binary file?)") from None
     if len(x) < MIN_SAMPLES:
         raise InputError(f"FILE = {str(path)!r}: {len(x)} samples; at least {MIN_SAMPLES} are needed")
     return x * x_scale, y * y_scale
