@@ -1,0 +1,155 @@
+"""The Python face of demwf: the same functions as the command line, returning Python objects.
+
+    >>> import demwf
+    >>> run = demwf.run("pair-tensile", gamma=1e10, engine="reference")
+    >>> run.summary["pull_off_force"]          # N
+    >>> table = demwf.sweep("pair-tensile", grid={"gamma": [1e9, 1e10]}, engines=["reference"])
+
+Parameters are given as keywords in the units ``demwf params EXPERIMENT`` lists (SI throughout), as numbers
+or as the text the command line takes; each is checked against its range before anything runs.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from demwf import engines, experiments
+from demwf.engines import RunOptions
+from demwf.errors import InputError
+from demwf.results.run import Run
+from demwf.scene.model import Scene
+from demwf.specimens.sources import load_scene
+from demwf.workflows import runs, sweeps
+
+__all__ = ["run", "run_scene", "sweep", "load", "load_scene", "Run"]
+
+
+def _options(threads, np, substitute_restitution, timeout, progress, **extra) -> RunOptions:
+    return RunOptions(np_ranks=np, threads=threads, substitute_restitution=substitute_restitution,
+                      timeout=timeout, progress=progress, **extra)
+
+
+def run(experiment: str, engine: str = engines.DEFAULT, *, runs_dir="runs", force: bool = False,
+        threads: int | None = None, np: int = 1, substitute_restitution: float | None = None,
+        timeout: float | None = None, progress: bool = True, vtk: bool = False, **params) -> Run:
+    """Run (or reuse) one experiment, as ``demwf run EXPERIMENT --set NAME=VALUE ...`` does.
+
+    Parameters
+    ----------
+    experiment : str
+        A registered experiment (``demwf list``), e.g. ``"pair-tensile"``.
+    engine : str
+        ``"liggghts"`` (default) or ``"reference"``.
+    runs_dir : str or Path
+        Root of the run directories (default ``runs``): the run goes to ``runs_dir/<experiment>/<hash>``.
+    force : bool
+        Run again even if a finished run of the same hash exists.
+    threads : int, optional
+        Reference engine: threads (default: 1 below 2000 particles, else all cores).
+    np : int
+        LIGGGHTS: MPI ranks (default 1).
+    substitute_restitution : float, optional
+        LIGGGHTS: restitution (0.05, 1] used where the scene's is below its limit (recorded in the result).
+    timeout : float, optional
+        Time limit of the run [s].
+    progress : bool
+        Show a progress bar while the engine runs.
+    vtk : bool
+        Also write VTK files of the frames and tools.
+    **params
+        The experiment's parameters in their units (``demwf params EXPERIMENT``), e.g. ``gamma=1e10``
+        [J/m^3].
+
+    Returns
+    -------
+    Run
+        ``.summary`` (SI units), ``.result`` (the lazy result file), ``.plots`` and ``.dir``.
+    """
+    exp = experiments.get(experiment)
+    values = exp.resolve(params)
+    opts = _options(threads, np, substitute_restitution, timeout, progress)
+    out = runs.run_experiment(exp, values, engine=engine, root=str(runs_dir), force=force, options=opts, vtk=vtk)
+    return Run(Path(out.path), out.summary, out.reused)
+
+
+def run_scene(scene, engine: str = engines.DEFAULT, *, label: str | None = None, runs_dir="runs",
+              force: bool = False, threads: int | None = None, np: int = 1,
+              substitute_restitution: float | None = None, timeout: float | None = None, progress: bool = True,
+              vtk: bool = False, overrides: dict | None = None) -> Run:
+    """Run (or reuse) a scene of your own, as ``demwf run SCENE_FILE`` does.
+
+    Parameters
+    ----------
+    scene : Scene, str or Path
+        A :class:`~demwf.scene.Scene`, or a scene file (``.toml``, ``.json``, or a directory with
+        ``scene.json``).
+    engine : str
+        ``"liggghts"`` (default) or ``"reference"``.
+    label : str, optional
+        The directory under ``runs_dir`` (default: the scene's ``experiment`` field).
+    overrides : dict, optional
+        A scene file only: dotted paths set before validation, e.g. ``{"stages.0.steps": 200}``.
+    runs_dir, force, threads, np, substitute_restitution, timeout, progress, vtk
+        As for :func:`run`.
+
+    Returns
+    -------
+    Run
+        Its summary holds the engine's figures and the generic statistics of the final state
+        (``kinetic_energy`` [J], ``max_speed`` [m/s], per-wall forces [N]).
+    """
+    if isinstance(scene, Scene):
+        if overrides:
+            raise InputError("overrides: only for a scene file; change a Scene with scene.replace(...)")
+        summary = {"experiment": scene.experiment}
+    elif isinstance(scene, (str, Path)):
+        path = scene
+        scene = load_scene(path, overrides)
+        summary = {"scene_file": str(path), "experiment": scene.experiment}
+    else:
+        raise InputError(f"scene: a Scene or a scene file's path is needed, not {type(scene).__name__}")
+    opts = _options(threads, np, substitute_restitution, timeout, progress)
+    out = runs.run_scene(scene, label or scene.experiment, engine, opts, str(runs_dir), force, summary=summary,
+                         vtk=vtk)
+    return Run(Path(out.path), out.summary, out.reused)
+
+
+def sweep(experiment: str, grid: dict, engines: list[str] | tuple[str, ...] = (engines.DEFAULT,), *,
+          workers: int = 1, runs_dir="runs", retry_failed: bool = False, executor: str = "local",
+          scheduler: str | None = None, threads: int | None = None, np: int = 1,
+          substitute_restitution: float | None = None, timeout: float | None = None, progress: bool = True):
+    """Every combination of ``grid``, one run each (resumable: finished points are reused), as ``demwf sweep``.
+
+    Parameters
+    ----------
+    experiment : str
+        A registered experiment or a scene file.
+    grid : dict
+        Parameter name (or a scene file's dotted path) -> list of values, in the parameter's units.
+    engines : list of str
+        The engines to run every point on.
+    workers : int
+        Points run at once (local processes, or dask workers with ``executor="dask"``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per point and engine: the grid values, ``status`` (ok / failed / unstable), ``reason``,
+        ``run_dir``, ``wall_time`` [s] and every scalar of the run's summary (SI units).  The table is also
+        written as CSV and Parquet into the sweep's directory (``table.attrs["sweep_dir"]``).
+    """
+    if not isinstance(grid, dict) or not grid:
+        raise InputError("grid: a dict of parameter -> list of values is needed, e.g. {'gamma': [1e9, 1e10]}")
+    text = {k: [str(v) for v in (vals if isinstance(vals, (list, tuple)) else [vals])] for k, vals in grid.items()}
+    opts = _options(threads, np, substitute_restitution, timeout, False)
+    table, out_dir = sweeps.run(experiment, text, list(engines), root=str(runs_dir), workers=workers,
+                                executor=executor, scheduler=scheduler, options=opts, retry_failed=retry_failed,
+                                progress=progress)
+    table.attrs["sweep_dir"] = str(out_dir)
+    return table
+
+
+def load(run_dir) -> Run:
+    """The finished run in ``run_dir`` (a directory under ``runs/``), with its summary; its result is read
+    when first asked for (``.result``)."""
+    return Run.load(run_dir)
