@@ -1,6 +1,6 @@
 """Drive one bond's kernel (engine.bonds) through a prescribed rigid rotation of the pair, step by step.
 
-Used by the tests and docs/bonds.md: the pair (bond along z, length L0) turns about ``axis`` at ``steps_per_turn``
+Used by the tests and docs/reports/bonds.md: the pair (bond along z, length L0) turns about ``axis`` at ``steps_per_turn``
 steps per turn; positions follow the exact rotation, the velocities are the chords over the step (what the
 velocity-Verlet drift presents), the spins the constant angular velocity, orientations by
 :func:`engine.bonds.rotate_quaternions`.  Returns the bond's force and moment on j in the pair's body frame

@@ -145,7 +145,7 @@ def test_strip_bends_alike_on_both_engines(strip):
     epsd2 rolling resistance): the chord modulus (ISO 178) from the beam's own deflection agrees within 5 %
     (measured: LIGGGHTS -0.34 % against the reference engine; -0.33 % at 5 mm/s), the one from the indenter's
     travel within 10 % (+7.5 %; +7.6 % at 5 mm/s: it holds the
-    contact under the indenter, a 1 deg mesh on LIGGGHTS whose edges double-count, docs/tools.md, and the
+    contact under the indenter, a 1 deg mesh on LIGGGHTS whose edges double-count, docs/reports/tools.md, and the
     exact cylinder on the reference engine; with cdt it was +4.3 %); both runs are stable and the strip stays on
     its supports."""
     root, spec = strip
@@ -185,7 +185,7 @@ def test_the_source_time_step_is_reported_unstable(tmp_path):
 
 
 def test_a_finer_beam_is_the_same_beam_scaled(beam, tmp_path):
-    """The resolution knob (docs/sweeps.md): spheres of half the radius in half the box (100 spheres again)
+    """The resolution knob (docs/reports/sweeps.md): spheres of half the radius in half the box (100 spheres again)
     sit at half the overlap, at the same fraction of the Rayleigh step, and pack alike: Hertz and sjkr2 forces
     both scale as r^2 at a fixed overlap ratio, so the beam's stresses and moduli do not depend on the radius."""
     _, coarse = beam
@@ -204,7 +204,7 @@ def test_a_finer_beam_is_the_same_beam_scaled(beam, tmp_path):
 
 def test_bend_forms_a_finer_beam_of_the_same_section():
     """bend-3pt's radius asks form-beam for the preset's section at (1 um / r)^3 the spheres, formed at a step in
-    proportion to r (a resolution knob: docs/sweeps.md); at 1 um the request is the one of the stored beams."""
+    proportion to r (a resolution knob: docs/reports/sweeps.md); at 1 um the request is the one of the stored beams."""
     exp = experiments.get("bend-3pt")
     asked = []
 

@@ -1,7 +1,7 @@
 """The source's route to E4's beam (demwf.workflows.beam_route): insertion on LIGGGHTS while the cohesion ramps.
 
 The quick test runs the whole route on 40 spheres in a few seconds; the slow one forms a full beam each
-way and compares them (docs/bending.md, "The source's route")."""
+way and compares them (docs/reports/bending.md, "The source's route")."""
 
 import json
 
@@ -50,7 +50,7 @@ def test_route_refuses_an_existing_directory_and_a_bad_region(tmp_path):
 @pytest.mark.slow
 def test_inserted_beam_matches_the_loose_column_beam(tmp_path):
     """The full strip (seed 1) by the source's route on LIGGGHTS (about 9 min on one core) against
-    form-beam's loose column (the reference engine, about 2 min).  Measured (docs/bending.md, "The source's
+    form-beam's loose column (the reference engine, about 2 min).  Measured (docs/reports/bending.md, "The source's
     route"): 748 against 730 spheres (+2.5 %), packing fraction 0.556 against 0.549 (+1.3 %), coordination
     7.89 against 8.11 (-2.7 %), mean overlap 0.2784 um on both, length 48.5 against 48.0 um.  Asserted: the
     count, length and coordination within 5 %, packing within 3 %, mean overlap within 1 %."""

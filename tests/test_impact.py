@@ -80,7 +80,7 @@ def test_oblique_rigid_body_limits(tmp_path, angle):
 
 #: Hertz figures of the published tests 1 and 2 (contact time [s], peak force [N], peak overlap [m]) to the
 #: three digits they are quoted with; derived from Hertz theory with each case's published parameters and
-#: matching the paper's curves as digitised in PySPH's chung_test_1/2 data (origin: docs/reference-engine.md)
+#: matching the paper's curves as digitised in PySPH's chung_test_1/2 data (origin: docs/reports/reference-engine.md)
 PUBLISHED_HERTZ = {"test1-glass": (40.4e-6, 10.7e3, 274e-6), "test1-limestone": (54.2e-6, 7.11e3, 368e-6),
                    "test2-al-alloy": (732e-6, 11.4e3, 49.7e-6), "test2-mg-alloy": (768e-6, 7.23e3, 52.1e-6)}
 

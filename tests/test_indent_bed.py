@@ -50,7 +50,7 @@ def test_indentation_runs_on_both_engines(specimen, engine):
     s = out.summary
     for k in KEYS:
         assert k in s, k
-    # plumbing on a bed of a few layers: the physics is checked on the small preset (docs/indentation.md)
+    # plumbing on a bed of a few layers: the physics is checked on the small preset (docs/reports/indentation.md)
     assert s["n_particles"] == 400 and s["max_force"] > 0 and math.isfinite(s["indentation_stiffness"])
     assert s["elastic_limit_depth_low"] <= s["elastic_limit_depth"] <= s["elastic_limit_depth_high"]
     assert 0 < s["contact_half_width"] < 0.8e-3
@@ -144,7 +144,7 @@ def test_flatten_end_depth_places_the_plate(specimen):
 
 def test_step_above_the_damped_limit_is_warned(specimen):
     """The bed's contacts with their damping limit the step (E2 small: below the source's 1e-6 s,
-    docs/indentation.md); the summary warns above the limit, not under it."""
+    docs/reports/indentation.md); the summary warns above the limit, not under it."""
     from demwf.experiments.indent_bed import _step_check
     from demwf.physics.stability import critical_step
 

@@ -33,7 +33,7 @@ def test_tensile_pull_off_and_force_law(runs_root, cohesion, gamma, sub):
         assert abs(s["equilibrium_overlap_rel_error"]) < 1e-3
     else:
         # heavy damping resists the separation: the measured pull-off exceeds the quasi-static one
-        # (by 1.9 % for the weakest bridge, sjkr at gamma 1e9: see docs/validation.md)
+        # (by 1.9 % for the weakest bridge, sjkr at gamma 1e9: see docs/reports/validation.md)
         assert 0 < s["pull_off_force_rel_error"] < 2.5e-2
     # the substitution is recorded in the summary and in the result file
     assert s["substitutions"] == {"restitution": {"requested": [1e-4], "used": sub}}

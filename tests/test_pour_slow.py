@@ -5,7 +5,7 @@ engine, forming 0.27 s at low friction and settling 0.04 s, restitution 0.06 on 
 and one reference thread: mean packing fraction within 1 % and mean
 coordination within 3 % between the engines.  Then one 10 000-sphere pour
 (the source's 15 x 1 mm box) per engine on both cores, wall times recorded.
-Figures: docs/specimens.md.  Prints a table (run with -s to see it).
+Figures: docs/reports/specimens.md.  Prints a table (run with -s to see it).
 """
 
 import json
@@ -59,7 +59,7 @@ def test_source_size_pour(tmp_path):
 def test_loose_column_bed_equals_insertion_bed(tmp_path):
     """The source's route (insertion at a rate from above, E2's flux per area: 1e4 /s into 3 x 1 mm for 0.2 s,
     then forming until 0.27 s and settling) against demwf's loose column (forming 0.27 s too), both on
-    LIGGGHTS, 3 seeds each.  Measured (docs/specimens.md): packing fraction -0.9 % (significant: the
+    LIGGGHTS, 3 seeds each.  Measured (docs/reports/specimens.md): packing fraction -0.9 % (significant: the
     inserted bed is denser), coordination -3.1 % (within the seed scatter: +-2.8 % at two standard errors),
     bed height +1.3 %.  Asserted: packing within 1.5 %, coordination within 5 %, height within 3 %
     (at t_form = 0.08 s the column's coordination was 8 % lower: this test would fail there)."""

@@ -26,7 +26,7 @@ def test_source_restitution_runs_on_the_reference_engine(tmp_path):
     s = _run(tmp_path, restitution=1e-4)
     assert s["substitutions"] == {}
     assert s["force_law_max_rel_error"] < 1e-6
-    # the damped law at e = 1e-4 puts the pull-off 8.6e-5 above the quasi-static value (docs/validation.md)
+    # the damped law at e = 1e-4 puts the pull-off 8.6e-5 above the quasi-static value (docs/reports/validation.md)
     assert s["pull_off_force_rel_error"] == pytest.approx(8.63e-5, rel=0.05)
 
 

@@ -4,7 +4,7 @@ Each run is a fresh process (peak memory is its own): a 10 000-sphere lattice
 bed, every step saved as a particle frame, for 10 and for 1 000 steps.
 Peak resident memory of the 1 000-frame run must stay below twice that of
 the 10-frame one, for demwf's process and for LIGGGHTS'.  Measured
-(docs/specimens.md): reference engine 1.14x; LIGGGHTS engine 1.40x for
+(docs/reports/specimens.md): reference engine 1.14x; LIGGGHTS engine 1.40x for
 demwf's process (a one-time HDF5 cache: 116 MB at 1 000 frames, 119 MB at
 3 000) and 1.00x for LIGGGHTS'.
 """

@@ -52,5 +52,5 @@ def test_show_several_runs_and_a_bad_one(tmp_path):
     assert p.returncode == 0 and json.loads(p.stdout)["x/reference"]["runs"] == 2 and "left out 1" in p.stderr
     p = subprocess.run([sys.executable, "-m", "demwf.cli", "show", str(a), str(tmp_path / "missing")],
                        capture_output=True, text=True)
-    assert p.returncode == 2 and "missing" in p.stderr and "no summary.json" in p.stderr
+    assert p.returncode == 2 and "missing" in p.stderr and "no such file or directory" in p.stderr
     assert "Traceback" not in p.stderr

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from demwf import Scene
+from demwf.engines.reference import profiling
 from demwf.engines.reference.arrays import material_table, model_codes, system_of
 from demwf.scene.plan import stage_plan
 from demwf.specimens import beds
@@ -150,7 +151,7 @@ def test_bench_threads_times_each_share_and_restores_the_state():
     assert all(v > 0 for v in row["shares"].values()) and row["step"] > 0 and 0 < row["second_region_fraction"] < 0.5
     assert "together they take" in bench.format_threads(res) and "host: a compute-only loop" in bench.format_threads(res)
     assert res["host"]["compute_speedup"] > 0 and set(res["host"]["stream_slowdown"]) == {0.25, 2.0, 8.0, 64.0}
-    s, law = bench._started(beds.lattice(1000, steps=10), 2)
+    s, law = profiling.started(beds.lattice(1000, steps=10), 2)
     before = s.P.copy()
     sweep.thread_shares(s, *law, steps=2, repeats=1)
     assert np.array_equal(s.P, before) and numba.get_num_threads() == 2

@@ -39,7 +39,7 @@ def test_export_vtk(tmp_path):
     tool = header(vtk / ET.parse(vtk / "tool.pvd").getroot().find(".//DataSet").get("file"))
     scene = load_scene(run)
     assert int(tool.find(".//Piece").get("NumberOfCells")) == len(for_wall(scene, scene.walls[1]))
-    # a run without frames cannot be exported: one line, exit 2
+    # a directory that is no run cannot be exported: one line, exit 2
     p = subprocess.run([sys.executable, "-m", "demwf.cli", "export", "vtk", str(tmp_path)], capture_output=True,
                        text=True)
-    assert p.returncode == 2 and "not a finished run" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    assert p.returncode == 2 and "not a run directory" in p.stderr and len(p.stderr.strip().splitlines()) == 1

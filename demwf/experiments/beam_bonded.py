@@ -201,7 +201,6 @@ EXPERIMENT = Experiment(
     order=110,
     shown=(
         ("tip_deflection", "m"),
-        ("max_force", "N"),
     ),
     chart=Chart("dt_fraction", ("0.02", "0.05", "0.1", "0.3", "0.6"),
                 ("tip_deflection",)),

@@ -106,15 +106,7 @@ EXPERIMENT = Experiment(
     name="force-law",
     title="E0: the force-overlap law of Hertz + linear cohesion (no engine)",
     order=10,
-    shown=(
-        ("pull_off_force", "N"),
-        ("equilibrium_overlap", "m"),
-        ("tangent_stiffness", "N/m"),
-        ("secant_stiffness", "N/m"),
-        ("bridge_modulus", "Pa"),
-        ("bridge_strength", "Pa"),
-        ("force_law_max_rel_error", ""),
-    ),
+    # no shown keys: its summary is one set per cohesion variant and gamma (every number is printed)
     params=PARAMS,
     compute=compute,
     doc=__doc__,

@@ -1,6 +1,6 @@
 """E1: a bonded simple-cubic lattice under a cylindrical indenter.
 
-Scene E1 (docs/bonds.md): spheres r = 1e-4 m of TiO2 (G = 9e10 Pa, nu = 0.28,
+Scene E1 (docs/reports/bonds.md): spheres r = 1e-4 m of TiO2 (G = 9e10 Pa, nu = 0.28,
 rho = 4240 kg/m^3), restitution 0.01, friction and rolling friction (cdt)
 1e-4, gravity -100 m/s^2 along z, in a box of 3.83 x 3.83 x 3.88 mm with a
 floor and four side walls; bonds between every pair closer than twice the
@@ -215,10 +215,8 @@ EXPERIMENT = Experiment(
     order=120,
     shown=(
         ("max_indenter_force", "N"),
-        ("height_loss", "m"),
+        ("height_loss", "-"),
         ("bonds_broken", ""),
-        ("shear_strength", "Pa"),
-        ("max_force", "N"),
         ("n_particles", ""),
         ("max_speed", "m/s"),
         ("stable", ""),

@@ -147,7 +147,6 @@ EXPERIMENT = Experiment(
     shown=(
         ("axial_stiffness", "N/m"),
         ("break_force", "N"),
-        ("shear_strength", "Pa"),
         ("max_force", "N"),
     ),
     chart=Chart("dt_fraction", ("0.02", "0.1", "0.5", "1"),

@@ -1,6 +1,6 @@
 """E6 — two particles sheared (shear test of one cohesive bridge).
 
-Scene (docs/physics.md, E6): as E5 with gamma = 5e9 J/m^3;
+Scene (docs/reports/physics.md, E6): as E5 with gamma = 5e9 J/m^3;
 the pair is held under minimum tension, then the upper particle is moved
 along +x at 1e-4 m/s with rotation suppressed, for mu in {1e-4, 0.2, 0.4, 0.6}
 (run them with ``--set mu=1e-4,0.2,0.4,0.6``).
@@ -13,7 +13,7 @@ steps, then sheared.  Neither particle is integrated, so rotation is
 suppressed exactly.  The shear runs ``shear_factor`` times the analytic slip
 distance mu F_n / k_t, so the Coulomb plateau is reached and recorded.
 ``--set clamps=four`` models the source's clamps (the particles free but
-without rotation; ``rotation=free`` lets them roll): docs/validation.md.
+without rotation; ``rotation=free`` lets them roll): docs/reports/validation.md.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ PARAMS = MATERIAL_PARAMS + (
     Param("hold_steps", 100, "-", "steps held before shearing", kind=int, lo=0, lo_open=False),
     Param("shear_factor", 3.0, "-", "shear distance / analytic slip distance", lo=1.0, hi=100.0),
     Param("rotation", "suppressed", "-", "with clamps: the particles' rotation suppressed (E6) or free (the lower "
-          "particle then rolls in its cage and the clamps' friction sets the plateau: docs/validation.md)",
+          "particle then rolls in its cage and the clamps' friction sets the plateau: docs/reports/validation.md)",
           kind=str, choices=("suppressed", "free")),
 ) + CLAMP_PARAMS + BRIDGE_PARAMS
 

@@ -1,6 +1,6 @@
 """E5 — two particles pulled apart (tensile test of one cohesive bridge).
 
-Scene (docs/physics.md, E5): two equal TiO2 spheres,
+Scene (docs/reports/physics.md, E5): two equal TiO2 spheres,
 r = 1e-6 m, G = 2.83e11 Pa, nu = 0.28, rho = 4240 kg/m^3, Hertz normal
 contact, tangential history, linear cohesion (sjkr or sjkr2) with gamma in
 {1e9, 5e9, 1e10} J/m^3, restitution 1e-4, friction 1e-4.
@@ -17,7 +17,7 @@ particles are prescribed anyway.  Rolling friction is left out: nothing
 rotates, so a cdt torque (which needs a relative rotation) is zero.
 ``--set clamps=four`` models the source's clamps instead (a cage of four
 clamp spheres around each particle, the upper clamps driven): the same
-bridge, recorded through the clamps' compliance (docs/validation.md).
+bridge, recorded through the clamps' compliance (docs/reports/validation.md).
 """
 
 from __future__ import annotations

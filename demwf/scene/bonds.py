@@ -34,7 +34,7 @@ positive, loads on the first particle):
 Granular contact between bonded particles: ``contact = "keep"`` (the
 default: Hertz–Mindlin of the physical spheres acts beside the bond, as in
 Potyondy & Cundall's parallel bond, and as LIGGGHTS 3.8.0 does whatever
-``special_bonds`` says: docs/bonds.md) or ``"exclude"`` (no contact while the
+``special_bonds`` says: docs/reports/bonds.md) or ``"exclude"`` (no contact while the
 bond holds; reference engine only).
 """
 

@@ -18,7 +18,7 @@ plate's vertices then lie exactly in the scene's plane.
   below its ``curvature`` of 0.256 deg); the vertices lie on the true
   surface, so a facet's middle lies ``R (1 - cos(dtheta / 2))`` (the
   sagitta) inside it.  What faceting does to contact forces is measured in
-  docs/tools.md.
+  docs/reports/tools.md.
 """
 
 from __future__ import annotations

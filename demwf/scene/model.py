@@ -131,7 +131,7 @@ class Interactions(_Model):
 
 #: LIGGGHTS 3.8.0 keeps step counts and output intervals in C ints
 MAX_STEPS = 2**31 - 1
-#: default facet angle of cylinder meshes on LIGGGHTS [deg] (see docs/tools.md for the measurement)
+#: default facet angle of cylinder meshes on LIGGGHTS [deg] (see docs/reports/tools.md for the measurement)
 DEFAULT_FACET_ANGLE = 1.0
 
 Frames = int | Literal["end", "none"]

@@ -1,6 +1,6 @@
 """Cohesive beams of scene E4's material: the scene pieces shared by beam forming and three-point bending.
 
-Material (scene E4, docs/physics.md): r = 1e-6 m, G = 9e10 Pa, nu = 0.28,
+Material (scene E4, docs/reports/physics.md): r = 1e-6 m, G = 9e10 Pa, nu = 0.28,
 rho = 4240 kg/m^3 (TiO2), sjkr2 cohesion with gamma rising 1e6 -> 2e8 ->
 2e9 -> 1e10 J/m^3 while the beam forms, cdt rolling friction, friction and
 rolling friction 1e-4, restitution 0.5.  Tools
@@ -20,7 +20,7 @@ cohesive equilibrium every contact overlaps by 0.28 r, where the Hertz
 contact is far stiffer than near first touch (the Rayleigh rule's premise),
 and a beam at rest under a strong viscous drag heats up to an rms speed of
 0.027 m/s (half that step: 0.009 m/s; measured 0.0005 m/s at 0.125 T_R, and
-decay to 6e-7 m/s at 0.112 T_R and below; docs/bending.md).  The default
+decay to 6e-7 m/s at 0.112 T_R and below; docs/reports/bending.md).  The default
 ``dt`` is therefore 6e-11 s (0.081 T_R); ``E4["dt_source"]`` keeps the
 source's value, and both beam experiments report whether a run stayed
 stable (:data:`STABLE_RMS_SPEED`).
@@ -40,7 +40,7 @@ E4 = {"radius": 1e-6, "shear_modulus": 9e10, "poisson": 0.28, "density": 4240.0,
 PARTICLE, TOOL = 1, 2
 
 #: rms speed [m/s] of a beam quenched by the viscous drag above which the run is called unstable: stable steps
-#: leave 6e-7 m/s after 1 us at m/c = 10 ns, unstable ones saturate at 5e-4 to 3e-2 m/s (docs/bending.md)
+#: leave 6e-7 m/s after 1 us at m/c = 10 ns, unstable ones saturate at 5e-4 to 3e-2 m/s (docs/reports/bending.md)
 STABLE_RMS_SPEED = 1e-4
 
 
@@ -127,7 +127,7 @@ def beam_scene(name: str, particles: ParticleTable, box_lo, box_hi, stages, *, e
     (default: E4's last value); ``tool_friction`` and ``tool_rolling_friction`` [-] between particles and
     tools (default: E4's 1e-4, as between particles); ``periodic_y`` makes the box periodic along y (a strip of
     the box's width: demwf/experiments/bend_3pt.py says why); ``rolling`` the rolling-resistance model (E4's
-    ``cdt``, or ``epsd2``: docs/bending.md compares them)."""
+    ``cdt``, or ``epsd2``: docs/reports/bending.md compares them)."""
     tool = dict(E4["tool"], name="tool")
     mat = {"name": "TiO2", "shear_modulus": E4["shear_modulus"], "poisson": E4["poisson"], "density": E4["density"]}
     e = E4["restitution"] if restitution is None else restitution

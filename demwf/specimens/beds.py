@@ -1,6 +1,6 @@
 """Cohesive beds of scene E2's material: the scene pieces shared by pours, continuations and the benchmark.
 
-Material (scene E2, see docs/physics.md): r = 1e-4 m, G = 9e7 Pa, nu = 0.28,
+Material (scene E2, see docs/reports/physics.md): r = 1e-4 m, G = 9e7 Pa, nu = 0.28,
 rho = 4240 kg/m^3, sjkr2 cohesion gamma = 1e4 J/m^3, cdt rolling friction,
 friction 0.2 and rolling friction 0.1 (1e-4 and 1e-4 while the bed forms),
 restitution 0.01 (below LIGGGHTS' floor of 0.05: substitute it there, or use

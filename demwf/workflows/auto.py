@@ -5,18 +5,18 @@
   :func:`demwf.physics.stability.time_step_limit` (bonds, the contacts at their actual
   overlaps with their damping, or the stiffest contact still to come where
   the experiment states it: ``Experiment.critical_step``).  ``SAFETY = 0.1``:
-  the stability maps (docs/sweeps.md) show impacts gaining energy from
+  the stability maps (docs/reports/sweeps.md) show impacts gaining energy from
   0.25-0.5 of their limit, and a tenth resolves the stiffest mode's period
   by about 30 steps.  When no particle is integrated (every one driven:
   the two-particle tests) the step sets no accuracy at all (order 0,
-  docs/sweeps.md), so the largest step the experiment allows is taken.
+  docs/reports/sweeps.md), so the largest step the experiment allows is taken.
 * **The loading speed** from a quasi-static bound the experiment states
   (``Experiment.auto_speed``): the damping force against the force measured
   (pair-tensile), or the inertial number ``I = gamma_dot d sqrt(rho / P)``
   below ``INERTIAL`` (GDR MiDi 2004: quasi-static below 1e-3; indent-bed).
   The bound is necessary, not sufficient: a creeping packing (E2, E4) has
-  rate-dependent properties far below it (docs/indentation.md,
-  docs/bending.md).
+  rate-dependent properties far below it (docs/reports/indentation.md,
+  docs/reports/bending.md).
 
 * **The specimen**: the ``preset`` is kept (the defaults are the smallest)
   and the experiment's measured verdict on it (``Experiment.size_economy``:

@@ -95,7 +95,7 @@ def test_pair_experiments_interchangeable(name, overrides, tmp_path):
     assert c["steps_equal"] and c["max"] < 1e-6, c
     # every analysis gives the same numbers from either result
     for key, va in a.summary.items():
-        if isinstance(va, float) and key not in ("wall_time", "compile_time", "setup_time", "prepare_time"):
+        if isinstance(va, float) and key not in ("wall_time", "compile_time", "setup_time", "prepare_time", "loop_time"):
             # error measures are round-off-sized numbers themselves: compare them absolutely
             tol = dict(abs=1e-9) if key.endswith("_rel_error") else dict(rel=1e-6, abs=1e-300)
             assert b.summary[key] == pytest.approx(va, **tol), key

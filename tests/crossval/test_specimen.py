@@ -6,7 +6,7 @@ angular velocities start a continuation of 100 steps, every step saved, on
 LIGGGHTS (1 rank) and on the reference engine (1 and 2 threads).  Contact
 history does not travel with a specimen (LIGGGHTS' read_data cannot take
 it): both engines start the continuation with zero tangential and rolling
-history.  Measured (docs/specimens.md): LIGGGHTS vs reference at step 100:
+history.  Measured (docs/reports/specimens.md): LIGGGHTS vs reference at step 100:
 force 6.6e-9, velocity 4.2e-9, position 1.3e-14 of their largest values;
 reference 2 vs 1 threads: 2e-12, 9e-12, 6e-17.
 """

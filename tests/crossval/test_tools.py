@@ -4,11 +4,11 @@ A plate is a triangle mesh on LIGGGHTS (fix move/mesh, forces from fix
 mesh/surface/stress) and an exact plane on the reference engine: forces,
 positions and the sphere's motion must agree within 1e-6 relative over
 every sample, through stops, reversals, in-plane sliding with friction,
-cohesion and rolling friction.  Measured (docs/tools.md): 1e-16 to 6e-16 for
+cohesion and rolling friction.  Measured (docs/reports/tools.md): 1e-16 to 6e-16 for
 axis-aligned plates, 5e-7 for a tilted one (float32 STL vertices).
 
 A cylinder is faceted on LIGGGHTS and exact on the reference engine: the
-tests pin the two regimes measured in docs/tools.md (edges of facets finer
+tests pin the two regimes measured in docs/reports/tools.md (edges of facets finer
 than LIGGGHTS' curvature of 0.256 deg are inactive; coarser ones are active).
 """
 

@@ -145,7 +145,7 @@ class LiggghtsEngine:
         parallelism="ranks",
         notes=("moving walls as STL meshes; fixed walls as infinite axis-aligned primitives",
                "bonds: bond_style harmonic only; bonded pairs keep their granular contact (special_bonds does not "
-               "remove it from the granular neighbour list: docs/bonds.md)"),
+               "remove it from the granular neighbour list: docs/reports/bonds.md)"),
     )
 
     def check(self, scene, options: RunOptions) -> dict:

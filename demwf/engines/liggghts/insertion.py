@@ -10,7 +10,7 @@ cross-section, stages and time step of a ``pour`` scene), demwf.workflows.beam_r
 E4's.  The particle count grows during the run, which the result file does
 not hold, so only the final state is read (from a binary ``write_dump``) and
 returned as a particle table, so the specimens can be compared (packing
-fraction, coordination, size: docs/specimens.md, docs/bending.md).
+fraction, coordination, size: docs/reports/specimens.md, docs/reports/bending.md).
 """
 
 from __future__ import annotations
