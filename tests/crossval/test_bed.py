@@ -1,12 +1,26 @@
 """A 200-particle cohesive bed poured into a periodic box, on both engines (statistical agreement).
 
 The scene is chaotic: the two engines agree to round-off for the first few
-thousand steps, then the trajectories part.  What must agree is the settled
-state's statistics over an ensemble of six pours (seeds 1-6), one LIGGGHTS
-rank, restitution 0.06 on both: mean packing fraction within 1 %, mean
-coordination within 3 %.  (The 2 000-particle version with 3 seeds per
-engine is the slow test tests/test_specimens_slow.py; figures in
-docs/specimens.md.)
+thousand steps, then the trajectories part, and any change of round-off
+(another compiler optimisation of the same kernels, e.g. Numba code compiled
+fresh against code loaded from its cache) gives another member of the same
+ensemble.  What must agree is the settled state's statistics over an
+ensemble of twelve pours (seeds 1-12), one LIGGGHTS rank, restitution 0.06
+on both.
+
+The tolerance is the ensemble's own: the difference of the two means must
+lie within four standard errors of that difference.  Measured over 24 seeds
+per engine (2026-12-22): one pour scatters by 0.0073 in packing fraction
+(1.2 %) and 0.085 in coordination (1.9 %); the means were 0.5921 vs 0.5912
+and 4.488 vs 4.511 (LIGGGHTS vs reference), differences of 0.3 and 1.1
+standard errors.  With twelve seeds the standard error of the difference is
+about 0.5 % (packing) and 0.8 % (coordination), so the test fails on an
+engine bias above about 2 % and 3 %; the test also fails if the scatter
+grows so large that it could no longer see such a bias.  (Six seeds with
+fixed floors of 1 % and 3 % failed whenever the chaotic draw was unlucky,
+and passed or failed with the state of Numba's cache.)  The 2 000-particle
+version with 3 seeds per engine is the slow test tests/test_pour_slow.py;
+figures in docs/reports/specimens.md.
 """
 
 import numpy as np
@@ -16,7 +30,9 @@ from demwf import experiments
 from demwf.experiments.pour import analyse
 from demwf.workflows import runs
 
-SEEDS = range(1, 7)
+SEEDS = range(1, 13)
+#: the largest standard error of the difference, relative to the mean, at which the test still resolves a bias
+RESOLVES = {"packing_fraction": 0.008, "coordination": 0.012}
 
 
 def test_settled_bed_statistics(tmp_path):
@@ -30,9 +46,10 @@ def test_settled_bed_statistics(tmp_path):
             s = analyse(run_on(name, scene, tmp_path / f"{name}-{seed}"), p)
             assert s["kinetic_energy"] < 1e-9  # settled (it starts near 3e-8 J during the fall)
             stats[name].append(s)
-    mean = {k: {q: np.mean([s[q] for s in v]) for q in ("packing_fraction", "coordination")}
-            for k, v in stats.items()}
-    lig, ref = mean["liggghts"], mean["reference"]
-    assert 0.45 < lig["packing_fraction"] < 0.65
-    assert abs(ref["packing_fraction"] / lig["packing_fraction"] - 1) < 0.01
-    assert abs(ref["coordination"] / lig["coordination"] - 1) < 0.03
+    lig_pack = np.mean([s["packing_fraction"] for s in stats["liggghts"]])
+    assert 0.45 < lig_pack < 0.65
+    for q, resolves in RESOLVES.items():
+        lig, ref = (np.array([s[q] for s in stats[k]]) for k in ("liggghts", "reference"))
+        se = np.sqrt(lig.var(ddof=1) / len(lig) + ref.var(ddof=1) / len(ref))  # Welch: standard error of the gap
+        assert se / lig.mean() < resolves, (q, se)
+        assert abs(ref.mean() - lig.mean()) < 4 * se, (q, lig.mean(), ref.mean(), se)
