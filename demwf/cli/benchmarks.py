@@ -51,11 +51,13 @@ def cmd_bench(args) -> int:
 
 
 def add(sub) -> None:
-    from demwf.workflows.bench import end_to_end
+    # the experiments' bench roles, read here without importing demwf.workflows.bench (Numba: 0.35 s per start)
+    from demwf import experiments
 
+    roles = [e.bench.name for e in experiments.all_experiments() if e.bench is not None]
     p = sub.add_parser("bench", help="reference engine vs LIGGGHTS: speed on a settled bed, or setup time and memory")
     p.add_argument("what", nargs="?", default="speed",
-                   choices=("speed", "setup", *end_to_end(), "parts", "threads", "compile"))
+                   choices=("speed", "setup", *roles, "parts", "threads", "compile"))
     p.add_argument("--sizes", default=None, help="particle counts (default 1000,10000,50000; setup: 10000,50000,200000)")
     p.add_argument("--steps", type=int, default=None, help="steps per run (default 2e7 / N, at least 200)")
     p.add_argument("--repeats", type=int, default=1, help="runs per configuration; the fastest counts")
