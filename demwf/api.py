@@ -19,7 +19,7 @@ from demwf.errors import InputError
 from demwf.results.run import Run
 from demwf.scene.model import Scene
 from demwf.specimens.sources import load_scene
-from demwf.workflows import runs, sweeps
+from demwf.workflows import rundirs, runs, sweeps
 
 __all__ = ["run", "run_scene", "sweep", "load", "load_scene", "Run"]
 
@@ -29,9 +29,15 @@ def _options(threads, np, substitute_restitution, timeout, progress, **extra) ->
                       timeout=timeout, progress=progress, **extra)
 
 
+def _recover(runs_dir) -> None:
+    """Keep aside the temporaries that processes killed earlier left under ``runs_dir`` (one line each)."""
+    rundirs.recover_all(Path(runs_dir))
+
+
 def run(experiment: str, engine: str = engines.DEFAULT, *, runs_dir="runs", force: bool = False,
         threads: int | None = None, np: int = 1, substitute_restitution: float | None = None,
-        timeout: float | None = None, progress: bool = True, vtk: bool = False, **params) -> Run:
+        timeout: float | None = None, progress: bool = True, vtk: bool = False, wait: bool = True,
+        **params) -> Run:
     """Run (or reuse) one experiment, as ``demwf run EXPERIMENT --set NAME=VALUE ...`` does.
 
     Parameters
@@ -56,6 +62,9 @@ def run(experiment: str, engine: str = engines.DEFAULT, *, runs_dir="runs", forc
         Show a progress bar while the engine runs.
     vtk : bool
         Also write VTK files of the frames and tools.
+    wait : bool
+        When another process is making the same run: wait for it and reuse its result (default), or raise
+        :class:`~demwf.errors.InputError` at once (``False``).
     **params
         The experiment's parameters in their units (``demwf params EXPERIMENT``), e.g. ``gamma=1e10``
         [J/m^3].
@@ -67,7 +76,8 @@ def run(experiment: str, engine: str = engines.DEFAULT, *, runs_dir="runs", forc
     """
     exp = experiments.get(experiment)
     values = exp.resolve(params)
-    opts = _options(threads, np, substitute_restitution, timeout, progress)
+    opts = _options(threads, np, substitute_restitution, timeout, progress, wait=wait)
+    _recover(runs_dir)
     out = runs.run_experiment(exp, values, engine=engine, root=str(runs_dir), force=force, options=opts, vtk=vtk)
     return Run(Path(out.path), out.summary, out.reused)
 
@@ -75,7 +85,7 @@ def run(experiment: str, engine: str = engines.DEFAULT, *, runs_dir="runs", forc
 def run_scene(scene, engine: str = engines.DEFAULT, *, label: str | None = None, runs_dir="runs",
               force: bool = False, threads: int | None = None, np: int = 1,
               substitute_restitution: float | None = None, timeout: float | None = None, progress: bool = True,
-              vtk: bool = False, overrides: dict | None = None) -> Run:
+              vtk: bool = False, overrides: dict | None = None, wait: bool = True) -> Run:
     """Run (or reuse) a scene of your own, as ``demwf run SCENE_FILE`` does.
 
     Parameters
@@ -89,7 +99,7 @@ def run_scene(scene, engine: str = engines.DEFAULT, *, label: str | None = None,
         The directory under ``runs_dir`` (default: the scene's ``experiment`` field).
     overrides : dict, optional
         A scene file only: dotted paths set before validation, e.g. ``{"stages.0.steps": 200}``.
-    runs_dir, force, threads, np, substitute_restitution, timeout, progress, vtk
+    runs_dir, force, threads, np, substitute_restitution, timeout, progress, vtk, wait
         As for :func:`run`.
 
     Returns
@@ -108,7 +118,8 @@ def run_scene(scene, engine: str = engines.DEFAULT, *, label: str | None = None,
         summary = {"scene_file": str(path), "experiment": scene.experiment}
     else:
         raise InputError(f"scene: a Scene or a scene file's path is needed, not {type(scene).__name__}")
-    opts = _options(threads, np, substitute_restitution, timeout, progress)
+    opts = _options(threads, np, substitute_restitution, timeout, progress, wait=wait)
+    _recover(runs_dir)
     out = runs.run_scene(scene, label or scene.experiment, engine, opts, str(runs_dir), force, summary=summary,
                          vtk=vtk)
     return Run(Path(out.path), out.summary, out.reused)

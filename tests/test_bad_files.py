@@ -17,7 +17,7 @@ def files(tmp_path_factory):
     """The bad inputs, made from one finished pair-tensile run."""
     d = tmp_path_factory.mktemp("bad")
     assert main(["run", "pair-tensile", "--engine", "reference", "--runs", str(d / "runs"), "--json"]) == 0
-    (run,) = (d / "runs" / "pair-tensile").iterdir()
+    (run,) = [p for p in (d / "runs" / "pair-tensile").iterdir() if p.is_dir()]  # (beside it: its lock file)
     f = {"run_of_pair_tensile": run, "missing": d / "nowhere", "empty_dir": d / "empty_dir",
          "empty_file": d / "empty.h5", "text": d / "text.txt", "binary": d / "binary.toml"}
     f["empty_dir"].mkdir()

@@ -65,7 +65,7 @@ def test_liggghts_stops_with_demwf(tmp_path, sig, ranks):
         assert not Path(f"/proc/{pid}").exists() or Path(f"/proc/{pid}/status").read_text().find("zombie") >= 0
     (kept,) = (root / "pour").glob("*.interrupted-*")
     assert (kept / "deck.in").exists() and not (kept / "result.h5").exists()
-    assert not [d for d in (root / "pour").iterdir() if d.name.startswith(".")]
+    assert not [d for d in (root / "pour").iterdir() if d.name.startswith(".") and d.is_dir()]  # (the lock stays)
 
 
 def test_reference_engine_interrupted_by_sigterm(tmp_path):

@@ -55,7 +55,7 @@ def test_the_cli_offers_a_registered_toy_experiment(toy, tmp_path, capsys, monke
     assert main(["run", "toy-bed", "--engine", "reference", "--runs", "r"]) == 0
     out = capsys.readouterr().out
     assert "toy_mean_height" in out and " m" in out.split("toy_mean_height")[1].splitlines()[0]
-    (run_dir,) = (tmp_path / "r" / "toy-bed").iterdir()
+    (run_dir,) = [p for p in (tmp_path / "r" / "toy-bed").iterdir() if p.is_dir()]
     assert (run_dir / "toy.png").is_file()
     assert main(["show", str(run_dir), "--json"]) == 0
     s = json.loads(capsys.readouterr().out)

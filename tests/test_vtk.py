@@ -26,7 +26,7 @@ def test_export_vtk(tmp_path):
                         "--runs", str(tmp_path / "runs"), "--vtk", "--json"], capture_output=True, text=True,
                        env=dict(os.environ))
     assert p.returncode == 0, p.stderr
-    run = next((tmp_path / "runs" / "user").iterdir())
+    run = next(p for p in (tmp_path / "runs" / "user").iterdir() if p.is_dir())
     res = Result(run)
     vtk = run / "vtk"
     series = ET.parse(vtk / "particles.pvd").getroot().findall(".//DataSet")

@@ -4,7 +4,7 @@
     demwf params EXPERIMENT
     demwf generate EXPERIMENT|SCENE_FILE [--set NAME=VALUE ...] [-o DIR]
     demwf run EXPERIMENT|SCENE_FILE [--engine liggghts|reference] [--set NAME=VALUE ...] [--np N]
-              [--threads N] [--json] [--force] [--vtk] [--auto]
+              [--threads N] [--json] [--force] [--vtk] [--auto] [--no-wait]
     demwf show RUN_DIR                    (several: mean and spread per engine, --keys k1,k2)
     demwf sweep EXPERIMENT|SCENE_FILE --grid NAME=V1,V2 [--grid ...] [--engine E ...] [--workers N]
                 [--executor local|dask] [--scheduler ADDRESS] [--retry-failed]
@@ -19,6 +19,7 @@
     demwf bench parts [--specimen RUN_DIR]
     demwf bench threads [--specimen RUN_DIR] [--parallel 2]
     demwf bench compile
+    demwf clean [--runs DIR] [--older-than 7d] [--kind failed|interrupted|old] [--yes]
 
 For an experiment, a value list ``--set mu=0.1,0.2`` runs one scene per value
 (all combinations when several parameters have lists).  For a scene file
@@ -35,12 +36,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from demwf.cli import benchmarks, catalog, inspection, running, studies
+from demwf.cli import benchmarks, catalog, cleaning, inspection, running, studies
 from demwf.errors import DemwfError
 from demwf.version import __version__
 
 #: the modules that add sub-commands, in the order ``demwf --help`` lists them
-COMMANDS = (catalog, running, benchmarks, inspection, studies)
+COMMANDS = (catalog, running, benchmarks, inspection, studies, cleaning)
 
 
 def build_parser() -> argparse.ArgumentParser:

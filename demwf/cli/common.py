@@ -22,7 +22,7 @@ def scene_overrides(items: list[str]) -> dict:
 def options(args, **extra) -> RunOptions:
     return RunOptions(np_ranks=getattr(args, "np", 1), threads=getattr(args, "threads", None),
                       substitute_restitution=args.substitute_restitution, timeout=getattr(args, "timeout", None),
-                      progress=not getattr(args, "json", False), **extra)
+                      progress=not getattr(args, "json", False), wait=not getattr(args, "no_wait", False), **extra)
 
 
 def parse_sets(items: list[str]) -> dict[str, list[str]]:

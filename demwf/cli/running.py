@@ -11,7 +11,7 @@ from demwf.cli.common import combinations, options, parse_sets, print_summary, s
 from demwf.errors import InputError
 from demwf.scene.files import is_scene_file
 from demwf.specimens.sources import load_scene
-from demwf.workflows import runs
+from demwf.workflows import rundirs, runs
 
 
 def cmd_generate(args) -> int:
@@ -36,6 +36,7 @@ def cmd_generate(args) -> int:
 
 def cmd_run(args) -> int:
     opts = options(args)
+    rundirs.recover_all(Path(args.runs))
     summaries = []
     if is_scene_file(args.experiment):
         import time
@@ -122,6 +123,9 @@ def add(sub) -> None:
         p.add_argument("--force", action="store_true", help="run again even if a finished run exists")
         p.add_argument("--runs", default="runs", metavar="DIR", help="root of the run directories (default runs)")
         p.add_argument("--timeout", type=float, default=None, metavar="S", help="time limit of one run [s]")
+        p.add_argument("--no-wait", action="store_true",
+                       help="fail at once, with one line, when another process is making the same run (default: "
+                            "wait for it and reuse its result)")
         p.add_argument("--vtk", action="store_true", help="also write VTK files of the frames and tools (vtk/)")
         p.add_argument("--auto", action="store_true",
                        help="choose the time step from the stiffest interaction and a quasi-static loading "

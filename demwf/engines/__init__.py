@@ -82,6 +82,9 @@ class RunOptions:
     ``time_cores`` puts the cores (``threads``, ``np_ranks``) into the hash
     too, so runs that differ only in their cores are separate runs, each
     with its own wall time (a sweep over ``threads`` or ``np`` sets it).
+    ``wait`` (not an engine option; it never enters the hash): when another
+    process is making the same run, wait for it and reuse its result
+    (True), or fail at once with one line (False, ``--no-wait``).
     """
 
     np_ranks: int = 1
@@ -93,6 +96,7 @@ class RunOptions:
     progress: bool = True
     template: str = "base.in.j2"
     time_cores: bool = False
+    wait: bool = True
 
     def __post_init__(self):
         if self.np_ranks < 1:

@@ -7,18 +7,21 @@ plots.  The hash covers the scene (header and particle table), the engine,
 the options that change its numbers and the analysis settings, so the same
 command finds the same directory and reuses it.
 
-A run is built in a hidden ``.<hash>.tmp-*`` directory and renamed into place
-only when the result, summary and plots exist.  A failed run is renamed to
-``<hash>.failed-<time>`` (inputs, log and ``error.txt`` kept), an interrupted
-one (Ctrl-C, SIGTERM) to ``<hash>.interrupted-<time>``; with ``force`` an
-existing run is moved to ``<hash>.old-<time>`` before the new one takes its
-name.
+A run is built in a hidden ``.<hash>.tmp-*`` directory, under the hash's lock
+(:mod:`demwf.workflows.rundirs`: one writer per hash; a second identical
+request waits and reuses), and renamed into place only when the result,
+summary and plots exist.  A failed run is renamed to ``<hash>.failed-<time>``
+(inputs, log and ``error.txt`` kept), an interrupted one (Ctrl-C, SIGTERM, or
+found orphaned after ``kill -9``) to ``<hash>.interrupted-<time>``; with
+``force`` an existing run is moved to ``<hash>.old-<time>`` before the new one
+takes its name.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,6 +32,7 @@ from demwf.engines import RunOptions
 from demwf.errors import DemwfError, EngineError, InputError
 from demwf.results.result import Result, ResultWriter
 from demwf.version import __version__
+from demwf.workflows import rundirs
 
 
 @dataclass(frozen=True)
@@ -36,10 +40,6 @@ class Outcome:
     path: Path
     summary: dict
     reused: bool
-
-
-def _stamp() -> str:
-    return time.strftime("%Y%m%d-%H%M%S") + f"-{os.getpid()}"
 
 
 def _json_default(o):
@@ -56,12 +56,6 @@ def write_json(path: Path, data) -> None:
     os.replace(tmp, path)
 
 
-def _finish(tmp: Path, final: Path) -> None:
-    if final.exists():
-        final.rename(final.with_name(f"{final.name}.old-{_stamp()}"))
-    tmp.rename(final)
-
-
 def is_complete(path: Path) -> bool:
     """True when ``path`` holds a finished run (summary and, if any, a complete result)."""
     if not (path / "summary.json").exists():
@@ -74,15 +68,13 @@ def is_complete(path: Path) -> bool:
     return True
 
 
-def _start(base: Path, digest: str, force: bool) -> Outcome | Path:
-    """The finished run ``base/digest`` to reuse, or a new hidden directory to build it in."""
-    final = base / digest
-    if not force and is_complete(final):
-        return Outcome(final, json.loads((final / "summary.json").read_text()), True)
-    base.mkdir(parents=True, exist_ok=True)
-    tmp = base / f".{digest}.tmp-{_stamp()}"
-    tmp.mkdir()
-    return tmp
+def _reuse(final: Path, waited: bool) -> Outcome | None:
+    """The finished run ``final`` to reuse, or None."""
+    if not is_complete(final):
+        return None
+    if waited:
+        print(f"demwf: reusing {final}, just made by another process", file=sys.stderr)
+    return Outcome(final, json.loads((final / "summary.json").read_text()), True)
 
 
 def scene_digest(scene, engine, options: RunOptions, analysis: dict | None = None) -> str:
@@ -112,44 +104,45 @@ def run_scene(scene, label: str, engine: str = engines.DEFAULT, options: RunOpti
     digest = scene_digest(scene, eng, options, analysis)
     base = Path(root) / label
     final = base / digest
-    tmp = _start(base, digest, force)
-    if isinstance(tmp, Outcome):
-        return tmp
-    try:
-        out = dict(summary or {}, hash=digest, demwf_version=__version__)
-        scene.save(tmp)
-        result = _execute(scene, eng, tmp, options, t_start)
-        prepare_time = result.prepare_time
-        values = (analyse or generic_summary)(result)
-        out.update(values)
-        out.update(result.metadata())
-        out["prepare_time"] = prepare_time
-        out["cohesion"] = scene.contact.cohesion
-        if plot is not None:
-            plot(result, values, tmp)
-        if vtk:
-            from demwf.results.vtk import export
+    if not force and (done := _reuse(final, False)):
+        return done
+    with rundirs.held(base, digest, options.wait) as waited:
+        if not force and (done := _reuse(final, waited)):
+            return done
+        tmp = rundirs.new_temporary(base, digest)
+        try:
+            out = dict(summary or {}, hash=digest, demwf_version=__version__)
+            scene.save(tmp)
+            result = _execute(scene, eng, tmp, options, t_start)
+            prepare_time = result.prepare_time
+            values = (analyse or generic_summary)(result)
+            out.update(values)
+            out.update(result.metadata())
+            out["prepare_time"] = prepare_time
+            out["cohesion"] = scene.contact.cohesion
+            if plot is not None:
+                plot(result, values, tmp)
+            if vtk:
+                from demwf.results.vtk import export
 
-            export(tmp)
+                export(tmp)
+            write_json(tmp / "summary.json", out)
+        except KeyboardInterrupt:
+            rundirs.keep_aside(tmp, final, "interrupted")
+            raise
+        except DemwfError as exc:
+            kept = rundirs.keep_aside(tmp, final, "failed")
+            (kept / "error.txt").write_text(str(exc).replace(str(tmp), str(kept)) + "\n")
+            raise type(exc)(str(exc).replace(str(tmp), str(kept))) from None
+        except Exception as exc:
+            kept = rundirs.keep_aside(tmp, final, "failed")
+            (kept / "error.txt").write_text(f"{type(exc).__name__}: {exc}\n")
+            raise EngineError(f"{label} failed after the engine run: {type(exc).__name__}: {exc} "
+                              f"(files kept in {kept})") from exc
+        out["run_dir"] = str(final)
         write_json(tmp / "summary.json", out)
-    except KeyboardInterrupt:
-        tmp.rename(base / f"{digest}.interrupted-{_stamp()}")
-        raise
-    except DemwfError as exc:
-        kept = base / f"{digest}.failed-{_stamp()}"
-        tmp.rename(kept)
-        (kept / "error.txt").write_text(str(exc).replace(str(tmp), str(kept)) + "\n")
-        raise type(exc)(str(exc).replace(str(tmp), str(kept))) from None
-    except Exception as exc:
-        kept = base / f"{digest}.failed-{_stamp()}"
-        tmp.rename(kept)
-        (kept / "error.txt").write_text(f"{type(exc).__name__}: {exc}\n")
-        raise EngineError(f"{label} failed after the engine run: {type(exc).__name__}: {exc} "
-                          f"(files kept in {kept})") from exc
-    out["run_dir"] = str(final)
-    write_json(tmp / "summary.json", out)
-    _finish(tmp, final)
-    return Outcome(final, out, False)
+        rundirs.finish(tmp, final)
+        return Outcome(final, out, False)
 
 
 def execute(scene, engine, out_dir, options: RunOptions = RunOptions(progress=False),
@@ -204,7 +197,7 @@ def run_experiment(exp, params: dict, engine: str = engines.DEFAULT, root="runs"
     analysis = {k: params[k] for k in exp.analysis_params}
     base = {"experiment": exp.name, "parameters": params}
     if exp.compute is not None:
-        return _run_compute(exp, params, root, force, base)
+        return _run_compute(exp, params, root, force, base, options.wait)
     if exp.prepare is not None:
         params = prepared(exp, params, root, options)
         base = {"experiment": exp.name, "parameters": params}
@@ -269,28 +262,36 @@ def build(exp, params: dict):
         raise InputError(f"{exp.name}: the parameters give an invalid scene: {format_validation_error(exc)}") from None
     except ValueError as exc:
         raise InputError(f"{exp.name}: cannot build the scene: {exc}") from None
+    except ArithmeticError as exc:  # overflow, division by zero: values far outside what the recipe was made for
+        defaults = {p.name: p.default for p in exp.params}
+        changed = ", ".join(f"{k} = {v}" for k, v in params.items() if k in defaults and v != defaults[k])
+        raise InputError(f"{exp.name}: the parameters ({changed or 'the defaults'}) give numbers out of range "
+                         f"({type(exc).__name__}: {exc}); choose values nearer the defaults") from None
 
 
-def _run_compute(exp, params, root, force, base) -> Outcome:
+def _run_compute(exp, params, root, force, base, wait: bool) -> Outcome:
     from hashlib import sha256
 
     text = json.dumps({"experiment": exp.name, "params": params, "version": 1}, sort_keys=True)
     digest = sha256(text.encode()).hexdigest()[:16]
     top = Path(root) / exp.name
     final = top / digest
-    tmp = _start(top, digest, force)
-    if isinstance(tmp, Outcome):
-        return tmp
-    try:
-        values, _files = exp.compute(params, tmp)
-        out = dict(base, hash=digest, demwf_version=__version__, **values)
-    except BaseException:
-        tmp.rename(top / f"{digest}.failed-{_stamp()}")
-        raise
-    out["run_dir"] = str(final)
-    write_json(tmp / "summary.json", out)
-    _finish(tmp, final)
-    return Outcome(final, out, False)
+    if not force and (done := _reuse(final, False)):
+        return done
+    with rundirs.held(top, digest, wait) as waited:
+        if not force and (done := _reuse(final, waited)):
+            return done
+        tmp = rundirs.new_temporary(top, digest)
+        try:
+            values, _files = exp.compute(params, tmp)
+            out = dict(base, hash=digest, demwf_version=__version__, **values)
+        except BaseException:
+            rundirs.keep_aside(tmp, final, "failed")
+            raise
+        out["run_dir"] = str(final)
+        write_json(tmp / "summary.json", out)
+        rundirs.finish(tmp, final)
+        return Outcome(final, out, False)
 
 
 #: the engine tag of a generated deck's directory name (``runs/<experiment>/deck-<digest>``)

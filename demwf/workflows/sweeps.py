@@ -49,6 +49,7 @@ from demwf.engines import ENGINES, RunOptions
 from demwf.errors import DemwfError, InputError
 from demwf.scene.files import is_scene_file
 from demwf.specimens.sources import load_scene
+from demwf.workflows import rundirs
 
 #: grid names that are run options of a point (each a positive integer): name -> RunOptions field
 OPTION_KNOBS = {"threads": "threads", "np": "np_ranks"}
@@ -127,9 +128,8 @@ def points(target: str, grid: dict[str, list[str]], engines: list[str]) -> list[
 
 
 def sweep_id(target: str, grid: dict, engines: list[str], options: RunOptions) -> str:
-    text = json.dumps({"target": target, "grid": grid, "engines": engines,
-                       "options": {k: v for k, v in asdict(options).items() if k not in ("progress", "timeout")}},
-                      sort_keys=True)
+    numbers = {k: v for k, v in asdict(options).items() if k not in ("progress", "timeout", "wait")}
+    text = json.dumps({"target": target, "grid": grid, "engines": engines, "options": numbers}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -210,6 +210,7 @@ def run(target: str, grid: dict[str, list[str]], engines: list[str], root="runs"
     if executor not in ("local", "dask"):
         raise InputError(f"--executor = {executor!r}: allowed values local, dask")
     pts = points(target, grid, engines)
+    rundirs.recover_all(Path(root))
     sid = sweep_id(target, grid, engines, options)
     out_dir = Path(root) / "sweeps" / sid
     out_dir.mkdir(parents=True, exist_ok=True)
