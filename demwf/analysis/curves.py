@@ -284,6 +284,11 @@ def read_xy_table(path, x_column=None, y_column=None, x_name: str = "depth", y_n
     if max(xi, yi) >= a.shape[1]:
         raise InputError(f"FILE = {str(path)!r}: {a.shape[1]} columns; --{x_name}-column {xi}, --{y_name}-column "
                          f"{yi}: allowed range [0, {a.shape[1] - 1}]")
+    for name, col in ((x_name, xi), (y_name, yi)):
+        bad = np.nonzero(~np.isfinite(a[:, col]))[0]
+        if len(bad):
+            raise InputError(f"FILE = {str(path)!r}: data row {bad[0] + 1} column {col} ({name}): not a finite "
+                             f"number ({a[bad[0], col]})")
     return a[:, xi], a[:, yi]
 
 

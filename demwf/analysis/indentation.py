@@ -233,7 +233,8 @@ def curve(h, F, R, loading, unloading, min_recovery: float = 0.0) -> dict:
     order = np.argsort(hl)
     out["mesarovic_fleck_depth"] = hmf
     out["mesarovic_fleck_force"] = float(np.interp(hmf, hl[order], Fl[order])) if hl.max() >= hmf else math.nan
-    k = int(np.argmax(hl))
-    out["max_depth"], out["max_force"] = float(hl[k]), float(Fl[k])
+    # the peak load of the loading part (a spike of either sign after it, or at the deepest sample, is not it)
+    out["max_depth"], out["max_force"] = float(hl.max()), float(Fl.max())
+    out["force_at_max_depth"] = float(Fl[int(np.argmax(hl))])
     out.update(oliver_pharr(h[unloading], F[unloading], R, min_recovery=min_recovery))
     return out

@@ -301,7 +301,7 @@ def plot(result, summary, p, out_dir):
     if summary.get("resolved"):
         hf, m = summary["final_depth"], summary["unloading_exponent"]
         hm = summary["max_depth"]
-        Pm = summary["max_force"]
+        Pm = summary["force_at_max_depth"]
         x = np.linspace(hf, hm, 50)
         ax.plot(x * 1e6, Pm * ((x - hf) / (hm - hf)) ** m * 1e3, "C2--", lw=1, label=f"Oliver-Pharr fit, m = {m:.2f}")
     ax.legend(fontsize=7)

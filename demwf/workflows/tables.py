@@ -46,10 +46,25 @@ def _read(path: Path, x_column, y_column, x_name, x_scale, y_scale):
     return x * x_scale, y * y_scale
 
 
+def _plausible(path: Path, x, F, x_name: str, limit: float, limit_name: str) -> None:
+    """Refuse, in one line, a record whose force or length would be misread: the push counted negative (a
+    sign convention), or lengths beyond what the tool allows (a unit off by 1e3 or 1e6)."""
+    loading, _ = phases(x)
+    Fl = F[loading]
+    if Fl.max() <= 0 or (np.median(Fl) < 0 and -Fl.min() > Fl.max()):
+        raise InputError(f"FILE = {str(path)!r}: the force is negative while loading (peak {Fl.min():.4g} N): a "
+                         f"push must be positive; give --force-scale with a minus sign (e.g. -1, or -1e-3 for mN)")
+    if x.max() > limit:
+        raise InputError(f"FILE = {str(path)!r}: the largest {x_name}, {x.max():.4g} m, exceeds the {limit_name} "
+                         f"({limit:.4g} m): is the {x_name} unit right? (--{x_name}-scale, e.g. 1e-3 for mm, "
+                         "1e-6 for um)")
+
+
 def indentation(args, path: Path, out: Path) -> dict:
     """Indentation analyses of a force–depth table (``args``: radius, width [m], columns, scales, resolution)."""
     _positive(args, ("radius", "width"), "indenter")
     h, F = _read(path, args.depth_column, args.force_column, "depth", args.depth_scale, args.force_scale)
+    _plausible(path, h, F, "depth", args.radius, "indenter radius")
     loading, unloading = phases(h)
     try:
         s = ind.curve(h, F, args.radius, loading, unloading, min_recovery=args.resolution)
@@ -78,6 +93,7 @@ def bending(args, path: Path, out: Path) -> dict:
                          "correction)")
     d, F = _read(path, args.deflection_column, args.force_column, "deflection", args.deflection_scale,
                  args.force_scale)
+    _plausible(path, d, F, "deflection", args.span / 2, "half span")
     loading, unloading = phases(d)
     try:
         s = bd.curve(d, F, args.span, args.width, args.height, loading, unloading, poisson=args.poisson)
