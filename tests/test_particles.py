@@ -135,7 +135,7 @@ def test_recipes():
     assert 0.15 < fill < 0.26  # the grid spacing is rounded to fit the periodic width (measured 0.18)
     other = loose_column(20000, 1e-4, (0, 0, 0), (3e-3, 1e-3, 0.5), fill=0.25, seed=4, periodic=(True, True, False))
     assert other.digest() != col.digest()
-    with pytest.raises(InputError, match=r"particles.fill = 0.6: allowed range \(0, 0.45\]"):
+    with pytest.raises(InputError, match=r"particles.fill = 0.6: allowed range \[1e-06, 0.45\]"):
         loose_column(10, 1e-4, (0, 0, 0), (1e-3, 1e-3, 1e-3), fill=0.6)
 
 

@@ -44,7 +44,10 @@ class Param:
         return f"{lb}{lo}, {hi}{rb}"
 
     def _fail(self, value) -> InputError:
-        value = f"{value:g}" if isinstance(value, float) else value
+        if isinstance(value, float):
+            value = f"{value:g}"
+        elif not isinstance(value, str) or not value or not value.isprintable() or value != value.strip():
+            value = repr(value)  # an empty, blank or control-character value, shown as typed (and on one line)
         unit = f" {self.unit}" if self.unit and self.unit != "-" else ""
         return InputError(f"{self.name} = {value}: allowed range {self.range_text()}{unit}")
 

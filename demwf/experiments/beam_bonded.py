@@ -53,7 +53,7 @@ PARAMS = (
     Param("test", "cantilever", "-", "cantilever (tip load) or wave (axial pulse)", kind=str,
           choices=("cantilever", "wave")),
     Param("n_bonds", None, "-", "number of bonds N (N + 1 spheres; default 10 for the cantilever, 100 for the "
-          "wave)", kind=int, lo=1, lo_open=False),
+          "wave)", kind=int, lo=1, lo_open=False, hi=1e6, hi_open=False),
     Param("load_fraction", 0.01, "-", "tip force / the force that breaks the root bond in bending (sigma_max = "
           "1e5 Pa)", lo=0.0),
     Param("damping_ratio", 0.7, "-", "viscous drag as a fraction of the fundamental mode's critical damping",

@@ -76,12 +76,14 @@ from demwf.specimens.recipes import loose_column
 
 PARAMS = (
     Param("n", None, "-", "number of spheres (derived: the source's 729, rounded to 730, at radius 1 um, and "
-          "730 (1 um / radius)^3 for other radii, the same volume)", kind=int, lo=2, lo_open=False),
+          "730 (1 um / radius)^3 for other radii, the same volume)", kind=int, lo=2, lo_open=False, hi=1e7,
+          hi_open=False),
     Param("radius", E4["radius"], "m", "sphere radius (E4's 1 um; smaller spheres resolve the same box finer: "
           "docs/reports/sweeps.md, resolution)", lo=0.0),
     Param("width", E4["box"][1], "m", "box width along y (the source's 10 um)", lo=0.0),
     Param("height", E4["box"][2], "m", "box height along z (the source's 10 um)", lo=0.0),
-    Param("fill", 0.4, "-", "solid fraction of the loose column", lo=0.0, hi=0.45, hi_open=False),
+    Param("fill", 0.4, "-", "solid fraction of the loose column", lo=1e-6, hi=0.45, lo_open=False,
+          hi_open=False),
     Param("seed", 1, "-", "random seed of the column", kind=int, lo=0, lo_open=False),
     Param("periodic_width", False, "-", "periodic along y (a strip of the box's width, no side walls) instead of "
           "a free beam (docs/reports/bending.md: a free beam of frictionless spheres rolls off the supports)", kind=bool),

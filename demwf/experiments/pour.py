@@ -44,11 +44,12 @@ from demwf.specimens.sources import check_compatible, open_run
 from demwf.specimens.statistics import bed_statistics
 
 PARAMS = (
-    Param("n", 2000, "-", "number of spheres", kind=int, lo=1, lo_open=False),
+    Param("n", 2000, "-", "number of spheres", kind=int, lo=1, lo_open=False, hi=1e7, hi_open=False),
     Param("width", 3e-3, "m", "box length along x (periodic)", lo=0.0),
     Param("depth", 1e-3, "m", "box length along y (periodic)", lo=0.0),
     Param("radius", E2["radius"], "m", "sphere radius", lo=0.0),
-    Param("fill", 0.25, "-", "solid fraction of the loose column", lo=0.0, hi=0.45, hi_open=False),
+    Param("fill", 0.25, "-", "solid fraction of the loose column", lo=1e-6, hi=0.45, lo_open=False,
+          hi_open=False),
     Param("seed", 1, "-", "random seed of the column", kind=int, lo=0, lo_open=False),
     Param("restitution", E2["restitution"], "-", "coefficient of restitution (source 0.01; LIGGGHTS needs > 0.05)",
           lo=0.0, hi=1.0, hi_open=False),

@@ -30,7 +30,7 @@ Vec3 = tuple[float, float, float]
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)  # every number finite
 
 
 class Material(_Model):
@@ -438,6 +438,9 @@ class Scene(_Model):
         if sum(s.steps for s in self.stages) > MAX_STEPS:
             raise ValueError(f"stages: {sum(s.steps for s in self.stages)} steps in all; allowed range [0, {MAX_STEPS}]")
         dt, tr = self.dt, self.rayleigh_step
+        if not (math.isfinite(dt) and dt > 0):  # a fraction of a Rayleigh step that over- or underflows
+            raise ValueError(f"timestep: dt = {dt:.4g} s (T_R = {tr:.4g} s); allowed range (0, inf) s: the "
+                             "materials' moduli or the fraction are too extreme")
         if dt > tr and not self.timestep.allow_above_rayleigh:
             raise ValueError(
                 f"timestep: dt = {dt:.4g} s is {dt / tr:.3g} T_R, above the Rayleigh step; "

@@ -25,6 +25,11 @@ from demwf.physics.contacts import count_contacts
 from demwf.scene.particles import ParticleTable
 
 
+def _whole(v) -> bool:
+    """A finite whole number (an int, or a float without a fraction)."""
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and int(v) == v
+
+
 def lattice(nx: int, ny: int, nz: int, radius: float, spacing: float | None = None, origin=(0.0, 0.0, 0.0),
             type: int = 1, group: str = "free") -> ParticleTable:
     """Simple-cubic stack of spheres (see the module docstring).
@@ -41,8 +46,11 @@ def lattice(nx: int, ny: int, nz: int, radius: float, spacing: float | None = No
         Centre of the first sphere [m].
     """
     for name, v in (("nx", nx), ("ny", ny), ("nz", nz)):
-        if int(v) != v or v < 1:
+        if not _whole(v) or v < 1:
             raise InputError(f"particles.{name} = {v}: allowed range [1, inf) (integers)")
+    if nx * ny * nz > MAX_PARTICLES:
+        raise InputError(f"particles.nx, ny, nz = {nx}, {ny}, {nz}: {nx * ny * nz:g} spheres; allowed up to "
+                         f"{MAX_PARTICLES:g}")
     if not radius > 0:
         raise InputError(f"particles.radius = {radius}: allowed range (0, inf) m")
     a = 2.0 * radius if spacing is None else float(spacing)
@@ -53,6 +61,14 @@ def lattice(nx: int, ny: int, nz: int, radius: float, spacing: float | None = No
     n = len(pos)
     return ParticleTable(np.arange(1, n + 1), np.full(n, type), np.full(n, float(radius)), pos,
                          group=np.full(n, group))
+
+
+#: the most spheres a recipe makes (a larger table needs more memory than a workstation has: 1e7 spheres are
+#: about 2 GB of state)
+MAX_PARTICLES = 10**7
+
+#: the sparsest loose column [-]: spheres about 160 radii apart; sparser grids are refused
+FILL_MIN = 1e-6
 
 
 def loose_column(n: int, radius: float, lo, hi, fill: float = 0.25, seed: int = 1, gap: float = 0.01,
@@ -79,10 +95,11 @@ def loose_column(n: int, radius: float, lo, hi, fill: float = 0.25, seed: int = 
         Axes (x, y) along which the region is periodic: the grid then keeps
         its spacing across the boundary (z is never periodic here).
     """
-    if int(n) != n or n < 1:
-        raise InputError(f"particles.n = {n}: allowed range [1, inf) (integers)")
-    if not 0 < fill <= 0.45:
-        raise InputError(f"particles.fill = {fill}: allowed range (0, 0.45] (solid fraction of the loose column)")
+    if not _whole(n) or not 1 <= n <= MAX_PARTICLES:
+        raise InputError(f"particles.n = {n}: allowed range [1, {MAX_PARTICLES:g}] (integers)")
+    if not FILL_MIN <= fill <= 0.45:  # below FILL_MIN the grid is so sparse that positions lose their digits
+        raise InputError(f"particles.fill = {fill}: allowed range [{FILL_MIN:g}, 0.45] (solid fraction of the loose "
+                         "column)")
     rmax = float(radius_max if radius_max is not None else radius)
     if not 0 < radius <= rmax:
         raise InputError(f"particles.radius = {radius}: allowed range (0, radius_max] m")
@@ -95,6 +112,11 @@ def loose_column(n: int, radius: float, lo, hi, fill: float = 0.25, seed: int = 
     a = (4.0 / 3.0 * math.pi * rmean3 / fill) ** (1.0 / 3.0)
     a = max(a, 2.0 * rmax * (1.0 + gap) * 1.000001)
     per = np.asarray(periodic, bool)
+    sites = np.prod([(hi[k] - lo[k]) / a + 1 for k in range(2)])
+    if not sites <= 10 * n + 1e5:  # (also NaN) a region this wide is a sparse floor, not a column
+        raise InputError(f"particles.lo/hi: the region is {hi[0] - lo[0]:g} x {hi[1] - lo[1]:g} m wide, "
+                         f"{sites:.3g} grid sites per layer for {n} spheres at fill {fill:g}: not a column; "
+                         "narrow the region or raise n")
     ax, step = [], []
     for k in range(2):
         L = hi[k] - lo[k]

@@ -52,8 +52,9 @@ def from_source(spec: dict, base: Path) -> ParticleTable:
         raise InputError(f"particles: unknown parameter {unknown[0]!r} of recipe {name}; allowed: {', '.join(allowed)}")
     try:
         return RECIPES[name](**args)
-    except TypeError as exc:
-        raise InputError(f"particles (recipe {name}): {exc}") from None
+    except (TypeError, ValueError, ArithmeticError) as exc:  # a text or list where a number goes, an overflow
+        given = ", ".join(f"{k} = {v!r}" for k, v in args.items())
+        raise InputError(f"particles (recipe {name}: {given}): {type(exc).__name__}: {exc}") from None
 
 
 def _resolve(path, base: Path) -> Path:
