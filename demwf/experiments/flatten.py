@@ -22,7 +22,7 @@ from demwf import plotting
 from demwf.errors import InputError
 from demwf.experiments import Experiment, Param
 from demwf.specimens.sources import open_run
-from demwf.specimens.statistics import bed_statistics
+from demwf.specimens.statistics import SHOWN, bed_statistics
 
 PARAMS = (
     Param("specimen", None, "-", "the poured bed to flatten (RUN_DIR of a pour)", kind=str),
@@ -105,14 +105,7 @@ EXPERIMENT = Experiment(
     name="flatten-bed",
     title="flatten a poured bed with a plate (the source's E2/E3 preparation)",
     order=60,
-    shown=(
-        ("n_particles", ""),
-        ("packing_fraction", ""),
-        ("coordination", ""),
-        ("bed_height", "m"),
-        ("kinetic_energy", "J"),
-        ("max_speed", "m/s"),
-    ),
+    shown=SHOWN,
     params=PARAMS,
     template="base.in.j2",
     build_scene=build_scene,

@@ -41,7 +41,7 @@ from demwf.experiments import Experiment, Param
 from demwf.specimens.beds import E2, bed_scene
 from demwf.specimens.recipes import loose_column
 from demwf.specimens.sources import check_compatible, open_run
-from demwf.specimens.statistics import bed_statistics
+from demwf.specimens.statistics import SHOWN, bed_statistics
 
 PARAMS = (
     Param("n", 2000, "-", "number of spheres", kind=int, lo=1, lo_open=False, hi=1e7, hi_open=False),
@@ -137,14 +137,7 @@ EXPERIMENT = Experiment(
     name="pour",
     title="cohesive bed of E2's material poured into a periodic box (a specimen for bulk tests)",
     order=50,
-    shown=(
-        ("n_particles", ""),
-        ("packing_fraction", ""),
-        ("coordination", ""),
-        ("bed_height", "m"),
-        ("kinetic_energy", "J"),
-        ("max_speed", "m/s"),
-    ),
+    shown=SHOWN,
     params=PARAMS,
     template="base.in.j2",
     build_scene=build_scene,

@@ -9,6 +9,17 @@ import numpy as np
 from demwf.physics.contacts import count_contacts
 
 
+#: the summary keys of :func:`bed_statistics` a bed experiment shows, with their units (pour, flatten-bed)
+SHOWN = (
+    ("n_particles", ""),
+    ("packing_fraction", ""),
+    ("coordination", ""),
+    ("bed_height", "m"),
+    ("kinetic_energy", "J"),
+    ("max_speed", "m/s"),
+)
+
+
 def bed_statistics(position, radius, mass, velocity, omega, box_lo, box_hi, periodic, floor: float | None = None,
                    bins_per_radius: int = 2) -> dict:
     """Summary of a bed resting on a floor (z up), in O(N log N).
