@@ -64,6 +64,11 @@ def main(argv=None) -> int:
     except DemwfError as exc:
         print(f"demwf: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except OSError as exc:  # a full disk or a read-only file system outside a run's own writing
+        from demwf.workflows.runs import os_reason
+
+        print(f"demwf: error: {os_reason(exc)}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt as exc:
         name = "SIGTERM" if isinstance(exc, Terminated) else "interrupt"
         print(f"demwf: {name}: the engine was stopped; the unfinished run was kept as *.interrupted-* and is not "

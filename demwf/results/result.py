@@ -51,6 +51,7 @@ complete-looking result.  :class:`Result` reads one frame at a time.
 from __future__ import annotations
 
 import datetime as _dt
+import errno
 import json
 import os
 from functools import cached_property
@@ -65,6 +66,10 @@ SCHEMA_VERSION = 2
 STATE = ("position", "velocity", "omega", "force")
 #: samples buffered in memory before they are appended to the file
 _SAMPLE_BUFFER = 4096
+#: free space [bytes] the writer leaves on the result's file system: a write that would eat into it stops the run
+#: with ENOSPC before HDF5 starts it (HDF5 1.14 meeting a full disk half-way leaves its file objects broken, and
+#: freeing them can crash the process)
+DISK_MARGIN = 8 << 20
 
 
 class ResultWriter:
@@ -83,8 +88,9 @@ class ResultWriter:
         self.path = Path(path)
         self.part = self.path.with_name(self.path.name + ".part")
         self.scene = scene
-        self.h5 = h5py.File(self.part, "w")
         self.n = len(scene.particles)
+        self._room(self.n * 64 + 65536)
+        self.h5 = h5py.File(self.part, "w")
         a = self.h5.attrs
         a["schema"] = "demwf-result"
         a["schema_version"] = SCHEMA_VERSION
@@ -110,6 +116,14 @@ class ResultWriter:
         self._frames = None
         self._nframes = 0
         self._rows = 0
+
+    def _room(self, nbytes: int) -> None:
+        """Refuse, as OSError ENOSPC, to write ``nbytes`` more when they would leave less than DISK_MARGIN free."""
+        st = os.statvfs(self.part.parent)
+        free = st.f_bavail * st.f_frsize
+        if free < nbytes + DISK_MARGIN:
+            raise OSError(errno.ENOSPC, f"No space left on device: {free / 1e6:.3g} MB free, {nbytes / 1e6:.3g} MB to "
+                          f"write and {DISK_MARGIN / 1e6:.3g} MB kept free", str(self.part))
 
     # -- samples ---------------------------------------------------------------
     def _make_series(self):
@@ -153,6 +167,7 @@ class ResultWriter:
         ds = self._series
         n0 = ds["series/step"].shape[0]
         m = len(self._buf)
+        self._room(m * 8 * sum(int(np.prod(d.shape[1:])) for d in ds.values()))
 
         def put(path, values):
             d = ds[path]
@@ -222,6 +237,7 @@ class ResultWriter:
         if self._nframes and step <= int(fr["step"][self._nframes - 1]):
             return  # already written at this step (a stage boundary)
         k, r0, r1 = self._nframes, self._rows, self._rows + len(ids)
+        self._room(len(ids) * 8 * (1 + 3 * len(STATE)))
         for name, v in (("step", step), ("time", step * self.scene.dt), ("stage", stage), ("offset", r1)):
             d = fr[name]
             d.resize(d.shape[0] + 1, axis=0)
@@ -235,6 +251,7 @@ class ResultWriter:
 
     def final(self, step: int, ids, state: dict) -> None:
         """The state after the last step (rows in ``ids`` order)."""
+        self._room(len(ids) * 8 * (1 + 3 * len(STATE)))
         g = self.h5.require_group("final")
         g.attrs["step"] = int(step)
         g["id"] = np.asarray(ids)
@@ -277,12 +294,18 @@ class ResultWriter:
         return self.path
 
     def abort(self) -> None:
-        """Close without marking complete (the ``.part`` file stays, incomplete)."""
+        """Close without marking complete (the ``.part`` file stays, incomplete).  What cannot be written any
+        more (a full disk) is dropped: the error that stopped the run is the one to report."""
         if self.h5.id.valid:
             try:
                 self._flush()
+            except OSError:
+                self._buf.clear()
             finally:
-                self.h5.close()
+                try:
+                    self.h5.close()
+                except OSError:
+                    pass
 
     def __enter__(self):
         return self

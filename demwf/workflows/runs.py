@@ -132,17 +132,40 @@ def run_scene(scene, label: str, engine: str = engines.DEFAULT, options: RunOpti
             raise
         except DemwfError as exc:
             kept = rundirs.keep_aside(tmp, final, "failed")
-            (kept / "error.txt").write_text(str(exc).replace(str(tmp), str(kept)) + "\n")
+            _note(kept, str(exc).replace(str(tmp), str(kept)))
             raise type(exc)(str(exc).replace(str(tmp), str(kept))) from None
+        except OSError as exc:  # the disk full, a quota, a file system gone read-only, while writing the run
+            kept = rundirs.keep_aside(tmp, final, "failed")
+            reason = (f"{label}: writing the run failed: {os_reason(exc)} (files kept in {kept}, not complete)"
+                      .replace(str(tmp), str(kept)))
+            _note(kept, reason)
+            raise EngineError(reason) from None
         except Exception as exc:
             kept = rundirs.keep_aside(tmp, final, "failed")
-            (kept / "error.txt").write_text(f"{type(exc).__name__}: {exc}\n")
+            _note(kept, f"{type(exc).__name__}: {exc}")
             raise EngineError(f"{label} failed after the engine run: {type(exc).__name__}: {exc} "
                               f"(files kept in {kept})") from exc
         out["run_dir"] = str(final)
         write_json(tmp / "summary.json", out)
         rundirs.finish(tmp, final)
         return Outcome(final, out, False)
+
+
+def os_reason(exc: OSError) -> str:
+    """One line for an OSError: the system's words for its errno (h5py's messages run over several lines)."""
+    if exc.errno:
+        words = exc.strerror if exc.strerror and "\n" not in exc.strerror else os.strerror(exc.errno)
+        where = f" ({exc.filename})" if exc.filename else ""
+        return f"{words} [errno {exc.errno}]{where}"
+    return " ".join(str(exc).split())
+
+
+def _note(kept: Path, reason: str) -> None:
+    """``error.txt`` in the kept run; on a full disk the reason is still raised, only this note is lost."""
+    try:
+        (kept / "error.txt").write_text(reason + "\n")
+    except OSError:
+        pass
 
 
 def execute(scene, engine, out_dir, options: RunOptions = RunOptions(progress=False),

@@ -37,7 +37,9 @@ the replacement is written into the deck, the result file and the summary.
 from __future__ import annotations
 
 import os
+import re
 import shutil
+import signal
 import threading
 import time
 from pathlib import Path
@@ -128,6 +130,47 @@ def find_binary() -> str:
             "install it (apt-get install liggghts) or set DEMWF_LIGGGHTS to the binary's path"
         )
     return found
+
+
+#: how mpirun names a rank that died (Open MPI 4: "mpirun noticed that process rank 1 with PID 123 on node vm
+#: exited on signal 9 (Killed).")
+_RANK_DIED = re.compile(r"process rank (\d+) .*exited on signal (\d+)(?: \(([^)]*)\))?")
+
+
+def failure_reason(rc: int, log_text: str) -> str | None:
+    """The one line that says why a LIGGGHTS run failed (None: it did not), from its exit code and output.
+
+    In order: LIGGGHTS' own ``ERROR`` line (lost atoms get their usual causes added), lost atoms without one,
+    a rank that mpirun saw die of a signal, LIGGGHTS itself killed by a signal, then a non-zero exit with the
+    last line of output that is not a rule or blank.
+    """
+    lines = [ln.strip() for ln in log_text.splitlines()]
+    error = next((ln for ln in lines if "ERROR" in ln), None)
+    if error is not None:
+        if "Lost atoms" in error:
+            return (f"LIGGGHTS failed: {error}: particles left the box or their positions became NaN "
+                    "(an unstable time step, or a box too small)")
+        return f"LIGGGHTS failed: {error}"
+    if any("Lost atoms" in ln for ln in lines):
+        return "LIGGGHTS lost atoms (particles left the box)"
+    died = next((m for ln in lines if (m := _RANK_DIED.search(ln))), None)
+    if died is not None:
+        rank, sig, what = died.groups()
+        return (f"LIGGGHTS MPI rank {rank} died of signal {sig} ({what or _signal_name(int(sig))}) and mpirun "
+                "stopped the run (killed from outside, or out of memory?)")
+    if rc < 0:
+        return f"LIGGGHTS was killed by signal {-rc} ({_signal_name(-rc)}; killed from outside, or out of memory?)"
+    if rc != 0:
+        tail = next((ln for ln in reversed(lines) if ln and set(ln) - set("-=*")), "no output")
+        return f"LIGGGHTS exited with code {rc}: {tail}"
+    return None
+
+
+def _signal_name(sig: int) -> str:
+    try:
+        return signal.Signals(sig).name
+    except ValueError:
+        return "unknown signal"
 
 
 class LiggghtsEngine:
@@ -243,14 +286,9 @@ class LiggghtsEngine:
         log_text = "\n".join((run_dir / f).read_text(errors="replace") for f in (SCREEN_FILE, LOG_FILE)
                              if (run_dir / f).exists())
         version = next((ln.strip() for ln in log_text.splitlines() if ln.startswith("LIGGGHTS (Version")), "")
-        errors = [ln.strip() for ln in log_text.splitlines() if "ERROR" in ln]
-        if errors:
-            raise EngineError(f"LIGGGHTS failed: {errors[0]} (deck and log kept in {run_dir})")
-        if "Lost atoms" in log_text:
-            raise EngineError(f"LIGGGHTS lost atoms (particles left the box); deck and log kept in {run_dir}")
-        if rc != 0:
-            tail = log_text.strip().splitlines()[-1:] or [""]
-            raise EngineError(f"LIGGGHTS exited with code {rc}: {tail[0]} (deck and log kept in {run_dir})")
+        reason = failure_reason(rc, log_text)
+        if reason:
+            raise EngineError(f"{reason} (deck and log kept in {run_dir})")
         stream.ingest(done=True)
         stream.finish()
         return {

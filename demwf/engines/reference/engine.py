@@ -7,6 +7,7 @@ import time
 
 import numba
 import numpy as np
+from demwf_engine.system import LostParticle
 
 from demwf.engines import Capabilities, RunOptions
 from demwf.engines.reference.arrays import CHUNK, _warm_up, material_table, model_codes, system_of
@@ -16,7 +17,10 @@ from demwf.interrupts import deferred
 from demwf.scene import bonds as bondlib
 from demwf.scene.plan import stage_plan
 from demwf.version import __version__
-from demwf_engine.system import LostParticle
+
+#: the state is checked for NaN and inf at least every this many steps (and at every sample), so a blow-up is
+#: reported near the step it happens (its cost: one pass over the particle arrays per check)
+CHECK_EVERY = 10_000
 
 
 class ReferenceEngine:
@@ -85,7 +89,7 @@ class ReferenceEngine:
         plan = stage_plan(scene)
         bond_rows = scene.bond_probe_rows
         seen_broken = sysm.bonds[5] != 0
-        chunk = max(1, CHUNK // max(n, 1))
+        chunk = min(max(1, CHUNK // max(n, 1)), CHECK_EVERY)
         setup_time = None
         loop_time = 0.0
 
@@ -147,9 +151,11 @@ class ReferenceEngine:
                         if fr is not None:
                             nxt = min(nxt, fr)
                         t1 = time.perf_counter()
+                        checked = sysm.step
                         with deferred():
                             sysm.advance(nxt - sysm.step, dt, mats, model, reset, gravity)
                         loop_time += time.perf_counter() - t1
+                        _blown_up(sysm, checked, dt)
                         record_breaks()
                         bar.update(sysm.step - bar.n)
                         if sysm.step % sp.output_every == 0 or sysm.step == sp.end:
@@ -194,6 +200,20 @@ def _final_bonds(scene, sysm):
     state = rebase_state(scene.bond_model, Bd[0], Bd[3], q_of_id)
     t = scene.bonds
     return bondlib.BondTable(t.i, t.j, t.length, state, Bd[5])
+
+
+def _blown_up(sysm, checked: int, dt: float) -> None:
+    """Raise an EngineError naming the first particle whose position, velocity or spin is NaN or inf, with the
+    steps between which it happened (``checked``: the step of the last check that passed)."""
+    P = sysm.P
+    bad = ~np.isfinite(P[:, :3]).all(axis=(1, 2))
+    if not bad.any():
+        return
+    row = int(np.argmax(bad))
+    q = ("position", "velocity", "omega")[int(np.argmax(~np.isfinite(P[row, :3]).all(axis=1)))]
+    raise EngineError(f"reference engine: the {q} of particle id {int(sysm.I[5][row])} became NaN or inf between "
+                      f"step {checked} and step {sysm.step} (t = {checked * dt:.6g} to {sysm.step * dt:.6g} s), "
+                      f"{int(bad.sum())} particle(s) in all (an unstable time step?)")
 
 
 def _finite(state, step):
