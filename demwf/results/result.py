@@ -316,6 +316,21 @@ class ResultWriter:
         return False
 
 
+def version_mismatch(path, version: int) -> str:
+    """The line for a result file of another schema version.  A reader reads its own version only: a field
+    added in a way old readers can ignore keeps the version, any other change raises it.  No migration exists
+    from version 1 (demwf before streamed results: one whole-run layout) to 2; a run directory keeps its
+    ``scene.json``, so ``demwf run DIR/scene.json`` makes the result again."""
+    from demwf.version import __version__
+
+    if version > SCHEMA_VERSION:
+        return (f"{path}: result schema_version {version}, written by a newer demwf; this demwf ({__version__}) "
+                f"reads schema_version {SCHEMA_VERSION}: upgrade demwf (pip install -U demwf) to read it")
+    return (f"{path}: result schema_version {version}, written by an older demwf; this demwf reads schema_version "
+            f"{SCHEMA_VERSION} and has no migration from {version}: run it again "
+            f"(demwf run {Path(path).parent / 'scene.json'})")
+
+
 class Result:
     """Read-only, lazy view of a result file (see the module docstring for the schema).
 
@@ -337,9 +352,9 @@ class Result:
         with h5py.File(path, "r") as h5:
             if h5.attrs.get("schema") != "demwf-result":
                 raise ValueError(f"{path} is not a demwf result file")
-            if int(h5.attrs.get("schema_version", 0)) != SCHEMA_VERSION:
-                raise ValueError(f"{path} has schema_version {h5.attrs.get('schema_version')}, this demwf reads "
-                                 f"{SCHEMA_VERSION}: run it again")
+            version = int(h5.attrs.get("schema_version", 0))
+            if version != SCHEMA_VERSION:
+                raise ValueError(version_mismatch(path, version))
             if not bool(h5.attrs.get("complete", False)):
                 raise ValueError(f"{path} is incomplete (the run was interrupted)")
             self.attrs = {k: (v.item() if hasattr(v, "item") else v) for k, v in h5.attrs.items()}
