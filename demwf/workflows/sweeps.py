@@ -39,14 +39,16 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import logging
 import math
 import os
+import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from demwf.engines import ENGINES, RunOptions
-from demwf.errors import DemwfError, InputError
+from demwf.errors import DemwfError, EngineError, InputError
 from demwf.scene.files import is_scene_file
 from demwf.specimens.sources import load_scene
 from demwf.workflows import rundirs
@@ -133,8 +135,44 @@ def sweep_id(target: str, grid: dict, engines: list[str], options: RunOptions) -
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def run_point(point: Point, root: str, options: dict, retry_failed: bool = False) -> dict:
-    """Run (or reuse) one point; return its row.  Never raises for a failing point."""
+def run_point(point: Point, root: str, options: dict, retry_failed: bool = False, marks: str | None = None) -> dict:
+    """Run (or reuse) one point; return its row.  Never raises for a failing point.
+
+    ``marks``: a directory where the point leaves ``<index>`` (holding its process id) while it runs, so that
+    a sweep whose worker died can tell which points were running in it."""
+    global _RUNNING
+    mark = Path(marks) / str(point.index) if marks else None
+    if mark is not None:
+        mark.write_text(f"{os.getpid()}\n")
+    _RUNNING = True
+    try:
+        return _run_point(point, root, options, retry_failed)
+    finally:
+        _RUNNING = False
+        if mark is not None:
+            mark.unlink(missing_ok=True)
+
+
+_RUNNING = False
+
+
+def _pool_worker() -> None:
+    """Initializer of a local pool's processes.  When one worker dies, concurrent.futures stops the others with
+    SIGTERM: a point running there unwinds as interrupted (its run kept aside, its mark removed: it was not
+    the cause), an idle worker just exits."""
+    import signal
+
+    from demwf import interrupts
+
+    def on_term(signum, frame):
+        if not _RUNNING:
+            os._exit(128 + signum)
+        interrupts.handler(signum, frame)
+
+    signal.signal(signal.SIGTERM, on_term)
+
+
+def _run_point(point: Point, root: str, options: dict, retry_failed: bool) -> dict:
     from demwf import experiments
     from demwf.workflows import runs
 
@@ -227,37 +265,118 @@ def run(target: str, grid: dict[str, list[str]], engines: list[str], root="runs"
         bar.set_postfix_str(f"failed {sum(r['status'] == 'failed' for r in rows)}", refresh=False)
         _write(rows, out_dir)
 
+    marks = out_dir / ".running"
+    marks.mkdir(exist_ok=True)
+    args = (str(root), opts, retry_failed, str(marks))
     try:
         if executor == "local" and workers == 1:
             for p in pts:
-                done(run_point(p, str(root), opts, retry_failed))
+                done(run_point(p, *args))
         elif executor == "local":
-            from concurrent.futures import ProcessPoolExecutor, as_completed
-
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                futs = [pool.submit(run_point, p, str(root), opts, retry_failed) for p in pts]
-                for f in as_completed(futs):
-                    done(f.result())
+            _local_pool(pts, workers, args, marks, done)
         else:
-            from distributed import Client, LocalCluster, as_completed
+            _dask(pts, workers, scheduler, args, done, len(pts))
+    finally:
+        bar.close()
+        rundirs.recover_all(Path(root))  # what a dead worker left is kept aside now, not at the next start
+    table = _table(rows)
+    return table, out_dir
 
-            cluster = None
+
+#: a point whose worker dies while running it is run once more; a second death records it as failed
+ATTEMPTS = 2
+DIED = (f"the worker process running it died {ATTEMPTS} times (killed from outside, out of memory, or a crash "
+        "in the engine); the rest of the sweep went on")
+
+
+def _failed_row(p: Point, reason: str) -> dict:
+    return {"point": p.index, "engine": p.engine, **p.overrides, "status": "failed", "reason": reason,
+            "reused": False, "wall_time": float("nan")}
+
+
+def _local_pool(pts, workers, args, marks: Path, done) -> None:
+    """The points on a process pool.  A worker that dies breaks the whole pool (concurrent.futures stops the
+    other workers): the points still marked as running in ``marks`` were in the worker that died and get a
+    strike (the others unwound and removed their marks: :func:`_pool_worker`); every unfinished point goes to
+    a new pool; a point with ATTEMPTS strikes is a failed row."""
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures.process import BrokenProcessPool
+
+    strikes: dict[int, int] = {}
+    pending = list(pts)
+    while pending:
+        with ProcessPoolExecutor(max_workers=workers, initializer=_pool_worker) as pool:
+            futs = {pool.submit(run_point, p, *args): p for p in pending}
+            pending = []
+            for f in as_completed(futs):
+                try:
+                    done(f.result())
+                except BrokenProcessPool:
+                    pending.append(futs[f])
+        for p in list(pending):
+            mark = marks / str(p.index)
+            if mark.exists():
+                mark.unlink()
+                strikes[p.index] = strikes.get(p.index, 0) + 1
+                if strikes[p.index] >= ATTEMPTS:
+                    pending.remove(p)
+                    done(_failed_row(p, DIED))
+        if pending:
+            print(f"demwf: a sweep worker died; {len(pending)} unfinished point(s) go to new workers",
+                  file=sys.stderr)
+
+
+def _dask(pts, workers, scheduler, args, done, total) -> None:
+    """The points on dask.distributed.  A worker that dies takes its point to another worker once (the
+    scheduler's ``allowed-failures``, set to ATTEMPTS - 1 on the local cluster demwf starts); a point that
+    kills ATTEMPTS workers is a failed row (an external scheduler keeps its own settings: start it with
+    ``DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=1`` and ``..._WORKER_SATURATION=1.0`` for the same).
+    A scheduler that cannot be reached, or that goes away, is one line: the finished points are on disk, and
+    the same sweep started again resumes from them."""
+    from concurrent.futures import CancelledError
+
+    import dask
+    from distributed import Client, LocalCluster, as_completed
+    from distributed.scheduler import KilledWorker
+
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)  # the line below says what went wrong, once
+    cluster = None
+    finished = 0
+    try:
+        # worker-saturation 1: a worker holds only the point it runs, so a worker's death counts against that
+        # point alone (at dask's default, 1.1, the next point waits queued on the worker and is blamed too)
+        with dask.config.set({"distributed.scheduler.allowed-failures": ATTEMPTS - 1,
+                              "distributed.scheduler.worker-saturation": 1.0}):
             if scheduler is None:
                 cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                        dashboard_address=None)
-            client = Client(scheduler or cluster)
             try:
-                futs = [client.submit(run_point, p, str(root), opts, retry_failed, pure=False) for p in pts]
-                for f in as_completed(futs):
+                client = Client(scheduler or cluster, timeout=DASK_CONNECT)
+            except (OSError, TimeoutError) as exc:
+                raise InputError(f"--scheduler {scheduler}: no dask scheduler answers there "
+                                 f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]}); start it "
+                                 "(dask scheduler) or leave --scheduler out for a local cluster") from None
+        try:
+            futs = {client.submit(run_point, p, *args, pure=False): p for p in pts}
+            for f in as_completed(futs):
+                try:
                     done(f.result())
-            finally:
-                client.close()
-                if cluster is not None:
-                    cluster.close()
+                except KilledWorker:
+                    done(_failed_row(futs[f], DIED))
+                finished += 1
+        finally:
+            client.close()
+    except (OSError, TimeoutError, CancelledError) as exc:
+        raise EngineError(f"the dask scheduler went away after {finished} of {total} points "
+                          f"({type(exc).__name__}); the finished points are kept: run the same sweep again to "
+                          "resume") from None
     finally:
-        bar.close()
-    table = _table(rows)
-    return table, out_dir
+        if cluster is not None:
+            cluster.close()
+
+
+#: seconds to wait for a dask scheduler to answer
+DASK_CONNECT = 20
 
 
 def _table(rows):
