@@ -68,3 +68,37 @@ def test_bond_instability_shows_as_breakage(tmp_path, frac, broken):
     n = len(res.broken["bond"])
     assert (n > 0.5 * len(sc.bonds)) if broken else n == 0
     assert max(np.abs(res.frame(k)["velocity"]).max() for k in range(res.n_frames)) < 1e-2
+
+
+def test_debris_and_outcome_from_a_broken_chain():
+    """Three spheres in a row, bonded 1-2 and 2-3; bond 2-3 broke and sphere 3 rose 0.5 mm above the top layer:
+    two pieces, one sphere detached, and it is debris (it rose more than a diameter above the top layer)."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from demwf.experiments import lattice_bonded as lb
+    from demwf.scene.bonds import BondTable
+
+    r = 1e-4
+    ids = np.array([1, 2, 3])
+    z0 = np.full(3, r)
+    bonds = BondTable(np.array([1, 2]), np.array([2, 3]), np.array([2 * r, 2 * r]))
+    sc = SimpleNamespace(particles=SimpleNamespace(radius=np.full(3, r)), bonds=bonds, meta={"top_z": r})
+    frames = [{"position": np.column_stack([[0, 2 * r, 4 * r], [0, 0, 0], z0 + dz])} for dz in ([0, 0, 0],
+                                                                                                [0, 0, 5e-4])]
+    res = SimpleNamespace(scene=sc, particles={"id": ids}, broken={"bond": np.array([1])},
+                          final={"position": frames[-1]["position"]})
+    d = lb.debris(res, frames)
+    assert (d["n_pieces"], d["n_detached"], d["n_debris"], d["debris_ids"]) == (2, 1, 1, "3")
+    assert d["debris_max_height"] == pytest.approx(r + 5e-4)
+    line = lb.outcome(dict(d, height_loss=0.2, bonds_broken=1, n_bonds=2, stable=True, stable_criterion=""))
+    assert line.startswith("collapse: the top layer away from the indenter sank 20 %") and line.endswith("stable")
+    res.broken = {"bond": np.array([], int)}
+    assert lb.debris(res, frames)["n_debris"] == 0  # risen but still bonded: not debris
+
+
+def test_harmonic_bonds_come_with_a_caveat():
+    exp = experiments.get("lattice-bonded")
+    assert exp.caveat(exp.resolve()) is None
+    assert "no shear stiffness" in exp.caveat(exp.resolve({"bond": "harmonic"}))

@@ -4,8 +4,8 @@ A run's hash names its directory (``runs/<experiment>/<hash>``): it covers the s
 table), the engine, the options that change its numbers and the analysis settings.  A change of code that
 changes any of them would orphan every stored run and specimen, so these hashes are pinned here.  They were
 computed before the redesign of issue 26 (layered packages) moved any code, and the moved code must give them
-unchanged.  The specimens the bulk experiments need are deterministic: the stored strip of tests/data (bend-3pt)
-and a lattice bed run for zero steps (its final state is its initial state, bit for bit, on any machine).
+unchanged.  A scene changed on purpose gets a new pin, with the old one and the reason beside it.  The
+specimens the bulk experiments need are deterministic: the stored strip of tests/data (bend-3pt) and a lattice bed run for zero steps (its final state is its initial state, bit for bit, on any machine).
 """
 
 from pathlib import Path
@@ -43,8 +43,10 @@ PINNED = {
     ("pair-bonded", (), "reference"): "dcfa9ffcc60e27ba",
     ("pair-bonded", (("law", "harmonic"),), "liggghts"): "27cfd65399784288",
     ("beam-bonded", (), "reference"): "002970a84e1910f4",
-    ("lattice-bonded", (), "reference"): "28c68c287f54780f",
-    ("lattice-bonded", (("bond", "harmonic"), ("restitution", "0.1")), "liggghts"): "fec299db339cd0b9",
+    # changed on purpose (issue 29, item 7): the lattice's box got a lid, so a sphere thrown off is debris, not
+    # a lost atom; before: 28c68c287f54780f and fec299db339cd0b9
+    ("lattice-bonded", (), "reference"): "9df5283854fbcb81",
+    ("lattice-bonded", (("bond", "harmonic"), ("restitution", "0.1")), "liggghts"): "ebc9713e0a9f869b",
 }
 #: force-law needs no engine: its hash is that of its parameters
 PINNED_COMPUTE = {("force-law", ()): "ddbc5de7574f5aa9"}

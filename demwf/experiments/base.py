@@ -129,7 +129,8 @@ class Experiment:
     What the faces show of it: ``shown`` the summary keys ``demwf run`` prints, in order, with their units;
     ``chart`` what ``demwf chart speed-accuracy`` sweeps by default (a :class:`Chart`); ``bench`` its role
     in ``demwf bench`` (a :class:`Bench`, for an end-to-end benchmark); ``order`` its place in ``demwf
-    list``.
+    list``; ``caveat(p) -> str | None``, where given, says before a run starts why these parameters cannot
+    give a stable run (printed on stderr, and kept in the summary as ``caveat``).
     """
 
     name: str
@@ -150,6 +151,7 @@ class Experiment:
     chart: Chart | None = None
     bench: Bench | None = None
     order: int = 1000
+    caveat: Callable | None = None
 
     def param(self, name: str) -> Param:
         for p in self.params:

@@ -3,7 +3,8 @@
 Scene E1 (docs/reports/bonds.md): spheres r = 1e-4 m of TiO2 (G = 9e10 Pa, nu = 0.28,
 rho = 4240 kg/m^3), restitution 0.01, friction and rolling friction (cdt)
 1e-4, gravity -100 m/s^2 along z, in a box of 3.83 x 3.83 x 3.88 mm with a
-floor and four side walls; bonds between every pair closer than twice the
+floor, four side walls and a lid (demwf's: a sphere thrown off the breaking
+lattice stays in the box as debris instead of ending the run); bonds between every pair closer than twice the
 contact radius 1.3e-4 m (the six neighbours of a simple cubic stack);
 S_n = S_t = 1e5 (read as N/mm^3 by default, ``normal_stiffness_per_area``
 1e14 N/m^3; 1e5 N/m^3 is the other reading), sigma_max = tau_max = 1e5 Pa,
@@ -31,7 +32,12 @@ spheres at least R + 2 r away from the indenter's axis over its start),
 finite numbers and no particle left the box (the engines fail the run
 otherwise) and no sphere ever moved faster than ``stable_speed`` (default
 10 x the indenter's fastest speed: 3 m/s), ``bond_dt_critical`` (the bonds'
-2 / omega_max, demwf.physics.stability) and ``dt_over_critical``.
+2 / omega_max, demwf.physics.stability) and ``dt_over_critical``.  The
+physical outcome, apart from the numerical verdict: ``collapse`` (the
+height loss above 5 %), the debris (:func:`debris`: ``n_pieces``,
+``n_detached``, ``n_debris``, ``debris_ids``, ``debris_max_height``,
+``debris_final_height``) and ``outcome`` (:func:`outcome`), one line saying
+both.
 """
 
 from __future__ import annotations
@@ -112,6 +118,9 @@ def build_scene(p):
              dict(name="right", kind="plane", type=1, point=[W, 0, 0], direction=[-1, 0, 0]),
              dict(name="front", kind="plane", type=1, point=[0, 0, 0], direction=[0, 1, 0]),
              dict(name="back", kind="plane", type=1, point=[0, D, 0], direction=[0, -1, 0]),
+             # a lid at the top of the box: a sphere thrown off the breaking lattice is debris that stays in the
+             # box (it bounces off the lid) instead of ending the run as a lost atom
+             dict(name="lid", kind="plane", type=1, point=[0, 0, H], direction=[0, 0, -1]),
              dict(name=INDENTER, kind="cylinder", type=1, point=[0.5 * W, 0.5 * D, zc], direction=[0, 1, 0],
                   radius=R, length=D, motion=dict(kind="fixed"))]
     ts = dict(value=p["dt"], allow_above_rayleigh=True) if p["dt"] else dict(rayleigh_fraction=p["dt_fraction"],
@@ -175,7 +184,8 @@ def analyse(result, p):
     names = np.array([s.name for s in sc.stages])[result.stage]
     br = result.broken
     t, h = height_series(result)
-    speeds = [float(np.linalg.norm(result.frame(k)["velocity"], axis=1).max()) for k in range(result.n_frames)]
+    frames = [result.frame(k) for k in range(result.n_frames)]
+    speeds = [float(np.linalg.norm(f["velocity"], axis=1).max()) for f in frames]
     out = {"n_particles": int(result.attrs["n_particles"]), "n_bonds": len(sc.bonds),
            "bonds_broken": int(len(br["bond"])), "bonds_broken_tensile": int((br["mode"] == 1).sum()),
            "bonds_broken_shear": int((br["mode"] == 2).sum()),
@@ -190,7 +200,57 @@ def analyse(result, p):
     out["dt_over_critical"] = sc.dt / bc["dt_critical"]
     load = names == "load"
     out["max_load_force"] = float(F[load].max()) if load.any() else math.nan
+    out.update(debris(result, frames))
+    out["collapse"] = bool(out["height_loss"] > COLLAPSE)
+    out["outcome"] = outcome(out)
     return out
+
+
+#: the top layer's height loss away from the indenter above which the lattice counts as collapsed
+COLLAPSE = 0.05
+
+
+def debris(result, frames) -> dict:
+    """The spheres thrown off the lattice: cut off from its largest piece (the spheres joined by unbroken
+    bonds), and risen above the top layer by more than one diameter in some frame.  ``n_pieces`` (pieces
+    of the lattice at the end, single spheres included), ``n_detached`` (spheres outside the largest piece),
+    ``n_debris``, ``debris_ids`` (up to 20, the highest first, comma-separated), ``debris_max_height`` [m]
+    (the highest any rose; the lid at the box top stops them) and ``debris_final_height`` [m] (where that
+    one ended); nan without debris."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    sc = result.scene
+    ids = result.particles["id"]
+    n = len(ids)
+    r = float(sc.particles.radius.max())
+    bonds = sc.bonds
+    whole = np.ones(len(bonds), bool)
+    whole[np.asarray(result.broken["bond"], int)] = False
+    row = np.searchsorted(ids, bonds.i[whole]), np.searchsorted(ids, bonds.j[whole])
+    pieces, label = connected_components(coo_matrix((np.ones(len(row[0])), row), shape=(n, n)), directed=False)
+    detached = label != np.argmax(np.bincount(label))
+    zmax = np.max([f["position"][:, 2] for f in frames], axis=0) if frames else np.full(n, -np.inf)
+    thrown = detached & (zmax > sc.meta["top_z"] + 2 * r)
+    top = np.nonzero(thrown)[0][np.argsort(-zmax[thrown])]
+    return {"n_pieces": int(pieces), "n_detached": int(detached.sum()), "n_debris": int(thrown.sum()),
+            "debris_ids": ",".join(str(int(ids[k])) for k in top[:20]),
+            "debris_max_height": float(zmax[top[0]]) if len(top) else math.nan,
+            "debris_final_height": float(result.final["position"][top[0], 2]) if len(top) else math.nan}
+
+
+def outcome(out: dict) -> str:
+    """One line: what happened to the lattice (physics), then whether the run was numerically sound."""
+    loss = out["height_loss"]
+    if loss > COLLAPSE:
+        shape = f"collapse: the top layer away from the indenter sank {100 * loss:.3g} %"
+    elif loss < -COLLAPSE:
+        shape = f"the top layer away from the indenter rose {-100 * loss:.3g} % (the lattice was lifted)"
+    else:
+        shape = f"no collapse: the top layer away from the indenter moved {-100 * loss:+.3g} %"
+    return (f"{shape}; {out['bonds_broken']} of {out['n_bonds']} bonds broken, {out['n_pieces']} piece(s), "
+            f"{out['n_debris']} sphere(s) thrown off; numerically "
+            f"{'stable' if out['stable'] else 'UNSTABLE (' + out['stable_criterion'] + ': not met)'}")
 
 
 def plot(result, summary, p, out_dir):
@@ -209,6 +269,16 @@ def plot(result, summary, p, out_dir):
     return paths
 
 
+def caveat(p) -> str | None:
+    """Why harmonic bonds cannot give a stable run of this scene (said before it starts)."""
+    if p["bond"] != "harmonic":
+        return None
+    return ("harmonic bonds are central springs: a simple cubic lattice of them has no shear stiffness (a "
+            "mechanism), so under the indenter its columns fold and spheres outrun stable_speed; the small preset "
+            "ended with stable = false on both engines (2026-12-22: peak indenter force 952 N reference, 2 224 N "
+            "LIGGGHTS). Use bond=parallel (the default) or objective for the source's E1")
+
+
 EXPERIMENT = Experiment(
     name="lattice-bonded",
     title="E1: bonded simple-cubic lattice under a cylindrical indenter",
@@ -219,7 +289,10 @@ EXPERIMENT = Experiment(
         ("bonds_broken", ""),
         ("n_particles", ""),
         ("max_speed", "m/s"),
+        ("n_debris", ""),
+        ("collapse", ""),
         ("stable", ""),
+        ("outcome", ""),
     ),
     chart=Chart("dt_fraction", ("0.05", "0.1", "0.2", "0.3", "0.5"),
                 ("max_indenter_force", "height_loss", "bonds_broken")),
@@ -227,5 +300,6 @@ EXPERIMENT = Experiment(
     build_scene=build_scene,
     analyse=analyse,
     plot=plot,
+    caveat=caveat,
     doc=__doc__,
 )

@@ -226,6 +226,10 @@ def run_experiment(exp, params: dict, engine: str = engines.DEFAULT, root="runs"
         base = {"experiment": exp.name, "parameters": params}
     t0 = time.perf_counter()
     scene = build(exp, params)
+    caveat = exp.caveat(params) if exp.caveat is not None else None
+    if caveat:
+        print(f"demwf: note: {exp.name}: {caveat}", file=sys.stderr)
+        base["caveat"] = caveat
     if least_physics:
         from demwf.physics.economy import least_physics as economise
 
