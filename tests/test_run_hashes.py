@@ -5,7 +5,8 @@ table), the engine, the options that change its numbers and the analysis setting
 changes any of them would orphan every stored run and specimen, so these hashes are pinned here.  They were
 computed before the redesign of issue 26 (layered packages) moved any code, and the moved code must give them
 unchanged.  A scene changed on purpose gets a new pin, with the old one and the reason beside it.  The
-specimens the bulk experiments need are deterministic: the stored strip of tests/data (bend-3pt) and a lattice bed run for zero steps (its final state is its initial state, bit for bit, on any machine).
+specimens the bulk experiments need are deterministic: the stored strip of tests/data (bend-3pt) and a lattice bed
+run for zero steps (its final state is its initial state, bit for bit, on any machine).
 """
 
 from pathlib import Path
