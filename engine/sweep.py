@@ -54,8 +54,8 @@ BLK = 64
 (DX, DY, DZ, RSQ, RADSUM, RI, RJ, REFF, MEFF, VRX, VRY, VRZ, WIX, WIY, WIZ, WJX, WJY, WJZ,
  H0, H1, H2, HR0, HR1, HR2, ES, GS, CN, CT, MU, GAM, MUR,
  ENX, ENY, ENZ, VT1, VT2, VT3, DELTAN, CRI, CRJ, KN, KT, GT, FN, FTOT, FCAP,
- FT1, FT2, FT3, FX, FY, FZ, TIX, TIY, TIZ, TJX, TJY, TJZ) = tuple(k * BLK for k in range(58))
-NFIELD = 58
+ FT1, FT2, FT3, FX, FY, FZ, TIX, TIY, TIZ, TJX, TJY, TJZ, COFF) = tuple(k * BLK for k in range(59))
+NFIELD = 59
 #: integer fields: i, j, list entry
 II, JJ, KK = 0, BLK, 2 * BLK
 # the gather's fill count is unsigned (an index Numba cannot prove non-negative costs a compare and a
@@ -98,6 +98,7 @@ def _gather2(nb_, b, bi, rollh, typ, mats, T, rolling_history):
             b[MU + m] = mats[4, ti, tj]
             b[GAM + m] = mats[5, ti, tj]
             b[MUR + m] = mats[6, ti, tj]
+            b[COFF + m] = mats[7, ti, tj]
 
 
 @njit(**FAST)
@@ -111,6 +112,7 @@ def _fill_params(b, mats):
         b[MU + m] = mats[4, 0, 0]
         b[GAM + m] = mats[5, 0, 0]
         b[MUR + m] = mats[6, 0, 0]
+        b[COFF + m] = mats[7, 0, 0]
 
 
 @njit(**FAST)
@@ -161,10 +163,13 @@ def _law(nb_, b, model, shear_update, dt, wall):
             b[FCAP + m] = b[FN + m]
     elif coh == 2:
         for m in range(nb_):
+            # the cohesion spheres' overlap (COFF = 1 - lambda, GAM holds gamma lambda: demwf.physics.analytic.
+            # PairLaw); lambda = 1 gives DELTAN itself, bit for bit
+            dc = max(b[DELTAN + m] - b[COFF + m] * b[RADSUM + m], 0.0)
             if wall:  # (a loop-invariant branch: LLVM unswitches it)
-                A = 2.0 * math.pi * b[RI + m] * b[DELTAN + m]
+                A = 2.0 * math.pi * b[RI + m] * dc
             else:
-                A = 4.0 * math.pi * b[REFF + m] * b[DELTAN + m]
+                A = 4.0 * math.pi * b[REFF + m] * dc
             Fc = -b[GAM + m] * A
             b[FTOT + m] = b[FN + m] + Fc
             b[FCAP + m] = b[FN + m] + Fc if tred else b[FN + m]
@@ -406,6 +411,7 @@ def _walls(a, b_, P, I, pwf, pwl, W, wkind, wtyp, whist, wforce, mats, model, sh
         b[HR0 + m], b[HR1 + m], b[HR2 + m] = whist[i, w, 3], whist[i, w, 4], whist[i, w, 5]
         b[ES + m], b[GS + m], b[CN + m], b[CT + m] = mats[0, ti, tw], mats[1, ti, tw], mats[2, ti, tw], mats[3, ti, tw]
         b[MU + m], b[GAM + m], b[MUR + m] = mats[4, ti, tw], mats[5, ti, tw], mats[6, ti, tw]
+        b[COFF + m] = mats[7, ti, tw]
         bi[II + m], bi[JJ + m] = i, w
         m += 1
         if m == BLK:

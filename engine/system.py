@@ -21,10 +21,11 @@ Arrays (``P`` and ``I`` are permuted in place at every neighbour rebuild;
 ``W`` (5, nw, 3)
     wall point [m], unit direction, (radius, length, -) [m], velocity [m/s],
     point at the last rebuild.
-``mats`` (7, T, T)
+``mats`` (8, T, T)
     per type pair: E* [Pa], G* [Pa], normal and tangential damping prefactors
     (gamma = c sqrt(sqrt(R* d) m*)), friction, cohesion energy density
-    [J/m^3], rolling friction.
+    [J/m^3], rolling friction, cohesion offset factor (the cohesive overlap
+    is the overlap less this times the radius sum; block kernel only).
 ``model`` (5,) int64
     tangential (0 no_history, 1 history), cohesion (0 none, 1 sjkr, 2 sjkr2,
     3 doubled), rolling (0 none, 1 cdt, 2 epsd2), limitForce, tangential_reduce.

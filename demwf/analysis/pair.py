@@ -42,8 +42,11 @@ def pair_law_of(result) -> tuple[analytic.PairLaw, float, float]:
     sc = result.scene
     m = sc.materials[0]
     r1, r2 = result.particles["radius"][:2]
-    gamma = sc.interactions.cohesion_energy_density[0][0]
-    law = analytic.PairLaw(r1, r2, m.E, m.poisson, m.E, m.poisson, gamma, sc.contact.cohesion)
+    it = sc.interactions
+    gamma = it.cohesion_energy_density[0][0]
+    law = analytic.PairLaw(r1, r2, m.E, m.poisson, m.E, m.poisson, gamma, sc.contact.cohesion,
+                           it.cohesion_radius_ratio[0][0] if it.cohesion_radius_ratio else 1.0,
+                           it.tangential_scale[0][0] if it.tangential_scale else 1.0)
     # both particles are driven by fix move, none frozen: m* = m1 m2 / (m1 + m2)
     m1, m2 = result.particles["mass"][:2]
     e = result.substitutions.get("restitution", {}).get("used", sc.interactions.restitution[0][0])
@@ -215,7 +218,7 @@ def shear(result, l_bridge: float, A_bridge: float, stage: int = 1) -> dict:
         d, law.Es, law.Rs, ms, e) * g["vn"][sel]
     coulomb = float(np.mean(mu * np.abs(fn_cap[-n_tail:])))
     d_held = float(g["d"][sel][0])
-    kt_an = float(analytic.mindlin_stiffness(d_held, law.Gs, law.Rs))
+    kt_an = float(law.tangential_stiffness(d_held))
     extra = {}
     if clamp_probes(result, "upper"):
         u = clamp_travel(result, 0)[sel]

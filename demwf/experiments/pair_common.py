@@ -30,6 +30,11 @@ MATERIAL_PARAMS = (
     Param("poisson", 0.28, "-", "Poisson ratio", lo=-1.0, hi=0.5),
     Param("density", 4240.0, "kg/m^3", "particle density", **POS),
     Param("gamma", 5e9, "J/m^3", "cohesion energy density", **POS),
+    Param("r_cohesion", None, "m", "cohesion radius r_c (at most the radius): cohesion acts between spheres of "
+          "radius r_c at the same centres, Hertz keeps the radius (sjkr2, reference engine; default: the radius)",
+          **POS),
+    Param("tangential_scale", 1.0, "-", "factor on the Mindlin tangential stiffness, the Coulomb cap unchanged "
+          "(reference engine)", **POS),
     Param("cohesion", "sjkr2", "-", "cohesion area variant (sjkr = lens area, sjkr2 = 4 pi R* d, "
           "doubled = lens area at twice the overlap: reference engine only)", kind=str,
           choices=("sjkr", "sjkr2", "doubled")),
@@ -60,10 +65,21 @@ def material(p) -> Material:
     return Material(name="TiO2", shear_modulus=p["shear_modulus"], poisson=p["poisson"], density=p["density"])
 
 
+def cohesion_ratio(p) -> float:
+    """lambda = r_cohesion / radius (1 without r_cohesion); a one-line error above 1."""
+    rc = p.get("r_cohesion")
+    if rc is None:
+        return 1.0
+    if rc > p["radius"]:
+        raise InputError(f"r_cohesion = {rc:g} m: allowed range (0, {p['radius']:g}] m (at most the radius)")
+    return rc / p["radius"]
+
+
 def pair_law(p) -> analytic.PairLaw:
     m = material(p)
     r = p["radius"]
-    return analytic.PairLaw(r, r, m.E, m.poisson, m.E, m.poisson, p["gamma"], p["cohesion"])
+    return analytic.PairLaw(r, r, m.E, m.poisson, m.E, m.poisson, p["gamma"], p["cohesion"], cohesion_ratio(p),
+                            p.get("tangential_scale", 1.0))
 
 
 def bridge_geometry(p) -> tuple[float, float]:
@@ -168,6 +184,9 @@ def pair_scene(p, experiment: str, overlap: float, stages: list[Stage], motions:
     probes = [Probe(name="lower", particle=1), Probe(name="upper", particle=2)]
     mats, e, mu, gamma = [material(p)], p["restitution"], p["mu"], p["gamma"]
     inter = dict(restitution=[[e]], friction=[[mu]], cohesion_energy_density=[[gamma]])
+    lam, st = cohesion_ratio(p), p.get("tangential_scale", 1.0)
+    extensions = {k: v for k, v in (("cohesion_radius_ratio", lam), ("tangential_scale", st)) if v != 1.0}
+    inter.update({k: [[v]] for k, v in extensions.items()})  # absent when neutral: the scene (and its hash) as before
     if clamps:
         cg = clamp_geometry(p)
         meta = {**meta, **cg, "clamps": "four"}
@@ -183,6 +202,7 @@ def pair_scene(p, experiment: str, overlap: float, stages: list[Stage], motions:
         mats.append(material(p).model_copy(update={"name": "clamp"}))
         inter = dict(restitution=[[e, e], [e, e]], friction=[[mu, mu], [mu, mu]],
                      cohesion_energy_density=[[gamma, 0.0], [0.0, 0.0]])
+        inter.update({k: [[v, 1.0], [1.0, 1.0]] for k, v in extensions.items()})  # the clamps' contacts: plain
         stages = [st.model_copy(update={"motions": _to_clamps(st.motions)}) for st in stages]
         motions = _to_clamps(motions) | {g: Motion(kind="free", spin=spin) for g in ("lower", "upper")}
     return Scene(

@@ -53,7 +53,7 @@ def build_scene(p):
                          "driven, so neither rotates)")
     law = pair_law(p)
     d = p["hold_factor"] * equilibrium_overlap(p)
-    slip = p["mu"] * float(analytic.hertz_force(d, law.Es, law.Rs)) / float(analytic.mindlin_stiffness(d, law.Gs, law.Rs))
+    slip = p["mu"] * float(analytic.hertz_force(d, law.Es, law.Rs)) / float(law.tangential_stiffness(d))
     v = p["velocity"]
     steps = steps_for(p, p["shear_factor"] * slip, "shear")
     stages = [

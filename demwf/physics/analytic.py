@@ -201,15 +201,36 @@ class PairLaw:
         Cohesion energy density [J/m^3].
     variant : str
         Cohesion area variant, one of :data:`AREA_VARIANTS`.
+    cohesion_radius_ratio : float
+        lambda in (0, 1]: cohesion acts between two smaller spheres of radii lambda r1, lambda r2 at the
+        same centres (demwf's reading of the source's chapter 7 "cohesion radius"): their overlap
+        ``d - (1 - lambda)(r1 + r2)`` and radii give the cohesive area; the Hertz and tangential laws keep
+        the physical radii.  1 (the default) is the plain law.
+    tangential_scale : float
+        s_t > 0 multiplying the Mindlin stiffness 8 G* sqrt(R* d); the Coulomb cap is unchanged.
     """
 
-    def __init__(self, r1, r2, E1, nu1, E2, nu2, gamma, variant="sjkr2"):
+    def __init__(self, r1, r2, E1, nu1, E2, nu2, gamma, variant="sjkr2", cohesion_radius_ratio=1.0,
+                 tangential_scale=1.0):
         if variant not in AREA_VARIANTS:
             raise ValueError(f"variant must be one of {AREA_VARIANTS}, got {variant!r}")
         self.r1, self.r2, self.gamma, self.variant = r1, r2, gamma, variant
         self.Es = effective_youngs(E1, nu1, E2, nu2)
         self.Gs = effective_shear(E1, nu1, E2, nu2)
         self.Rs = effective_radius(r1, r2)
+        self.ratio = float(cohesion_radius_ratio)
+        self.tangential_scale = float(tangential_scale)
+        #: overlap [m] at which the cohesion spheres start to overlap
+        self.offset = (1.0 - self.ratio) * (r1 + r2)
+
+    def _cohesion(self, d, slope=False):
+        x = np.asarray(d, float) - self.offset
+        f = cohesion_area_slope if slope else cohesion_area
+        return self.gamma * f(x, self.ratio * self.r1, self.ratio * self.r2, self.variant)
+
+    def tangential_stiffness(self, d):
+        """The no-slip tangential stiffness s_t 8 G* sqrt(R* d) [N/m] at overlap d [m]."""
+        return self.tangential_scale * mindlin_stiffness(d, self.Gs, self.Rs)
 
     def force(self, d, vn=0.0, ms=None, e=None):
         """Net normal force [N] at overlap d [m]; positive = repulsive.
@@ -218,14 +239,14 @@ class PairLaw:
         towards each other), ``ms`` [kg] and ``e`` [-] the LIGGGHTS viscous
         term ``+gamma_n vn`` is included.
         """
-        F = hertz_force(d, self.Es, self.Rs) - self.gamma * cohesion_area(d, self.r1, self.r2, self.variant)
+        F = hertz_force(d, self.Es, self.Rs) - self._cohesion(d)
         if ms is not None and e is not None:
             F = F + normal_damping_coefficient(d, self.Es, self.Rs, ms, e) * vn
         return np.where(np.asarray(d) > 0, F, 0.0)
 
     def slope(self, d):
         """dF/dd [N/m] of the elastic + cohesive law (tangent stiffness)."""
-        return hertz_stiffness(d, self.Es, self.Rs) - self.gamma * cohesion_area_slope(d, self.r1, self.r2, self.variant)
+        return hertz_stiffness(d, self.Es, self.Rs) - self._cohesion(d, slope=True)
 
     # -- characteristic points -------------------------------------------
     def _bisect(self, f, lo, hi, iters=200):
@@ -253,15 +274,18 @@ class PairLaw:
         """
         if self.gamma <= 0:
             return 0.0
-        if self.variant == "sjkr2":
-            return float((3.0 * math.pi * self.gamma * math.sqrt(self.Rs) / self.Es) ** 2)
+        if self.variant == "sjkr2" and self.offset == 0.0:
+            return float((3.0 * math.pi * self.gamma * self.ratio * math.sqrt(self.Rs) / self.Es) ** 2)
+        # the stable equilibrium: where the force turns from attraction to repulsion (with an offset the
+        # force is repulsive below it as well, so the last such turn)
         f = lambda x: float(self.force(x))  # noqa: E731
-        grid = np.geomspace(1e-12 * self._dmax(), self._dmax() * (1 - 1e-9), 400)
+        grid = np.geomspace(1e-12 * self._dmax(), self._dmax() * (1 - 1e-9), 2000)
         vals = self.force(grid)
-        idx = np.nonzero(vals > 0)[0]
-        if len(idx) == 0 or idx[0] == 0:
+        neg = np.nonzero(vals < 0)[0]
+        if len(neg) == 0 or neg[-1] + 1 >= len(grid):
             return math.nan
-        return self._bisect(f, grid[idx[0] - 1], grid[idx[0]])
+        k = neg[-1]
+        return self._bisect(f, grid[k], grid[k + 1])
 
     def pull_off(self):
         """(pull-off overlap [m], pull-off force [N]): the most attractive point.
@@ -273,10 +297,11 @@ class PairLaw:
         if not deq > 0:
             return math.nan, math.nan
         if self.variant == "sjkr2":
-            dpo = float((2.0 * math.pi * self.gamma * math.sqrt(self.Rs) / self.Es) ** 2)
+            dpo = float((2.0 * math.pi * self.gamma * self.ratio * math.sqrt(self.Rs) / self.Es) ** 2)
         else:
-            dpo = self._bisect(lambda x: float(self.slope(x)), deq * 1e-9, deq)
-        return dpo, float(-self.force(dpo))
+            dpo = self._bisect(lambda x: float(self.slope(x)), max(deq * 1e-9, self.offset * (1 + 1e-12)), deq)
+        fpo = float(-self.force(dpo))
+        return (dpo, fpo) if dpo > self.offset and fpo > 0 else (math.nan, math.nan)
 
     def tangent_stiffness(self):
         """dF/dd [N/m] at the equilibrium overlap."""

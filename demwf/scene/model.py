@@ -105,6 +105,11 @@ class Interactions(_Model):
     friction: list[list[float]]
     cohesion_energy_density: list[list[float]] | None = None
     rolling_friction: list[list[float]] | None = None
+    #: lambda = r_c / r: cohesion acts between spheres of lambda times the radii (demwf.physics.analytic.PairLaw;
+    #: reference engine, sjkr2); none: 1 everywhere
+    cohesion_radius_ratio: list[list[float]] | None = None
+    #: s_t multiplying the Mindlin tangential stiffness, the Coulomb cap unchanged (reference engine); none: 1
+    tangential_scale: list[list[float]] | None = None
 
     @model_validator(mode="after")
     def _ranges(self):
@@ -113,6 +118,8 @@ class Interactions(_Model):
             "friction": (self.friction, lambda v: v >= 0, "[0, inf)"),
             "cohesion_energy_density": (self.cohesion_energy_density, lambda v: v >= 0, "[0, inf) J/m^3"),
             "rolling_friction": (self.rolling_friction, lambda v: v >= 0, "[0, inf)"),
+            "cohesion_radius_ratio": (self.cohesion_radius_ratio, lambda v: 0 < v <= 1, "(0, 1]"),
+            "tangential_scale": (self.tangential_scale, lambda v: v > 0, "(0, inf)"),
         }
         n = len(self.restitution)
         for name, (mat, ok, rng) in checks.items():
@@ -368,6 +375,10 @@ class Scene(_Model):
                                  "particle table")
         if len(self.interactions.restitution) != ntypes:
             raise ValueError(f"interactions: matrices must be {ntypes}x{ntypes} (one row per material)")
+        lam = self.interactions.cohesion_radius_ratio
+        if lam is not None and self.contact.cohesion != "sjkr2" and any(v != 1 for row in lam for v in row):
+            raise ValueError(f"interactions.cohesion_radius_ratio: needs contact.cohesion = 'sjkr2' (the area linear "
+                             f"in the overlap), not {self.contact.cohesion!r}")
         bad = P.type > ntypes
         if bad.any():
             k = int(np.nonzero(bad)[0][0])
@@ -514,6 +525,9 @@ class Scene(_Model):
         data = self.model_dump(mode="json", exclude={"particles", "bonds"})
         if data.get("bond_model") is None:
             data.pop("bond_model", None)
+        for key in ("cohesion_radius_ratio", "tangential_scale"):
+            if data["interactions"].get(key) is None:
+                data["interactions"].pop(key, None)
         if data["output"].get("bond_probes") is None:
             data["output"].pop("bond_probes", None)
         motions = list(data["motions"].values()) + [w["motion"] for w in data["walls"]]

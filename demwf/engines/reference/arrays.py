@@ -35,7 +35,8 @@ def _warm_up(kernel: str = "block") -> float:
     P[1, 0, 2] = 1.9e-6
     I = np.zeros((6, 2))
     I[0], I[1], I[5] = 1e-6, 1e-14, (1, 2)
-    mats = np.ones((7, 1, 1))
+    mats = np.ones((8, 1, 1))
+    mats[7] = 0.0  # the cohesion radius ratio lambda = 1
     W = np.zeros((5, 0, 3))
     lo, hi = np.full(3, -5e-6), np.full(3, 5e-6)
     per = np.zeros(3, np.bool_)
@@ -49,11 +50,15 @@ def _warm_up(kernel: str = "block") -> float:
 
 
 def material_table(scene, sp) -> np.ndarray:
-    """(7, T, T) per type pair: E*, G*, damping prefactors, friction, gamma, rolling friction (stage ``sp``)."""
+    """(8, T, T) per type pair: E*, G* (times the tangential scale s_t: it enters only the tangential
+    stiffness), damping prefactors, friction, gamma (times the cohesion radius ratio lambda: the cohesion
+    area's prefactor), rolling friction (stage ``sp``), and 1 - lambda (the cohesion spheres' overlap is the
+    overlap less this times the radius sum).  Neutral extensions (lambda = s_t = 1) leave every number as it
+    was, bit for bit."""
     mats = scene.materials
     T = len(mats)
     it = scene.interactions
-    M = np.zeros((7, T, T))
+    M = np.zeros((8, T, T))
     for a in range(T):
         for b in range(T):
             ma, mb = mats[a], mats[b]
@@ -66,6 +71,12 @@ def material_table(scene, sp) -> np.ndarray:
     M[4] = sp.friction
     M[5] = sp.cohesion_energy_density
     M[6] = sp.rolling_friction
+    if it.tangential_scale is not None:
+        M[1] = M[1] * np.array(it.tangential_scale, float)
+    if it.cohesion_radius_ratio is not None:
+        lam = np.array(it.cohesion_radius_ratio, float)
+        M[5] = M[5] * lam
+        M[7] = 1.0 - lam
     return M
 
 
