@@ -46,6 +46,7 @@ nav:
       - lattice-bonded: experiments/lattice-bonded.md
   - Engines: engines.md
   - Result schema: result-schema.md
+  - Calibration: calibration.md
   - Run directories and faults: runs.md
   - Python API: api.md
   - Command line: cli.md

@@ -25,6 +25,7 @@ _LAZY = {
     "run": "demwf.api",
     "run_scene": "demwf.api",
     "sweep": "demwf.api",
+    "calibrate_pair": "demwf.api",
     "load": "demwf.api",
     "load_scene": "demwf.api",
 }

@@ -21,7 +21,7 @@ from demwf.scene.model import Scene
 from demwf.specimens.sources import load_scene
 from demwf.workflows import rundirs, runs, sweeps
 
-__all__ = ["run", "run_scene", "sweep", "load", "load_scene", "Run"]
+__all__ = ["run", "run_scene", "sweep", "calibrate_pair", "load", "load_scene", "Run"]
 
 
 def _options(threads, np, substitute_restitution, timeout, progress, **extra) -> RunOptions:
@@ -158,6 +158,34 @@ def sweep(experiment: str, grid: dict, engines: list[str] | tuple[str, ...] = (e
                                 progress=progress)
     table.attrs["sweep_dir"] = str(out_dir)
     return table
+
+
+def calibrate_pair(targets: dict, free, *, runs_dir="runs", fixed: dict | None = None, bounds: dict | None = None,
+                   starts: int = 3, verify: bool = True, progress: bool = True) -> tuple[dict, Path]:
+    """``demwf calibrate pair`` from Python: fit the pair's ``free`` parameters to ``targets``.
+
+    Parameters
+    ----------
+    targets : dict
+        name -> value [Pa] or (value [Pa], relative uncertainty); names: bridge_modulus, bridge_strength,
+        bridge_shear_modulus, shear_strength.
+    free : list of str
+        Of gamma, r_cohesion, tangential_scale, mu, shear_modulus.
+    fixed : dict, optional
+        Other parameters of the pair tests (radius [m], A_bridge [m^2], ceramic_fraction, ...).
+    bounds : dict, optional
+        name -> (lo, hi) (r_cohesion: the offset delta / d0).
+
+    Returns
+    -------
+    (report, directory): the report (demwf.workflows.calibration) and ``runs_dir/calibrations/pair/<hash>``.
+    """
+    from demwf.workflows import calibration
+
+    ts = [calibration.Target(k, *(v if isinstance(v, tuple) else (v,))) for k, v in targets.items()]
+    for t in ts:
+        calibration.parse_target(f"{t.name}={t.value}")  # the same one-line checks as the command line
+    return calibration.run_pair(ts, list(free), fixed, bounds, runs_dir, starts, verify, progress)
 
 
 def load(run_dir) -> Run:

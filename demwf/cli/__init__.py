@@ -36,12 +36,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from demwf.cli import benchmarks, catalog, cleaning, inspection, running, studies
+from demwf.cli import benchmarks, calibrating, catalog, cleaning, inspection, running, studies
 from demwf.errors import DemwfError
 from demwf.version import __version__
 
 #: the modules that add sub-commands, in the order ``demwf --help`` lists them
-COMMANDS = (catalog, running, benchmarks, inspection, studies, cleaning)
+COMMANDS = (catalog, running, benchmarks, inspection, studies, calibrating, cleaning)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+from pathlib import Path
 
 from demwf import experiments
 from demwf.engines import RunOptions
@@ -33,6 +34,27 @@ def parse_sets(items: list[str]) -> dict[str, list[str]]:
         name, value = item.split("=", 1)
         out[name.strip()] = [v.strip() for v in value.split(",")] if value else [""]
     return out
+
+
+def given_parameters(args) -> dict[str, list[str]]:
+    """``--params FILE`` (a TOML file with a ``[parameters]`` table, e.g. a calibration's ``calibrated.toml``)
+    updated with ``--set`` (which wins)."""
+    out: dict[str, list[str]] = {}
+    path = getattr(args, "params", None)
+    if path:
+        import tomllib
+
+        try:
+            data = tomllib.loads(Path(path).read_text())
+        except FileNotFoundError:
+            raise InputError(f"--params {path}: no such file") from None
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+            raise InputError(f"--params {path}: not a readable TOML file ({' '.join(str(exc).split())})") from None
+        table = data.get("parameters")
+        if not isinstance(table, dict):
+            raise InputError(f"--params {path}: expected a [parameters] table of NAME = VALUE")
+        out = {k: [str(v)] for k, v in table.items()}
+    return out | parse_sets(getattr(args, "set", None))
 
 
 def combinations(exp, sets: dict[str, list[str]]) -> list[dict]:

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from demwf import engines, experiments
-from demwf.cli.common import combinations, options, parse_sets, print_summary, scene_overrides
+from demwf.cli.common import combinations, given_parameters, options, print_summary, scene_overrides
 from demwf.errors import InputError
 from demwf.scene.files import is_scene_file
 from demwf.specimens.sources import load_scene
@@ -23,7 +23,7 @@ def cmd_generate(args) -> int:
     exp = experiments.get(args.experiment)
     if exp.compute is not None:
         raise InputError(f"{exp.name} needs no engine: there is no deck to generate (use 'demwf run {exp.name}')")
-    combos = combinations(exp, parse_sets(args.set))
+    combos = combinations(exp, given_parameters(args))
     if len(combos) > 1 and args.output:
         raise InputError("-o DIR takes one scene; drop the value lists or -o")
     for params in combos:
@@ -52,7 +52,7 @@ def cmd_run(args) -> int:
         summaries.append(dict(out.summary, reused=out.reused))
     else:
         exp = experiments.get(args.experiment)
-        given = parse_sets(args.set)
+        given = given_parameters(args)
         combos = combinations(exp, given)
         for params in combos:
             auto = getattr(args, "auto", False)
@@ -108,6 +108,8 @@ def add(sub) -> None:
         p = sub.add_parser(name, help=hlp)
         p.add_argument("experiment", metavar="EXPERIMENT|SCENE_FILE")
         p.add_argument("--set", action="append", metavar="NAME=VALUE", help="set a parameter (VALUE may be a list a,b,c)")
+        p.add_argument("--params", metavar="FILE", help="parameters from a TOML file's [parameters] table (e.g. the "
+                       "calibrated.toml of demwf calibrate); --set wins")
         p.add_argument("--substitute-restitution", type=float, metavar="E",
                        help="run LIGGGHTS with restitution E (0.05 < E <= 1) where the scene's value is out of its range")
         p.set_defaults(func=func)

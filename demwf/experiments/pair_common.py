@@ -6,7 +6,7 @@ import math
 
 from demwf.errors import InputError
 from demwf.experiments import Param
-from demwf.physics import analytic
+from demwf.physics import analytic, pair_targets
 from demwf.scene.model import (
     MAX_STEPS,
     Box,
@@ -56,8 +56,14 @@ CLAMP_PARAMS = (
 )
 
 BRIDGE_PARAMS = (
-    Param("l_bridge", None, "m", "bridge length for the bridge modulus (default radius/10)", **POS),
-    Param("A_bridge", None, "m^2", "bridge cross-section (default pi (radius/2)^2)", **POS),
+    Param("l_bridge", None, "m", "bridge length for the bridge modulus (default radius/10, or from the composition)",
+          **POS),
+    Param("A_bridge", None, "m^2", "bridge cross-section (default pi (radius/2)^2, or from the composition)", **POS),
+    Param("ceramic_fraction", None, "-", "the composite's ceramic volume fraction: with polymer_fraction and "
+          "coordination it sets l_bridge and A_bridge (demwf.physics.composition)", **POS),
+    Param("polymer_fraction", None, "-", "the composite's polymer volume fraction", **POS),
+    Param("coordination", None, "-", "bridged contacts per particle, measured on the specimen (demwf run pour shows "
+          "it)", **POS),
 )
 
 
@@ -82,12 +88,18 @@ def pair_law(p) -> analytic.PairLaw:
                             p.get("tangential_scale", 1.0))
 
 
+def resolve_geometry(p, run=None) -> dict:
+    """The pair experiments' prepare step: a composition given becomes ``l_bridge`` and ``A_bridge`` (so the
+    analysis settings, and the run's hash, hold the geometry it implies); unchanged without one."""
+    if all(p.get(k) is None for k in pair_targets.COMPOSITION):
+        return p
+    l_b, a_b = pair_targets.geometry(p)
+    return {**p, "l_bridge": l_b, "A_bridge": a_b}
+
+
 def bridge_geometry(p) -> tuple[float, float]:
-    """(l [m], A [m^2]) of the bridge, defaults r/10 and pi (r/2)^2."""
-    r = p["radius"]
-    l_b = p["l_bridge"] if p.get("l_bridge") is not None else r / 10.0
-    a_b = p["A_bridge"] if p.get("A_bridge") is not None else math.pi * (r / 2.0) ** 2
-    return l_b, a_b
+    """(l [m], A [m^2]) of the bridge: :func:`demwf.physics.pair_targets.geometry`."""
+    return pair_targets.geometry(p)
 
 
 #: the pair experiments refuse equilibrium overlaps beyond this fraction of the radius (Hertz and the

@@ -28,6 +28,7 @@ from demwf.experiments.pair_common import (
     FIXED,
     MATERIAL_PARAMS,
     bridge_geometry,
+    resolve_geometry,
     equilibrium_overlap,
     pair_law,
     pair_scene,
@@ -105,5 +106,6 @@ EXPERIMENT = Experiment(
     analyse=analyse,
     plot=plot,
     doc=__doc__,
+    prepare=resolve_geometry,
     analysis_params=("l_bridge", "A_bridge"),
 )

@@ -217,13 +217,13 @@ def run_experiment(exp, params: dict, engine: str = engines.DEFAULT, root="runs"
 
     ``least_physics``: drop the contact sub-models that cannot act in the scene (demwf.physics.economy.least_physics;
     the summary's ``least_physics`` lists them)."""
-    analysis = {k: params[k] for k in exp.analysis_params}
     base = {"experiment": exp.name, "parameters": params}
     if exp.compute is not None:
         return _run_compute(exp, params, root, force, base, options.wait)
     if exp.prepare is not None:
         params = prepared(exp, params, root, options)
         base = {"experiment": exp.name, "parameters": params}
+    analysis = {k: params[k] for k in exp.analysis_params}  # after prepare: what it resolves is analysed
     t0 = time.perf_counter()
     scene = build(exp, params)
     caveat = exp.caveat(params) if exp.caveat is not None else None
@@ -265,14 +265,24 @@ def _with_template(exp, options: RunOptions) -> RunOptions:
 def experiment_digest(exp, params: dict, engine: str, options: RunOptions = RunOptions()) -> str | None:
     """The hash :func:`run_experiment` will give this run, or None when it cannot be known before running
     (an engine-free experiment, prerequisite runs, a scene that cannot be built)."""
-    if exp.compute is not None or exp.prepare is not None:
+    if exp.compute is not None:
         return None
     try:
+        if exp.prepare is not None:
+            params = exp.prepare(dict(params), _no_run)  # a prepare step that needs a run: no digest yet
         scene = build(exp, params)
     except DemwfError:
         return None
     return scene_digest(scene, engines.get(engine), _with_template(exp, options),
                         {k: params[k] for k in exp.analysis_params})
+
+
+class _NeedsRun(DemwfError):
+    """A prepare step asked for a run where none may be made."""
+
+
+def _no_run(*args, **kwargs):
+    raise _NeedsRun("the prepare step needs a run")
 
 
 def build(exp, params: dict):
