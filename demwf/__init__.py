@@ -26,6 +26,7 @@ _LAZY = {
     "run_scene": "demwf.api",
     "sweep": "demwf.api",
     "calibrate_pair": "demwf.api",
+    "replicates": "demwf.api",
     "load": "demwf.api",
     "load_scene": "demwf.api",
 }

@@ -21,7 +21,7 @@ from demwf.scene.model import Scene
 from demwf.specimens.sources import load_scene
 from demwf.workflows import rundirs, runs, sweeps
 
-__all__ = ["run", "run_scene", "sweep", "calibrate_pair", "load", "load_scene", "Run"]
+__all__ = ["run", "run_scene", "sweep", "replicates", "calibrate_pair", "load", "load_scene", "Run"]
 
 
 def _options(threads, np, substitute_restitution, timeout, progress, **extra) -> RunOptions:
@@ -158,6 +158,25 @@ def sweep(experiment: str, grid: dict, engines: list[str] | tuple[str, ...] = (e
                                 progress=progress)
     table.attrs["sweep_dir"] = str(out_dir)
     return table
+
+
+def replicates(experiment: str, count: int, engine: str = engines.DEFAULT, *, params: dict | None = None,
+               runs_dir="runs", workers: int = 1, executor: str = "local",
+               progress: bool = True) -> tuple[dict, "object"]:
+    """``demwf run EXPERIMENT --replicates N`` from Python: ``count`` random specimens (seeds ``seed`` ..
+    ``seed + count - 1``), the other parameters in ``params`` (one value each).
+
+    Returns
+    -------
+    (report, table): the statistics per property (n, mean, std, sem, ci95 [the 95 % interval of the mean],
+    rel_std; demwf.workflows.replicates) and the DataFrame of the replicates.
+    """
+    from demwf.workflows import replicates as reps
+
+    _recover(runs_dir)
+    report, table, _ = reps.run(experiments.get(experiment), count, engine, params or {}, runs_dir, workers, executor,
+                                options=_options(None, 1, None, None, progress), progress=progress)
+    return report, table
 
 
 def calibrate_pair(targets: dict, free, *, runs_dir="runs", fixed: dict | None = None, bounds: dict | None = None,

@@ -53,6 +53,8 @@ def cmd_run(args) -> int:
     else:
         exp = experiments.get(args.experiment)
         given = given_parameters(args)
+        if getattr(args, "replicates", None) is not None:
+            return _replicates(exp, given, args, opts)
         combos = combinations(exp, given)
         for params in combos:
             auto = getattr(args, "auto", False)
@@ -70,6 +72,21 @@ def cmd_run(args) -> int:
         print(json.dumps(summaries[0] if len(summaries) == 1 else summaries, sort_keys=True, default=str))
     else:
         print_summary(summaries[0])
+    return 0
+
+
+def _replicates(exp, given, args, opts) -> int:
+    from demwf.workflows import replicates
+
+    many = [k for k, v in given.items() if len(v) > 1]
+    if many:
+        raise InputError(f"--set {many[0]}: one value with --replicates (a sweep of replicate sets: demwf sweep)")
+    report, _, _ = replicates.run(exp, args.replicates, args.engine, {k: v[0] for k, v in given.items()},
+                                  args.runs, args.workers, options=opts, progress=not args.json)
+    if args.json:
+        print(json.dumps(report, sort_keys=True, default=float))
+    else:
+        print("\n".join(replicates.lines(report)))
     return 0
 
 
@@ -129,6 +146,10 @@ def add(sub) -> None:
                        help="fail at once, with one line, when another process is making the same run (default: "
                             "wait for it and reuse its result)")
         p.add_argument("--vtk", action="store_true", help="also write VTK files of the frames and tools (vtk/)")
+        p.add_argument("--replicates", type=int, default=None, metavar="N",
+                       help="run N random specimens (seeds seed .. seed+N-1) and report each property's mean, "
+                            "standard deviation and 95 %% interval (experiments with a seed)")
+        p.add_argument("--workers", type=int, default=1, help="replicates run at a time (default 1)")
         p.add_argument("--auto", action="store_true",
                        help="choose the time step from the stiffest interaction and a quasi-static loading "
                             "speed for what --set does not give, drop contact sub-models that cannot act "
