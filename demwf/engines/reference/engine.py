@@ -170,7 +170,12 @@ class ReferenceEngine:
                     if sp.particles_every == "end":
                         frame(sp.index)
         except LostParticle as exc:
-            raise EngineError(f"{exc} at step {sysm.step} (t = {sysm.step * dt:.6g} s; an unstable time step, or a "
+            x = sysm.P[sysm.rows_of(np.array([exc.id]))[0], 0]
+            lo, hi = np.array(scene.box.lo), np.array(scene.box.hi)
+            side = next((f"{'xyz'[k]} {'<' if x[k] < lo[k] else '>'} {lo[k] if x[k] < lo[k] else hi[k]:.6g} m"
+                         for k in range(3) if not scene.box.periodic[k] and not lo[k] <= x[k] <= hi[k]), "?")
+            raise EngineError(f"{exc} at step {sysm.step} (t = {sysm.step * dt:.6g} s), at ({x[0]:.6g}, {x[1]:.6g}, "
+                              f"{x[2]:.6g}) m: {side} (an unstable time step, a sphere pushed through a wall, or a "
                               "box too small)") from None
         ids, st = sysm.state()
         _finite(st, sysm.step)
