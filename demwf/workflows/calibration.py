@@ -397,6 +397,8 @@ def run_pair(targets, free, overrides=None, bounds=None, root="runs", n_starts: 
     import tempfile
     from pathlib import Path
 
+    if not (isinstance(n_starts, int) and n_starts >= 1):
+        raise InputError(f"--starts {n_starts}: allowed range [1, inf)")
     problem = PairProblem(targets, free, pair_base(overrides), bounds)
     problem.overrides = dict(overrides or {})
     base_dir = Path(root) / "calibrations" / "pair"
