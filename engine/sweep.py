@@ -163,10 +163,20 @@ def _law(nb_, b, model, shear_update, dt, wall):
             b[FCAP + m] = b[FN + m]
     elif coh == 2:
         for m in range(nb_):
-            # the cohesion spheres' overlap (COFF = 1 - lambda, GAM holds gamma lambda: demwf.physics.analytic.
-            # PairLaw); lambda = 1 gives DELTAN itself, bit for bit
-            dc = max(b[DELTAN + m] - b[COFF + m] * b[RADSUM + m], 0.0)
             if wall:  # (a loop-invariant branch: LLVM unswitches it)
+                A = 2.0 * math.pi * b[RI + m] * b[DELTAN + m]
+            else:
+                A = 4.0 * math.pi * b[REFF + m] * b[DELTAN + m]
+            Fc = -b[GAM + m] * A
+            b[FTOT + m] = b[FN + m] + Fc
+            b[FCAP + m] = b[FN + m] + Fc if tred else b[FN + m]
+    elif coh == 4:
+        # sjkr2 between the cohesion spheres (a cohesion radius): their overlap, with COFF = 1 - lambda; GAM holds
+        # gamma lambda (demwf.physics.analytic.PairLaw).  A branch of its own, so that the plain sjkr2 loop above
+        # stays the code it was
+        for m in range(nb_):
+            dc = max(b[DELTAN + m] - b[COFF + m] * b[RADSUM + m], 0.0)
+            if wall:
                 A = 2.0 * math.pi * b[RI + m] * dc
             else:
                 A = 4.0 * math.pi * b[REFF + m] * dc

@@ -28,7 +28,7 @@ Arrays (``P`` and ``I`` are permuted in place at every neighbour rebuild;
     is the overlap less this times the radius sum; block kernel only).
 ``model`` (5,) int64
     tangential (0 no_history, 1 history), cohesion (0 none, 1 sjkr, 2 sjkr2,
-    3 doubled), rolling (0 none, 1 cdt, 2 epsd2), limitForce, tangential_reduce.
+    3 doubled, 4 sjkr2 with a cohesion radius: block kernel only), rolling (0 none, 1 cdt, 2 epsd2), limitForce, tangential_reduce.
 """
 
 from __future__ import annotations

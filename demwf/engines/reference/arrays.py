@@ -17,6 +17,8 @@ from demwf_engine.system import System
 
 TANG = {"no_history": 0, "history": 1}
 COH = {"none": 0, "sjkr": 1, "sjkr2": 2, "doubled": 3}
+#: sjkr2 with a cohesion radius (block kernel only: engine.sweep)
+COH_RADIUS = 4
 ROLL = {"none": 0, "cdt": 1, "epsd2": 2}
 #: particle-steps per kernel call at most (about 0.5 s): keeps signals and the progress bar responsive
 CHUNK = 2_000_000
@@ -105,8 +107,12 @@ def system_of(scene, threads: int, kernel: str = "block") -> System:
 def model_codes(scene) -> np.ndarray:
     """The contact model as the kernels' integer codes (engine.system: ``model``)."""
     c = scene.contact
-    return np.array([TANG[c.tangential], COH[c.cohesion], ROLL[c.rolling], int(c.limit_force),
-                     int(c.tangential_reduce)], np.int64)
+    lam = scene.interactions.cohesion_radius_ratio
+    coh = COH[c.cohesion]
+    if lam is not None and any(v != 1 for row in lam for v in row):
+        coh = COH_RADIUS  # sjkr2 between the cohesion spheres (the scene allows a ratio with sjkr2 only)
+    return np.array([TANG[c.tangential], coh, ROLL[c.rolling], int(c.limit_force), int(c.tangential_reduce)],
+                    np.int64)
 
 
 def _walls(scene):
