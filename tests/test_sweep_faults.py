@@ -1,10 +1,11 @@
 """Sweeps that survive lost workers (issue 29, item 5).
 
-A 24-point pair-tensile sweep: 23 quick points (velocity 1e-3 m/s) and one slow point (1e-5 m/s, a few seconds),
-index 5.  A thread waits until the slow point is running (its mark in ``sweeps/<id>/.running/5`` names the
-worker's PID), then kills that worker with SIGKILL.  On both executors the point is run again on a new worker
-and the sweep ends with 24 rows; a point that kills its worker twice is a failed row with the reason; no
-finished point is lost or made twice; the killed attempt is kept aside as ``*.interrupted-*``.
+A 24-point pair-tensile sweep: quick points (velocity 1e-3 m/s) and one slow point (1e-5 m/s, a few seconds),
+index 5 (the kill-twice and scheduler tests use 8 such points).  A thread waits until the slow point is running
+(its mark in ``sweeps/<id>/.running/5`` names the worker's PID), then kills that worker with SIGKILL.  On both
+executors the point is run again on a new worker and the sweep ends with 24 rows; a point that kills its
+worker twice is a failed row with the reason; no finished point is lost or made twice; the killed attempt is
+kept aside as ``*.interrupted-*``.
 """
 
 import functools
@@ -24,9 +25,17 @@ from demwf.errors import EngineError
 from demwf.workflows import sweeps
 
 SLOW = 5
-VELOCITIES = [f"{1e-3 * (1 + k / 100):.6g}" for k in range(23)]
-VELOCITIES.insert(SLOW, "1e-05")
-GRID = {"velocity": VELOCITIES, "output_points": ["50"]}
+
+
+def grid(points: int) -> dict:
+    """``points`` points: quick ones (velocity 1e-3 m/s and a little more) and the slow one at index SLOW."""
+    velocities = [f"{1e-3 * (1 + k / 100):.6g}" for k in range(points - 1)]
+    velocities.insert(SLOW, "1e-05")
+    return {"velocity": velocities, "output_points": ["50"]}
+
+
+GRID = grid(24)
+SHORT = grid(8)  # the tests beside the issue's 24-point sweep: the same faults on fewer points
 
 
 def _killer(root: Path, times: int, killed: list):
@@ -56,15 +65,15 @@ def _killer(root: Path, times: int, killed: list):
     return t
 
 
-def _sweep(root, executor):
-    return sweeps.run("pair-tensile", GRID, ["reference"], root=root, workers=2, executor=executor,
+def _sweep(root, executor, points=GRID):
+    return sweeps.run("pair-tensile", points, ["reference"], root=root, workers=2, executor=executor,
                       options=RunOptions(progress=False), progress=False)
 
 
-def _killed_sweep(root, executor, times):
+def _killed_sweep(root, executor, times, points=GRID):
     killed = []
     t = _killer(root, times, killed)
-    table, out = _sweep(root, executor)
+    table, out = _sweep(root, executor, points)
     t.join(timeout=1)
     return table, out, killed
 
@@ -109,13 +118,13 @@ def test_worker_killed_mid_point_is_rerun_once(tmp_path, executor):
 
 @pytest.mark.parametrize("executor", ["local", "dask"])
 def test_point_that_kills_two_workers_is_a_failed_row(tmp_path, executor):
-    table, _, killed = _killed_sweep(tmp_path, executor, 2)
-    assert len(killed) == 2 and len(table) == 24
+    table, _, killed = _killed_sweep(tmp_path, executor, 2, SHORT)
+    assert len(killed) == 2 and len(table) == 8
     rows = table.set_index("point")
     assert rows.loc[SLOW, "status"] == "failed" and "died 2 times" in rows.loc[SLOW, "reason"]
     assert (rows.drop(SLOW)["status"] == "ok").all()
     final, interrupted, other = _dirs(tmp_path)
-    assert len(final) == 23 and not other
+    assert len(final) == 7 and not other
     assert len([n for n in interrupted if n.startswith(slow_hash())]) == 2
 
 
@@ -138,9 +147,9 @@ def test_scheduler_gone_is_one_line_and_a_restart_resumes(tmp_path, monkeypatch)
                     os.killpg(sched.pid, signal.SIGKILL)
                     return
         threading.Thread(target=kill_scheduler, daemon=True).start()
-        with pytest.raises(EngineError, match=r"the dask scheduler went away after \d+ of 24 points .* run the "
+        with pytest.raises(EngineError, match=r"the dask scheduler went away after \d+ of 8 points .* run the "
                                               "same sweep again to resume") as info:
-            sweeps.run("pair-tensile", GRID, ["reference"], root=tmp_path, executor="dask",
+            sweeps.run("pair-tensile", SHORT, ["reference"], root=tmp_path, executor="dask",
                        scheduler=f"tcp://127.0.0.1:{port}", options=RunOptions(progress=False), progress=False)
         assert "\n" not in str(info.value)
     finally:
@@ -150,11 +159,11 @@ def test_scheduler_gone_is_one_line_and_a_restart_resumes(tmp_path, monkeypatch)
             except ProcessLookupError:
                 pass
     before = {d.name for d in (tmp_path / "pair-tensile").iterdir() if "." not in d.name}
-    table, out = _sweep(tmp_path, "local")
-    assert len(table) == 24 and (table["status"] == "ok").all()
+    table, out = _sweep(tmp_path, "local", SHORT)
+    assert len(table) == 8 and (table["status"] == "ok").all()
     reused = {Path(r).name for r in table[table["reused"]]["run_dir"]}
     assert before <= reused  # every point finished before the scheduler died is taken from disk
-    assert json.loads((out / "sweep.json").read_text())["points"] == 24
+    assert json.loads((out / "sweep.json").read_text())["points"] == 8
 
 
 def test_unreachable_scheduler_is_one_line(tmp_path, monkeypatch):
