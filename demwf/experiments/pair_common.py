@@ -71,21 +71,10 @@ def material(p) -> Material:
     return Material(name="TiO2", shear_modulus=p["shear_modulus"], poisson=p["poisson"], density=p["density"])
 
 
-def cohesion_ratio(p) -> float:
-    """lambda = r_cohesion / radius (1 without r_cohesion); a one-line error above 1."""
-    rc = p.get("r_cohesion")
-    if rc is None:
-        return 1.0
-    if rc > p["radius"]:
-        raise InputError(f"r_cohesion = {rc:g} m: allowed range (0, {p['radius']:g}] m (at most the radius)")
-    return rc / p["radius"]
-
-
-def pair_law(p) -> analytic.PairLaw:
-    m = material(p)
-    r = p["radius"]
-    return analytic.PairLaw(r, r, m.E, m.poisson, m.E, m.poisson, p["gamma"], p["cohesion"], cohesion_ratio(p),
-                            p.get("tangential_scale", 1.0))
+#: the pair law of the parameters, and lambda = r_cohesion / radius (one-line errors): demwf.physics.pair_targets
+pair_law = pair_targets.law_of
+cohesion_ratio = pair_targets.cohesion_ratio
+bridge_geometry = pair_targets.geometry
 
 
 def resolve_geometry(p, run=None) -> dict:
@@ -95,11 +84,6 @@ def resolve_geometry(p, run=None) -> dict:
         return p
     l_b, a_b = pair_targets.geometry(p)
     return {**p, "l_bridge": l_b, "A_bridge": a_b}
-
-
-def bridge_geometry(p) -> tuple[float, float]:
-    """(l [m], A [m^2]) of the bridge: :func:`demwf.physics.pair_targets.geometry`."""
-    return pair_targets.geometry(p)
 
 
 #: the pair experiments refuse equilibrium overlaps beyond this fraction of the radius (Hertz and the

@@ -71,14 +71,23 @@ def geometry(p) -> tuple[float, float]:
     return (p.get("l_bridge") or r / 10.0), (p.get("A_bridge") or math.pi * (r / 2.0) ** 2)
 
 
+def cohesion_ratio(p) -> float:
+    """lambda = r_cohesion / radius (1 without r_cohesion); a one-line error above 1."""
+    rc = p.get("r_cohesion")
+    if rc is None:
+        return 1.0
+    if rc > p["radius"]:
+        raise InputError(f"r_cohesion = {rc:g} m: allowed range (0, {p['radius']:g}] m (at most the radius)")
+    return rc / p["radius"]
+
+
 def law_of(p) -> analytic.PairLaw:
     """The pair law of parameters ``p`` (the pair experiments' names: radius [m], shear_modulus [Pa],
-    poisson, gamma [J/m^3], r_cohesion [m] or None, tangential_scale, cohesion = sjkr2)."""
+    poisson, gamma [J/m^3], r_cohesion [m] or None, tangential_scale, cohesion, default sjkr2)."""
     E = analytic.youngs_from_shear(p["shear_modulus"], p["poisson"])
     r = p["radius"]
-    rc = p.get("r_cohesion")
     return analytic.PairLaw(r, r, E, p["poisson"], E, p["poisson"], p["gamma"], p.get("cohesion", "sjkr2"),
-                            1.0 if rc is None else rc / r, p.get("tangential_scale", 1.0))
+                            cohesion_ratio(p), p.get("tangential_scale", 1.0))
 
 
 def predict(p) -> dict:

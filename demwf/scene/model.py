@@ -111,6 +111,12 @@ class Interactions(_Model):
     #: s_t multiplying the Mindlin tangential stiffness, the Coulomb cap unchanged (reference engine); none: 1
     tangential_scale: list[list[float]] | None = None
 
+    def extended(self, name: str) -> bool:
+        """Whether the extension matrix ``name`` (cohesion_radius_ratio, tangential_scale) is set anywhere to a
+        value other than the neutral 1."""
+        mat = getattr(self, name)
+        return mat is not None and any(v != 1 for row in mat for v in row)
+
     @model_validator(mode="after")
     def _ranges(self):
         checks = {
@@ -375,8 +381,7 @@ class Scene(_Model):
                                  "particle table")
         if len(self.interactions.restitution) != ntypes:
             raise ValueError(f"interactions: matrices must be {ntypes}x{ntypes} (one row per material)")
-        lam = self.interactions.cohesion_radius_ratio
-        if lam is not None and self.contact.cohesion != "sjkr2" and any(v != 1 for row in lam for v in row):
+        if self.interactions.extended("cohesion_radius_ratio") and self.contact.cohesion != "sjkr2":
             raise ValueError(f"interactions.cohesion_radius_ratio: needs contact.cohesion = 'sjkr2' (the area linear "
                              f"in the overlap), not {self.contact.cohesion!r}")
         bad = P.type > ntypes

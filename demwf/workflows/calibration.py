@@ -19,7 +19,7 @@ import hashlib
 import json
 import math
 import re
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -79,7 +79,6 @@ class Fit:
     residuals: dict  # relative: predicted / target - 1
     cost: float
     evaluations: int
-    history: list = field(default_factory=list)
 
 
 class PairProblem:
@@ -153,7 +152,7 @@ class PairProblem:
                 if not (glo < ghi):
                     raise InputError(f"--bound {f}={glo:g}:{ghi:g}: the lower bound must be below the upper")
                 if f == "r_cohesion":
-                    if not 0 < glo < ghi <= 1.0:
+                    if not 0 <= glo < ghi:
                         raise InputError(f"--bound r_cohesion={glo:g}:{ghi:g}: give it as the offset delta / d0 "
                                          f"(0 at r_c = r), within [0, {OFFSET_MAX:.4g}]")
                     a, b = max(a, glo), min(b, ghi)
@@ -228,20 +227,14 @@ def starts(problem: PairProblem, n: int = 3) -> list[np.ndarray]:
 def solve(problem: PairProblem, x0) -> Fit:
     from scipy.optimize import least_squares
 
-    first = len(problem.log)
     sol = least_squares(problem.residuals, x0, bounds=problem.bounds, x_scale="jac", xtol=1e-14, ftol=1e-14,
                         gtol=1e-14, max_nfev=2000)
     pred = problem.predict(sol.x)
-    history = []
-    for k, (x, _, r) in enumerate(problem.log[first:]):
-        q = problem.to_params(x)
-        history.append({"evaluation": k, **{f: float(q[f]) for f in problem.free},
-                        **{f"{t.name}_residual": float(r[i] * t.uncertainty) for i, t in enumerate(problem.targets)}})
     p = problem.to_params(sol.x)
     return Fit(start={f: problem.to_params(x0)[f] for f in problem.free}, params={f: p[f] for f in problem.free},
                coordinates=sol.x.tolist(), predicted={t.name: pred[t.name] for t in problem.targets},
                residuals={t.name: pred[t.name] / t.value - 1.0 for t in problem.targets}, cost=float(sol.cost),
-               evaluations=int(sol.nfev), history=history)
+               evaluations=int(sol.nfev))
 
 
 def analyse(problem: PairProblem, fit: Fit) -> dict:
@@ -318,7 +311,7 @@ def calibrate(problem: PairProblem, n_starts: int = 3) -> dict:
     best = min(fits, key=lambda f: f.cost)
     report = analyse(problem, best)
     return {"hash": _hash(problem), "targets": [asdict(t) for t in problem.targets], "free": problem.free,
-            "fit": asdict(best), "starts": [asdict(f) | {"history": None} for f in fits], **report}
+            "fit": asdict(best), "starts": [asdict(f) for f in fits], **report}
 
 
 def profile(problem: PairProblem, best: Fit, name: str, points: int = 21) -> list[dict]:
@@ -400,7 +393,6 @@ def run_pair(targets, free, overrides=None, bounds=None, root="runs", n_starts: 
     if not (isinstance(n_starts, int) and n_starts >= 1):
         raise InputError(f"--starts {n_starts}: allowed range [1, inf)")
     problem = PairProblem(targets, free, pair_base(overrides), bounds)
-    problem.overrides = dict(overrides or {})
     base_dir = Path(root) / "calibrations" / "pair"
     final = base_dir / _hash(problem)
     if (final / "calibration.json").exists():
@@ -420,7 +412,7 @@ def run_pair(targets, free, overrides=None, bounds=None, root="runs", n_starts: 
     base_dir.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.tmp-", dir=base_dir))
     try:
-        _write(tmp, problem, report, evaluations, profiles, params)
+        _write(tmp, problem, report, evaluations, profiles, params, overrides or {})
         (tmp / "calibration.json").write_text(json.dumps(report, indent=1, default=float) + "\n")
         try:
             os.rename(tmp, final)
@@ -432,7 +424,7 @@ def run_pair(targets, free, overrides=None, bounds=None, root="runs", n_starts: 
     return report | {"reused": False}, final
 
 
-def _write(out, problem, report, evaluations, profiles, params) -> None:
+def _write(out, problem, report, evaluations, profiles, params, overrides) -> None:
     import pandas as pd
 
     rows = []
@@ -446,7 +438,7 @@ def _write(out, problem, report, evaluations, profiles, params) -> None:
     table.to_parquet(out / "evaluations.parquet", index=False)
     pd.DataFrame(profiles).to_csv(out / "profiles.csv", index=False)
     fitted = {f: params[f] for f in problem.free}
-    fixed = {k: problem.base[k] for k in getattr(problem, "overrides", {}) if k not in fitted}
+    fixed = {k: problem.base[k] for k in overrides if k not in fitted}
     lines = ["# demwf calibrate pair: the fitted parameters (use: demwf run pair-tensile --params calibrated.toml)",
              "[parameters]"] + [f"{k} = {_toml(v)}" for k, v in {**fixed, **fitted}.items()]
     (out / "calibrated.toml").write_text("\n".join(lines) + "\n")

@@ -339,7 +339,9 @@ def _dask(pts, workers, scheduler, args, done, total) -> None:
     from distributed import Client, LocalCluster, as_completed
     from distributed.scheduler import KilledWorker
 
-    logging.getLogger("distributed").setLevel(logging.CRITICAL)  # the line below says what went wrong, once
+    quiet = logging.getLogger("distributed")
+    level = quiet.level
+    quiet.setLevel(logging.CRITICAL)  # the one line below says what went wrong, not dask's log of it
     cluster = None
     finished = 0
     try:
@@ -373,6 +375,7 @@ def _dask(pts, workers, scheduler, args, done, total) -> None:
     finally:
         if cluster is not None:
             cluster.close()
+        quiet.setLevel(level)
 
 
 #: seconds to wait for a dask scheduler to answer

@@ -195,9 +195,8 @@ class LiggghtsEngine:
         it = scene.interactions
         for name, why in (("cohesion_radius_ratio", "its cohesion models take the contact's own overlap and radii"),
                           ("tangential_scale", "its tangential stiffness follows from the material constants")):
-            mat = getattr(it, name)
-            if mat is not None and any(v != 1 for row in mat for v in row):
-                raise InputError(f"interactions.{name} = {mat}: LIGGGHTS 3.8.0 has no such setting ({why}); "
+            if it.extended(name):
+                raise InputError(f"interactions.{name} = {getattr(it, name)}: LIGGGHTS 3.8.0 has no such setting ({why}); "
                                  "allowed on LIGGGHTS: 1 (use the reference engine)")
         _, subs = restitution_plan(scene, options.substitute_restitution)
         scene = shifted(scene, offset_of(scene))

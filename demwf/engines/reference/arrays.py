@@ -107,9 +107,8 @@ def system_of(scene, threads: int, kernel: str = "block") -> System:
 def model_codes(scene) -> np.ndarray:
     """The contact model as the kernels' integer codes (engine.system: ``model``)."""
     c = scene.contact
-    lam = scene.interactions.cohesion_radius_ratio
     coh = COH[c.cohesion]
-    if lam is not None and any(v != 1 for row in lam for v in row):
+    if scene.interactions.extended("cohesion_radius_ratio"):
         coh = COH_RADIUS  # sjkr2 between the cohesion spheres (the scene allows a ratio with sjkr2 only)
     return np.array([TANG[c.tangential], coh, ROLL[c.rolling], int(c.limit_force), int(c.tangential_reduce)],
                     np.int64)

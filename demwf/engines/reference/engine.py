@@ -47,8 +47,7 @@ class ReferenceEngine:
             raise InputError(f"threads = {options.threads}: allowed range [1, {cores}] on this machine")
         if scene.bonds is not None and len(scene.bonds) and options.kernel != "block":
             raise InputError(f"kernel = {options.kernel!r}: bonds run on the 'block' kernel only")
-        lam = scene.interactions.cohesion_radius_ratio
-        if lam is not None and any(v != 1 for row in lam for v in row) and options.kernel != "block":
+        if scene.interactions.extended("cohesion_radius_ratio") and options.kernel != "block":
             raise InputError(f"kernel = {options.kernel!r}: cohesion_radius_ratio runs on the 'block' kernel only")
         return {}
 
