@@ -142,6 +142,32 @@ def test_flatten_end_depth_places_the_plate(specimen):
     assert next(w for w in default.walls if w.name == "plate").point[2] == pytest.approx(tops.max(), rel=1e-12)
 
 
+def test_flatten_step_is_its_own_and_indent_bed_flattens_below_the_unstable_step(specimen):
+    """flatten-bed's ``dt`` sets the step and keeps the plate's path; indent-bed asks for PLATE_DT (or its smaller
+    dt), because at the source's 1e-6 s the loaded E2 bed goes unstable (docs/reports/specimens.md)."""
+    from demwf.experiments import indent_bed
+
+    _, fo = specimen
+    pour_dir = fo.summary["parameters"]["specimen"]
+    fl = experiments.get("flatten-bed")
+    base = runs.build(fl, fl.resolve({"specimen": pour_dir}))
+    fine = runs.build(fl, fl.resolve({"specimen": pour_dir, "dt": "1.25e-7"}))
+    assert fine.dt == 1.25e-7 and base.dt == 1e-6
+    assert [st.steps * fine.dt for st in fine.stages] == pytest.approx([st.steps * base.dt for st in base.stages])
+    assert [w.point for w in fine.walls] == [w.point for w in base.walls]
+    asked = {}
+
+    def run(name, params, engine):
+        asked[name] = params
+        return type("Run", (), {"path": f"/runs/{name}"})()
+
+    for dt, plate_dt in ((1e-6, indent_bed.PLATE_DT), (5e-8, 5e-8)):
+        p = experiments.get("indent-bed").resolve({"dt": str(dt)})
+        indent_bed.prepare(p, run)
+        assert asked["pour"]["dt"] == dt and asked["flatten-bed"]["dt"] == plate_dt
+    assert indent_bed.PLATE_DT <= 1.25e-7
+
+
 def test_step_above_the_damped_limit_is_warned(specimen):
     """The bed's contacts with their damping limit the step (E2 small: below the source's 1e-6 s,
     docs/reports/indentation.md); the summary warns above the limit, not under it."""

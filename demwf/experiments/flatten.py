@@ -35,6 +35,8 @@ PARAMS = (
           "(default: start at the highest sphere)", lo=0.0, lo_open=False),
     Param("restitution", None, "-", "coefficient of restitution (default: the specimen's)", lo=0.0, hi=1.0,
           hi_open=False),
+    Param("dt", None, "s", "time step (default: the specimen's; the plate's load can make the pour's step unstable: "
+          "docs/reports/specimens.md)", lo=0.0),
     Param("output_every", 1000, "steps", "interval of the output samples", kind=int, lo=1, lo_open=False),
 )
 
@@ -48,7 +50,7 @@ def source_scene(p):
 
 def build_scene(p):
     src, table = source_scene(p)
-    dt = src.dt
+    dt = p["dt"] or src.dt
     tops = table.position[:, 2] + table.radius
     down = int(round(p["time"] / dt))
     top = float(tops.max())
@@ -80,6 +82,8 @@ def build_scene(p):
              walls=[w for w in h["walls"] if w["name"] != "plate"] + [plate],
              box=dict(h["box"], hi=[hi[0], hi[1], hi_z]),
              output={"every": p["output_every"], "probes": [], "particles_every": "end"})
+    if p["dt"]:
+        h["timestep"] = {"value": dt}
     from demwf.scene.model import Scene
 
     return Scene.from_dict(h)

@@ -11,7 +11,9 @@ specimen, formed once and reused by every indentation run on it:
 2. ``flatten-bed`` — the source's plate (E2: 0.01 m/s for 16 ms from the
    highest sphere; E3: 0.07 m/s for 6 ms, ending 50 um, half a radius,
    below the 99th-percentile sphere top — from the highest sphere its
-   0.42 mm crushed the bed, 3.5 N, and lost a sphere), then away;
+   0.42 mm crushed the bed, 3.5 N, and lost a sphere), then away, at a
+   step of 1.25e-7 s (``PLATE_DT``: at the source's 1e-6 s the loaded bed
+   goes unstable);
 3. this experiment — the indenter starts ``gap`` above the highest sphere
    under it, moves down ``gap + depth`` at ``speed``, holds for ``hold``,
    and moves back up at ``unload_speed`` for ``fine_unload`` (sampled every
@@ -67,6 +69,10 @@ SCENES = {"E2": {"radius": 2e-3, "t_form": 0.27, "plate_speed": 0.01, "plate_tim
                  "full": (10000, 15e-3), "small": (4000, 6e-3)},
           "E3": {"radius": 3e-3, "t_form": 0.35, "plate_speed": 0.07, "plate_time": 6e-3, "plate_end_depth": 5e-5,
                  "full": (40000, 30e-3), "small": (12000, 9e-3)}}
+#: the plate's time step [s]: under the plate's load the source's 1e-6 s is unstable (spheres reach 4 m/s and one
+#: leaves through the floor); the plate's final force at 5e-7 / 2.5e-7 / 1.25e-7 s is 0.21 / 0.44 / 0.50 N
+#: (docs/reports/specimens.md, 2026-12-22)
+PLATE_DT = 1.25e-7
 INDENTER = "indenter"
 
 #: the runs a specimen of indent-bed may be: a flattened bed, or a poured one
@@ -116,7 +122,8 @@ def prepare(p, run):
     n, width = sc[p["preset"]]
     pour = run("pour", {"n": n, "width": width, "seed": p["seed"], "restitution": p["restitution"],
                         "t_form": sc["t_form"], "t_settle": 0.04, "dt": p["dt"]}, p["specimen_engine"])
-    plate = {"specimen": str(pour.path), "speed": sc["plate_speed"], "time": sc["plate_time"]}
+    plate = {"specimen": str(pour.path), "speed": sc["plate_speed"], "time": sc["plate_time"],
+             "dt": min(p["dt"], PLATE_DT)}
     if "plate_end_depth" in sc:
         plate["end_depth"] = sc["plate_end_depth"]
     flat = run("flatten-bed", plate, p["specimen_engine"])
