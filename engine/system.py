@@ -37,6 +37,7 @@ import numpy as np
 
 from demwf_engine import bonds as BD
 from demwf_engine import kernels as K
+from demwf_engine import small as SM
 from demwf_engine import sweep as B
 
 
@@ -71,9 +72,13 @@ class System:
         law, scatter, one sweep per step, threads owning particle ranges);
         ``scalar``: the contact-by-contact loop of :mod:`engine.kernels` (per-thread
         force buffers), kept as the reference the block sweep is tested against.
+    small : bool, optional
+        With the block kernel: step with the fused serial loop of :mod:`engine.small` (same lists, same
+        round-off class) instead of the block sweep.  Default: when the scene is small
+        (:func:`engine.small.takes`).
     """
 
-    def __init__(self, P, I, W, wkind, wtyp, lo, hi, per, skin, threads, kernel="block", bonds=None):
+    def __init__(self, P, I, W, wkind, wtyp, lo, hi, per, skin, threads, kernel="block", bonds=None, small=None):
         n = P.shape[0]
         self.bonds = BD.empty() if bonds is None else bonds
         if len(self.bonds[0]) and kernel != "block":
@@ -98,6 +103,7 @@ class System:
         self.wfirst = np.zeros(nw + 1, np.int64)
         self.wlist = np.zeros(0, np.int64)
         self.kernel = kernel
+        self.small = small
         self.threads = threads
         self.S = B.partition(self.first, self.nbr, self.wfirst, self.wlist, n, nw, threads,
                              *B.block_buffers(threads, nw))
@@ -156,8 +162,9 @@ class System:
             self._set_lists(L)
             self.rebuilds += 1
             self._check(lost)
-            B.setup_forces(self.P, self.I, L, self.S, box, Wt, self.whist, self.wforce, mats, model, reset,
-                           gravity, dt, self.bonds)
+            setup_forces = SM.setup_forces if self.loop(model) == "small" else B.setup_forces
+            setup_forces(self.P, self.I, L, self.S, box, Wt, self.whist, self.wforce, mats, model, reset,
+                         gravity, dt, self.bonds)
             return
         (self.first, self.nbr, self.pk, self.hist, self.rollh, self.touch, self.wfirst, self.wlist,
          lost) = K.rebuild(
@@ -169,10 +176,18 @@ class System:
                  self.per, mats, model, reset, gravity, self.W, self.wkind, self.wtyp, self.whist, self.wforce,
                  self.wfirst, self.wlist, self.fbuf, self.tbuf, False, dt)
 
+    def loop(self, model) -> str:
+        """The step loop :meth:`advance` takes with the model codes ``model``: "small", "sweep" or "scalar"."""
+        if self.kernel != "block":
+            return "scalar"
+        small = SM.takes(self.P.shape[0], model) if self.small is None else self.small and int(model[1]) != 4
+        return "small" if small else "sweep"
+
     def advance(self, n, dt, mats, model, reset, gravity) -> None:
         """``n`` velocity-Verlet steps."""
         if self.kernel == "block":
-            self.step, L, self.S, nreb, lost, nbroken = B.advance(
+            step_loop = SM.advance if self.loop(model) == "small" else B.advance
+            self.step, L, self.S, nreb, lost, nbroken = step_loop(
                 n, self.step, dt, self.P, self.I, self._lists(), self.S, (self.lo, self.hi, self.per, self.skin,
                                                                             self.cell),
                 (self.W, self.wkind, self.wtyp), self.whist, self.wforce, mats, model, reset, gravity, self.threads,

@@ -29,7 +29,7 @@ def cli_env():
 SLOW_FILES = {"test_beam.py": 190, "test_wheel.py": 145, "test_bad_files.py": 135, "test_impact.py": 125,
               "test_sweep.py": 110, "test_indent_bed.py": 85, "test_rundirs.py": 80, "test_fuzz.py": 70,
               "test_sweep_faults.py": 130, "test_bed.py": 50, "test_sweeps.py": 50, "test_streaming.py": 40,
-              "test_replicates.py": 45, "test_calibration.py": 40, "test_engine_failures.py": 15}
+              "test_replicates.py": 45, "test_calibration.py": 40, "test_bench_small.py": 40, "test_engine_failures.py": 15}
 
 
 def pytest_collection_modifyitems(config, items):

@@ -42,7 +42,8 @@ PINNED = {
     ("bend-3pt", (("specimen", STRIP), ("span", "1.4e-5")), "reference"): "5e43478944a269ad",
     ("bend-3pt", (("specimen", STRIP), ("span", "1.4e-5")), "liggghts"): "214c288f524a930c",
     ("pair-bonded", (), "reference"): "dcfa9ffcc60e27ba",
-    ("pair-bonded", (("law", "harmonic"),), "liggghts"): "27cfd65399784288",
+    # was 27cfd65399784288: a harmonic pair no longer holds a spin (no torque acts), so LIGGGHTS runs it (issue 30)
+    ("pair-bonded", (("law", "harmonic"),), "liggghts"): "d4e4cf13941c41b6",
     ("beam-bonded", (), "reference"): "002970a84e1910f4",
     # changed on purpose (issue 29, item 7): the lattice's box got a lid, so a sphere thrown off is debris, not
     # a lost atom; before: 28c68c287f54780f and fec299db339cd0b9

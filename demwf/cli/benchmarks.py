@@ -20,8 +20,17 @@ def _sizes(text: str) -> tuple[int, ...]:
 def cmd_bench(args) -> int:
     from demwf.workflows import bench
 
+    if args.repeats is None:
+        args.repeats = 3 if args.what == bench.SMALL else 1
+
     if args.steps is not None and args.steps < 1:
         raise InputError(f"--steps = {args.steps}: allowed range [1, inf)")
+    if args.what == bench.SMALL:
+        if args.repeats < 1:
+            raise InputError(f"--repeats = {args.repeats}: allowed range [1, inf)")
+        res = bench.small_table(repeats=args.repeats)
+        print(json.dumps(res, sort_keys=True) if args.json else bench.format_small(res))
+        return 0
     if args.what in bench.end_to_end():
         res = bench.end_to_end_table(args.preset, args.specimen, parallel=args.parallel, repeats=args.repeats,
                                      what=args.what)
@@ -54,13 +63,14 @@ def add(sub) -> None:
     # the experiments' bench roles, read here without importing demwf.workflows.bench (Numba: 0.35 s per start)
     from demwf import experiments
 
-    roles = [e.bench.name for e in experiments.all_experiments() if e.bench is not None]
+    roles = list(dict.fromkeys(e.bench.name for e in experiments.all_experiments() if e.bench is not None))
     p = sub.add_parser("bench", help="reference engine vs LIGGGHTS: speed on a settled bed, or setup time and memory")
     p.add_argument("what", nargs="?", default="speed",
                    choices=("speed", "setup", *roles, "parts", "threads", "compile"))
     p.add_argument("--sizes", default=None, help="particle counts (default 1000,10000,50000; setup: 10000,50000,200000)")
     p.add_argument("--steps", type=int, default=None, help="steps per run (default 2e7 / N, at least 200)")
-    p.add_argument("--repeats", type=int, default=1, help="runs per configuration; the fastest counts")
+    p.add_argument("--repeats", type=int, default=None,
+                   help="runs per configuration; the fastest counts (default 1; small: 3)")
     p.add_argument("--preset", default="small", choices=("small", "full"),
                    help="end-to-end benches: the experiment's preset")
     p.add_argument("--specimen", default=None, metavar="RUN_DIR",

@@ -38,7 +38,7 @@ import math
 import numpy as np
 
 from demwf import plotting
-from demwf.experiments import Chart, Experiment, Param
+from demwf.experiments import Bench, Chart, Experiment, Param
 from demwf.physics import analytic
 from demwf.scene.model import Scene
 
@@ -324,6 +324,7 @@ EXPERIMENT = Experiment(
     build_scene=build_scene,
     analyse=analyse,
     plot=plot,
+    bench=Bench("small", {}, "restitution_normal"),
     doc=__doc__,
     critical_step=critical_step_expected,
 )

@@ -42,7 +42,7 @@ import numpy as np
 from demwf import plotting
 from demwf.analysis import bonded
 from demwf.errors import InputError
-from demwf.experiments import Chart, Experiment, Param
+from demwf.experiments import Bench, Chart, Experiment, Param
 from demwf.scene.bonds import BondModel, BondTable, model_of
 from demwf.scene.model import Box, Material, Motion, Output, Probe, Scene, Stage, TimeStep
 from demwf.scene.particles import ParticleTable
@@ -110,11 +110,16 @@ def build_scene(p):
     dt = probe.dt
     kin = kinematics(p, dt)
     steps = int(math.ceil(p["steps_to_break"] * (1.0 + p["overrun"])))
-    upper = Motion(kind="velocity", velocity=tuple(kin["velocity"]), angular_velocity=tuple(kin["omega"]))
+    # a harmonic bond is a central spring between spheres that do not touch: no torque acts, so no spin needs
+    # holding (and LIGGGHTS, which cannot prescribe one, runs it)
+    central = p["law"] == "harmonic"
+    upper = Motion(kind="velocity", velocity=tuple(kin["velocity"]),
+                   angular_velocity=None if central else tuple(kin["omega"]))
     bonds = BondTable([1], [2], [L0])
     return probe.replace(
         name=f"pair-bonded-{p['mode']}-{p['law']}",
-        motions={"lower": Motion(kind="fixed", angular_velocity=(0.0, 0.0, 0.0)), "upper": upper},
+        motions={"lower": Motion(kind="fixed", angular_velocity=None if central else (0.0, 0.0, 0.0)),
+                 "upper": upper},
         bond_model=bond_model(p).model_dump(), bonds=bonds,
         stages=[Stage(name="load", steps=steps, output_every=1, particles_every="none")],
         output=Output(every=1, probes=[Probe(name="upper", particle=2), Probe(name="lower", particle=1)],
@@ -155,5 +160,6 @@ EXPERIMENT = Experiment(
     build_scene=build_scene,
     analyse=analyse,
     plot=plot,
+    bench=Bench("small", {"law": "harmonic"}, "max_force"),
     doc=__doc__,
 )

@@ -21,7 +21,7 @@ from __future__ import annotations
 from demwf import plotting
 from demwf.analysis import pair as pair_analysis
 from demwf.errors import InputError
-from demwf.experiments import Chart, Experiment, Param
+from demwf.experiments import Bench, Chart, Experiment, Param
 from demwf.experiments.pair_common import (
     BRIDGE_PARAMS,
     CLAMP_PARAMS,
@@ -105,6 +105,7 @@ EXPERIMENT = Experiment(
     build_scene=build_scene,
     analyse=analyse,
     plot=plot,
+    bench=Bench("small", {"restitution": "0.06"}, "tangential_stiffness"),
     doc=__doc__,
     prepare=resolve_geometry,
     analysis_params=("l_bridge", "A_bridge"),

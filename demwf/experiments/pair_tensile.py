@@ -26,7 +26,7 @@ import numpy as np
 
 from demwf import plotting
 from demwf.analysis import pair as pair_analysis
-from demwf.experiments import Chart, Experiment, Param
+from demwf.experiments import Bench, Chart, Experiment, Param
 from demwf.experiments.pair_common import (
     BRIDGE_PARAMS,
     CLAMP_PARAMS,
@@ -121,6 +121,7 @@ EXPERIMENT = Experiment(
     build_scene=build_scene,
     analyse=analyse,
     plot=plot,
+    bench=Bench("small", {"restitution": "0.06"}, "pull_off_force"),
     doc=__doc__,
     prepare=resolve_geometry,
     analysis_params=("l_bridge", "A_bridge"),

@@ -30,6 +30,16 @@ stepping loops alone (LIGGGHTS: the sum of its "Loop time" lines; reference:
 its ``loop_time``).  ``demwf bench bend`` — the same for the E4 three-point
 bending test (``demwf run bend-3pt`` on a saved formed beam).
 
+``demwf bench small`` — the small scenes end to end: every experiment whose
+recipe has the ``small`` bench role (pair-tensile, pair-shear, impact,
+pair-bonded), each whole ``demwf run`` in a fresh process on one reference
+thread and on one LIGGGHTS rank, with the role's fixed settings on both (a
+restitution both engines take, harmonic bonds); the repeats interleaved,
+the fastest of each counting.  Printed per run: the whole command, the
+engine's part of it, the stepping loop and its cost per step, and the
+start-up the two engines share (Python, demwf, the analysis and the plots:
+the command less the engine).
+
 ``demwf bench parts`` — where the time of one step goes in the block sweep
 (:func:`demwf_engine.sweep.profile`: the sweep stopped after each part, from the
 same state, fastest of 5 x 20 steps) on the bench bed and, with
@@ -58,6 +68,14 @@ from pathlib import Path
 
 import numpy as np
 from numba import njit, prange
+
+from demwf.errors import EngineError
+
+
+def _last_line(text: str) -> str:
+    """The last line a failed worker wrote (its one-line error)."""
+    lines = text.strip().splitlines()
+    return lines[-1] if lines else "(no message)"
 
 
 def _worker(engine: str, n: int, steps: int, par: int) -> dict:
@@ -91,7 +109,7 @@ def measure(engine: str, n: int, steps: int, par: int) -> dict:
     p = subprocess.run([sys.executable, "-m", "demwf.workflows.bench", "--worker", engine, str(n), str(steps), str(par)],
                        capture_output=True, text=True, env=env)
     if p.returncode != 0:
-        raise RuntimeError(f"bench worker {engine} n={n} failed: {p.stderr.strip().splitlines()[-1:]}")
+        raise EngineError(f"bench worker {engine} n={n} failed: {_last_line(p.stderr)}")
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
@@ -169,7 +187,7 @@ def setup_table(sizes=(10000, 50000, 200000), steps=200) -> dict:
             p = subprocess.run([sys.executable, "-m", "demwf.workflows.bench", "--setup-worker", engine, str(n), str(steps)],
                                capture_output=True, text=True, env=env)
             if p.returncode != 0:
-                raise RuntimeError(f"setup worker {engine} n={n} failed: {p.stderr.strip().splitlines()[-1:]}")
+                raise EngineError(f"setup worker {engine} n={n} failed: {_last_line(p.stderr)}")
             rows.append(json.loads(p.stdout.strip().splitlines()[-1]))
     return {"scene": "lattice bed of E2 material with a cylinder moving into it (demwf.specimens.beds.press)", "rows": rows}
 
@@ -185,12 +203,108 @@ def format_setup(res: dict) -> str:
     return "\n".join(lines)
 
 
+#: the bench role shared by the small scenes (:func:`small_table`)
+SMALL = "small"
+
+
 def end_to_end() -> dict:
     """The end-to-end benches, by name: the experiments whose recipe gives a :class:`~demwf.experiments.Bench`
-    (E2 indentation: ``indent``, E4 bending: ``bend``)."""
+    (E2 indentation: ``indent``, E4 bending: ``bend``), less the small scenes' shared role."""
     from demwf import experiments
 
-    return {e.bench.name: e for e in experiments.all_experiments() if e.bench is not None}
+    return {e.bench.name: e for e in experiments.all_experiments() if e.bench is not None and e.bench.name != SMALL}
+
+
+def small_benches() -> list:
+    """The experiments with the small scenes' bench role, in their order."""
+    from demwf import experiments
+
+    return [e for e in experiments.all_experiments() if e.bench is not None and e.bench.name == SMALL]
+
+
+def host() -> str:
+    """The host's name and CPU model (speeds compare only on one host)."""
+    import platform
+
+    cpu = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{platform.node()}, {cpu}, {os.cpu_count()} cores"
+
+
+def _timed_run(name: str, engine: str, cores: int, out: Path, sets: list) -> tuple[float, dict]:
+    """One whole ``demwf run NAME`` in a fresh process on ``cores`` cores: the command's wall time [s] and the
+    summary."""
+    import time
+
+    from demwf import engines
+
+    cmd = [sys.executable, "-m", "demwf.cli", "run", name, "--engine", engine, *engines.parallel_flags(engine, cores),
+           "--runs", str(out), *sets, "--json"]
+    t0 = time.perf_counter()
+    p = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    wall = time.perf_counter() - t0
+    if p.returncode != 0:
+        raise EngineError(f"{name} on {engine} failed: {_last_line(p.stderr)}")
+    return wall, json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def _sets(params: dict) -> list:
+    return [a for k, v in params.items() for a in ("--set", f"{k}={v}")]
+
+
+def _run_once(name: str, engine: str, fixed: dict, cores: int, out: Path, key: str) -> dict:
+    """A small bench's run: the command's wall time and the summary's times."""
+    wall, s = _timed_run(name, engine, cores, out, _sets(fixed))
+    return {"experiment": name, "engine": engine, "wall": wall, "engine_wall": s["wall_time"], "loop": s["loop_time"],
+            "steps": s["steps"], "n": s["n_particles"], "step_cost": s["loop_time"] / max(1, s["steps"]),
+            "shared": wall - s["wall_time"], "property": key, key: s.get(key)}
+
+
+def small_table(repeats: int = 3, root: str | None = None) -> dict:
+    """:func:`small_benches` end to end on both engines, one core each (fresh processes; the fastest of
+    ``repeats``, the rounds interleaved so a slow minute of a shared host hits both engines)."""
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        base = Path(root or tmp)
+        for exp in small_benches():
+            best = {}
+            for k in range(repeats):
+                for engine in COMPARED:
+                    r = _run_once(exp.name, engine, exp.bench.fixed, 1, base / f"{exp.name}-{engine}-{k}",
+                                  exp.bench.property)
+                    if engine not in best or r["wall"] < best[engine]["wall"]:
+                        best[engine] = r
+            ref, lig = best["reference"], best["liggghts"]
+            rows.append({"experiment": exp.name, "fixed": exp.bench.fixed, "reference": ref, "liggghts": lig,
+                         "ratio_wall": lig["wall"] / ref["wall"],
+                         "ratio_engine": lig["engine_wall"] / ref["engine_wall"],
+                         "ratio_step": lig["step_cost"] / ref["step_cost"]})
+    return {"host": host(), "repeats": repeats, "rows": rows}
+
+
+def format_small(res: dict) -> str:
+    lines = [f"small scenes end to end, 1 reference thread vs 1 LIGGGHTS rank, best of {res['repeats']} "
+             f"(host: {res['host']})",
+             f"{'experiment':>13} {'engine':>10} {'steps':>7} {'wall [s]':>8} {'engine [s]':>10} {'loop [s]':>8} "
+             f"{'us/step':>8} {'shared [s]':>10}  property"]
+    for row in res["rows"]:
+        for eng in COMPARED:
+            r = row[eng]
+            v = r.get(r["property"])
+            lines.append(f"{row['experiment']:>13} {eng:>10} {r['steps']:7d} {r['wall']:8.2f} {r['engine_wall']:10.3f} "
+                         f"{r['loop']:8.3f} {r['step_cost'] * 1e6:8.3f} {r['shared']:10.2f}  {r['property']} = "
+                         f"{v if v is None else format(v, '.6g')}")
+    lines.append("LIGGGHTS / reference (above 1: the reference engine is faster):")
+    for row in res["rows"]:
+        lines.append(f"{row['experiment']:>13}: whole run {row['ratio_wall']:.2f}x, engine {row['ratio_engine']:.2f}x, "
+                     f"per step {row['ratio_step']:.2f}x")
+    return "\n".join(lines)
 
 
 def _role(what: str):
@@ -230,21 +344,8 @@ def _specimen(name: str, params: dict, root: Path) -> str:
 
 
 def _end_to_end_once(what: str, engine: str, preset: str, specimen: str, parallel: int, out: Path) -> dict:
-    import time
-
     name, fixed, key = _role(what)
-    from demwf import engines
-
-    par = engines.parallel_flags(engine, parallel)
-    sets = [a for k, v in fixed.items() for a in ("--set", f"{k}={v}")]
-    cmd = [sys.executable, "-m", "demwf.cli", "run", name, "--engine", engine, *par, "--runs", str(out), *sets,
-           "--set", f"preset={preset}", "--set", f"specimen={specimen}", "--json"]
-    t0 = time.perf_counter()
-    p = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
-    wall = time.perf_counter() - t0
-    if p.returncode != 0:
-        raise RuntimeError(f"{name} on {engine} failed: {p.stderr.strip().splitlines()[-1:]}")
-    s = json.loads(p.stdout.strip().splitlines()[-1])
+    wall, s = _timed_run(name, engine, parallel, out, _sets({**fixed, "preset": preset, "specimen": specimen}))
     loop = s["loop_time"]  # the engine's stepping loops alone (LIGGGHTS: its "Loop time" lines)
     return {"engine": engine, "parallel": parallel, "wall": wall, "engine_wall": s["wall_time"], "loop": loop,
             "steps": s["steps"], "n": s["n_particles"], key: s.get(key)}
@@ -433,7 +534,7 @@ def compile_table() -> dict:
         p = subprocess.run([sys.executable, "-m", "demwf.workflows.bench", "--compile-worker", str(k)], capture_output=True,
                            text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
         if p.returncode != 0:
-            raise RuntimeError(f"compile worker {MODELS[k]} failed: {p.stderr.strip().splitlines()[-1:]}")
+            raise EngineError(f"compile worker {MODELS[k]} failed: {_last_line(p.stderr)}")
         rows.append(json.loads(p.stdout.strip().splitlines()[-1]))
     times = [r["compile_time"] for r in rows]
     return {"rows": rows, "max": max(times), "median": sorted(times)[len(times) // 2]}

@@ -25,12 +25,15 @@ CHUNK = 2_000_000
 _COMPILED: set = set()
 
 
-def _warm_up(kernel: str = "block") -> float:
-    """Compile (or load from cache) every kernel of ``kernel`` once; return the seconds spent.
+def _warm_up(kernel: str = "block", loop: str | None = None) -> float:
+    """Compile (or load from cache) the kernels of ``kernel`` and its step ``loop`` ("small", "sweep"; default:
+    both) once; return the seconds spent.  A small scene loads only its own loop's kernels.
 
-    One tiny run suffices: the compiled call graph holds the one-thread and the threaded paths alike.
+    One tiny run per loop suffices: the compiled call graph holds the one-thread and the threaded paths alike.
     """
-    if kernel in _COMPILED:
+    loops = ("small", "sweep") if kernel == "block" and loop is None else (loop if kernel == "block" else None,)
+    todo = [lp for lp in loops if (kernel, lp) not in _COMPILED]
+    if not todo:
         return 0.0
     t0 = time.perf_counter()
     P = np.zeros((2, 8, 3))
@@ -44,10 +47,12 @@ def _warm_up(kernel: str = "block") -> float:
     per = np.zeros(3, np.bool_)
     model = np.array([1, 2, 1, 0, 0], np.int64)
     none = np.zeros(0, np.int64)
-    s = System(P, I, W, none, none, lo, hi, per, 1e-7, 1, kernel)
-    s.setup(mats, model, False, np.zeros(4), 1e-10)
-    s.advance(2, 1e-10, mats, model, False, np.zeros(4))
-    _COMPILED.add(kernel)
+    for lp in todo:
+        s = System(P.copy(), I.copy(), W, none, none, lo, hi, per, 1e-7, 1, kernel,
+                   small=None if lp is None else lp == "small")
+        s.setup(mats, model, False, np.zeros(4), 1e-10)
+        s.advance(2, 1e-10, mats, model, False, np.zeros(4))
+        _COMPILED.add((kernel, lp))
     return time.perf_counter() - t0
 
 

@@ -75,7 +75,6 @@ class ReferenceEngine:
         from tqdm import tqdm
 
         t_start = time.perf_counter()
-        compile_time = _warm_up(options.kernel)
         P0 = scene.particles
         n = len(P0)
         threads = options.threads or (1 if n < 2000 else numba.config.NUMBA_NUM_THREADS)
@@ -83,6 +82,7 @@ class ReferenceEngine:
         sysm = system_of(scene, threads, options.kernel)
         W = sysm.W
         model = model_codes(scene)
+        compile_time = _warm_up(options.kernel, sysm.loop(model) if options.kernel == "block" else None)
         reset = options.reset_history_on_separation
         dt = scene.dt
         ids_by_group = {g: P0.id[P0.group_of(g)] for g in P0.group_names}
@@ -187,7 +187,8 @@ class ReferenceEngine:
             "wall_time": time.perf_counter() - t_start,
             "setup_time": setup_time or 0.0,
             "compile_time": compile_time,
-            "engine_options": {"threads": threads, "kernel": options.kernel, "reset_history_on_separation": reset,
+            "engine_options": {"threads": threads, "kernel": options.kernel, "loop": sysm.loop(model),
+                               "reset_history_on_separation": reset,
                                "threading_layer": os.environ.get("NUMBA_THREADING_LAYER", "")},
             "substitutions": {},
             "rebuilds": sysm.rebuilds,
