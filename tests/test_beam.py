@@ -219,3 +219,26 @@ def test_bend_forms_a_finer_beam_of_the_same_section():
     assert (b["n"], b["width"], b["radius"]) == (8 * 365, a["width"], 5e-7)
     fb = experiments.get("form-beam")
     assert fb.build_scene(fb.resolve(b)).dt == pytest.approx(0.5 * E4["dt"], rel=1e-12)
+
+
+def test_locked_rotation_stiffens_the_strip_alike_on_both_engines(strip):
+    """``rotation = locked`` (issue 27's limited rotation at its limit): the spheres only translate, on both
+    engines (LIGGGHTS: fix nve).  On the stored strip, as above: the chord modulus rises from 3.77 to 4.86 GPa
+    (+29 %) on the reference engine; LIGGGHTS gives 4.74 GPa (-2.5 %).  No sphere ever turns."""
+    from demwf.results.result import open_run
+
+    root, spec = strip
+    bend = experiments.get("bend-3pt")
+    sets = {"specimen": str(spec), "span": "1.2e-5", "depth": "6e-8", "unload_speed": "1e-2", "dt": "6e-11"}
+    free = runs.run_experiment(bend, bend.resolve(sets), engine="reference", root=root, options=OPTS).summary
+    p = bend.resolve(dict(sets, rotation="locked"))
+    ref = runs.run_experiment(bend, p, engine="reference", root=root, options=OPTS)
+    lig = runs.run_experiment(bend, p, engine="liggghts", root=root, options=OPTS)
+    deck = next(lig.path.glob("*.in")).read_text()
+    assert "nve/sphere" not in deck and " nve" in deck
+    res = open_run(ref.path)
+    assert (res.final["omega"] == 0).all()
+    for s in (ref.summary, lig.summary):
+        assert s["stable"] and s["beam_stayed"]
+        assert s["flexural_modulus_chord"] > 1.15 * free["flexural_modulus_chord"]
+    assert lig.summary["flexural_modulus_chord"] == pytest.approx(ref.summary["flexural_modulus_chord"], rel=0.05)

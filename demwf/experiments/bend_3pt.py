@@ -153,6 +153,9 @@ PARAMS = (
     Param("rolling", "epsd2", "-", "rolling resistance: epsd2 (an elastic-plastic spring; the beam's strength "
           "converges in the step) or cdt (the source's constant torque; the strength then depends on the step: "
           "docs/reports/bending.md)", kind=str, choices=("cdt", "epsd2")),
+    Param("rotation", "free", "-", "the beam's spheres turn (free) or only translate (locked: no rotation is "
+          "integrated, the source's limited rotation at its limit; both engines)", kind=str,
+          choices=("free", "locked")),
     Param("restitution", E4["restitution"], "-", "coefficient of restitution", lo=0.0, hi=1.0, hi_open=False),
     Param("dt", None, "s", "time step (derived: 3e-11 s x the sphere radius / 1 um, 0.041 T_R, where the full "
           "beam's moduli converge: docs/reports/bending.md; the beam is formed at form-beam's own step, 6e-11 s x r / 1 um)",
@@ -280,19 +283,22 @@ def build_scene(p):
         near = np.nonzero(np.abs(x[:, 0] - sx) < 1.5 * float(r.max()))[0]
         probes += [{"name": f"{side}{k}", "particle": int(ids[i])}
                    for k, i in enumerate(near[np.argsort(bottom[near])][:SUPPORT_PROBES])]
-    moved = ParticleTable(id=ids, type=np.full(len(ids), PARTICLE), radius=r, position=x)
+    locked = p["rotation"] == "locked"  # (the table starts at rest: no spin is carried into the lock)
+    moved = ParticleTable(id=ids, type=np.full(len(ids), PARTICLE), radius=r, position=x,
+                          group=["beam"] * len(ids) if locked else None)
     m = 4 * float(r.max())
     lo = (float(x[:, 0].min()) - m - R, float(x[:, 1].min()) - m - cyl_len, -2 * R - m)
     hi = (float(x[:, 0].max()) + m + R, float(x[:, 1].max()) + m + cyl_len, zc + R + m + vu * unload * dt)
     if per:
         lo, hi = (lo[0], ylo, lo[2]), (hi[0], yhi, hi[2])
-    return beam_scene(f"bend-3pt-{len(ids)}", moved, lo, hi, stages, experiment="bend-3pt", walls=walls,
-                      gravity=(0.0, 0.0, -p["gravity"]),
-                      restitution=p["restitution"], every=every, particles_every="none", probes=probes, dt=dt,
-                      meta={"span": l, "tool_radius": R, "beam_top": top, "mid_x": 0.0,
-                            "period_y": (yhi - ylo) if per else None},
-                      tool_friction=p["tool_friction"], tool_rolling_friction=p["tool_rolling_friction"],
-                      periodic_y=per, rolling=p["rolling"])
+    sc = beam_scene(f"bend-3pt-{len(ids)}", moved, lo, hi, stages, experiment="bend-3pt", walls=walls,
+                    gravity=(0.0, 0.0, -p["gravity"]),
+                    restitution=p["restitution"], every=every, particles_every="none", probes=probes, dt=dt,
+                    meta={"span": l, "tool_radius": R, "beam_top": top, "mid_x": 0.0,
+                          "period_y": (yhi - ylo) if per else None},
+                    tool_friction=p["tool_friction"], tool_rolling_friction=p["tool_rolling_friction"],
+                    periodic_y=per, rolling=p["rolling"])
+    return sc.replace(motions={"beam": {"kind": "free", "spin": False}}) if locked else sc
 
 
 def curves(result, threshold: float):
