@@ -27,6 +27,7 @@ _LAZY = {
     "sweep": "demwf.api",
     "calibrate_pair": "demwf.api",
     "replicates": "demwf.api",
+    "error_budget": "demwf.api",
     "load": "demwf.api",
     "load_scene": "demwf.api",
 }

@@ -179,6 +179,27 @@ def replicates(experiment: str, count: int, engine: str = engines.DEFAULT, *, pa
     return report, table
 
 
+def error_budget(experiment: str, engine: str = engines.DEFAULT, *, params: dict | None = None, knobs=None,
+                 levels: int = 3, runs_dir="runs", workers: int = 1, noise: dict | None = None,
+                 progress: bool = True) -> dict:
+    """``demwf run EXPERIMENT --error-budget`` from Python: the numerical error of each headline property,
+    from the run at ``params`` and the same run with each accuracy knob (``knobs``; default: the experiment's)
+    divided by its ratio ``levels - 1`` times (demwf.workflows.budget).
+
+    Returns
+    -------
+    dict
+        ``budget`` (knob -> property -> error [the property's unit, signed: value - extrapolated], rel_error,
+        order, observed_order, gci, method), ``combined`` (property -> root sum of squares over the knobs),
+        ``summary`` (``<property>_error_<knob>``, ``<property>_error_numerical``) and ``dir``.
+    """
+    from demwf.workflows import budget
+
+    _recover(runs_dir)
+    return budget.run(experiments.get(experiment), engine, params or {}, knobs, levels, runs_dir, workers,
+                      options=_options(None, 1, None, None, progress), noise=noise, progress=progress)
+
+
 def calibrate_pair(targets: dict, free, *, runs_dir="runs", fixed: dict | None = None, bounds: dict | None = None,
                    starts: int = 3, verify: bool = True, progress: bool = True) -> tuple[dict, Path]:
     """``demwf calibrate pair`` from Python: fit the pair's ``free`` parameters to ``targets``.

@@ -21,12 +21,13 @@ def cmd_show(args) -> int:
         print(json.dumps(res, sort_keys=True) if args.json else summaries.format_spread(res))
         return 0
     path = Path(args.run_dir[0])
-    from demwf.workflows import replicates
+    from demwf.workflows import budget, replicates
 
-    rep = replicates.load(path) if path.is_dir() else None
-    if rep is not None:  # a replicate set (demwf run --replicates)
-        print(json.dumps(rep, sort_keys=True) if args.json else "\n".join(replicates.lines(rep)))
-        return 0
+    for kind in (replicates, budget):  # a replicate set or an error budget (demwf run --replicates, --error-budget)
+        rep = kind.load(path) if path.is_dir() else None
+        if rep is not None:
+            print(json.dumps(rep, sort_keys=True, default=float) if args.json else "\n".join(kind.lines(rep)))
+            return 0
     if summaries.unfinished(path):
         raise InputError(f"RUN_DIR = {str(path)!r}: an unfinished run (failed or interrupted); its log and inputs "
                          "are kept there, it has no summary")

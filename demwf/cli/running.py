@@ -53,8 +53,8 @@ def cmd_run(args) -> int:
     else:
         exp = experiments.get(args.experiment)
         given = given_parameters(args)
-        if getattr(args, "replicates", None) is not None:
-            return _replicates(exp, given, args, opts)
+        if getattr(args, "replicates", None) is not None or getattr(args, "error_budget", None) is not None:
+            return _replicates_and_budget(exp, given, args, opts)
         combos = combinations(exp, given)
         for params in combos:
             auto = getattr(args, "auto", False)
@@ -75,18 +75,32 @@ def cmd_run(args) -> int:
     return 0
 
 
-def _replicates(exp, given, args, opts) -> int:
-    from demwf.workflows import replicates
+def _replicates_and_budget(exp, given, args, opts) -> int:
+    """``--replicates N`` (the statistical spread), ``--error-budget`` (the numerical error), or both: then the
+    replicates' standard deviations are the budget's noise floor."""
+    from demwf.workflows import budget, replicates
 
     many = [k for k, v in given.items() if len(v) > 1]
     if many:
-        raise InputError(f"--set {many[0]}: one value with --replicates (a sweep of replicate sets: demwf sweep)")
-    report, _, _ = replicates.run(exp, args.replicates, args.engine, {k: v[0] for k, v in given.items()},
-                                  args.runs, args.workers, options=opts, progress=not args.json)
+        raise InputError(f"--set {many[0]}: one value with --replicates or --error-budget (several: demwf sweep)")
+    fixed = {k: v[0] for k, v in given.items()}
+    out, noise = {}, {}
+    if args.replicates is not None:
+        rep, _, _ = replicates.run(exp, args.replicates, args.engine, fixed, args.runs, args.workers, options=opts,
+                                   progress=not args.json)
+        out["replicates"] = rep
+        noise = {k: st["std"] for k, st in rep["statistics"].items() if st["std"] == st["std"]}
+        if not args.json:
+            print("\n".join(replicates.lines(rep)))
+    if args.error_budget is not None:
+        knobs = [k for k in args.error_budget.split(",") if k] or None
+        rep = budget.run(exp, args.engine, fixed, knobs, args.levels, args.runs, args.workers, options=opts,
+                         noise=noise, progress=not args.json)
+        out["error_budget"] = rep
+        if not args.json:
+            print("\n".join(budget.lines(rep)))
     if args.json:
-        print(json.dumps(report, sort_keys=True, default=float))
-    else:
-        print("\n".join(replicates.lines(report)))
+        print(json.dumps(out if len(out) > 1 else next(iter(out.values())), sort_keys=True, default=float))
     return 0
 
 
@@ -149,7 +163,13 @@ def add(sub) -> None:
         p.add_argument("--replicates", type=int, default=None, metavar="N",
                        help="run N random specimens (seeds seed .. seed+N-1) and report each property's mean, "
                             "standard deviation and 95 %% interval (experiments with a seed)")
-        p.add_argument("--workers", type=int, default=1, help="replicates run at a time (default 1)")
+        p.add_argument("--error-budget", nargs="?", const="", default=None, metavar="KNOBS",
+                       help="the numerical error of each headline property: the run again with each accuracy knob "
+                            "(comma-separated; default: the experiment's knobs) halved once and twice, Richardson "
+                            "with the observed order; with --replicates their scatter is the noise floor")
+        p.add_argument("--levels", type=int, default=3, help="--error-budget: 3 levels per knob (the order measured) "
+                       "or 2 (one refinement, the knob's formal order)")
+        p.add_argument("--workers", type=int, default=1, help="replicates or refined runs at a time (default 1)")
         p.add_argument("--auto", action="store_true",
                        help="choose the time step from the stiffest interaction and a quasi-static loading "
                             "speed for what --set does not give, drop contact sub-models that cannot act "

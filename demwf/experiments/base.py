@@ -108,6 +108,18 @@ class Bench:
 
 
 @dataclass(frozen=True)
+class Knob:
+    """A setting that sets the numerical accuracy (``demwf run --error-budget``): the parameter, refined by
+    dividing it by ``ratio``; its formal ``order`` (used when only one refinement is run); and, for a parameter
+    whose default is derived (None), the summary key that holds the value the run used."""
+
+    param: str
+    ratio: float = 2.0
+    order: float | None = None
+    summary_key: str | None = None
+
+
+@dataclass(frozen=True)
 class Experiment:
     """A registered recipe.
 
@@ -127,7 +139,8 @@ class Experiment:
     tolerance, what needs ``full``), printed by ``demwf run --auto``.
 
     What the faces show of it: ``shown`` the summary keys ``demwf run`` prints, in order, with their units;
-    ``chart`` what ``demwf chart speed-accuracy`` sweeps by default (a :class:`Chart`); ``bench`` its role
+    ``chart`` what ``demwf chart speed-accuracy`` sweeps by default (a :class:`Chart`); ``knobs`` the settings
+    that set its numerical accuracy (:class:`Knob`, for ``demwf run --error-budget``); ``bench`` its role
     in ``demwf bench`` (a :class:`Bench`, for an end-to-end benchmark); ``order`` its place in ``demwf
     list``; ``caveat(p) -> str | None``, where given, says before a run starts why these parameters cannot
     give a stable run (printed on stderr, and kept in the summary as ``caveat``).
@@ -149,6 +162,7 @@ class Experiment:
     size_economy: str = ""
     shown: tuple[tuple[str, str], ...] = ()
     chart: Chart | None = None
+    knobs: tuple[Knob, ...] = ()
     bench: Bench | None = None
     order: int = 1000
     caveat: Callable | None = None

@@ -88,7 +88,7 @@ from demwf import engines, plotting
 from demwf.analysis import bending as bd
 from demwf.analysis.figures import force_deflection
 from demwf.errors import InputError
-from demwf.experiments import Bench, Chart, Experiment, Param
+from demwf.experiments import Bench, Chart, Experiment, Knob, Param
 from demwf.scene.model import Material
 from demwf.scene.particles import ParticleTable
 from demwf.scene.plan import stage_plan, wall_position
@@ -607,6 +607,7 @@ EXPERIMENT = Experiment(
     analyse=analyse,
     plot=plot,
     prepare=prepare,
+    knobs=(Knob("dt", summary_key="dt"), Knob("speed")),
     doc=__doc__,
     analysis_params=("contact_threshold", "beam_poisson"),
     size_economy=("small (the default) kept: half the source's periodic width keeps the automatic flexural "

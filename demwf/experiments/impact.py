@@ -38,7 +38,7 @@ import math
 import numpy as np
 
 from demwf import plotting
-from demwf.experiments import Bench, Chart, Experiment, Param
+from demwf.experiments import Bench, Chart, Experiment, Knob, Param
 from demwf.physics import analytic
 from demwf.scene.model import Scene
 
@@ -325,6 +325,7 @@ EXPERIMENT = Experiment(
     analyse=analyse,
     plot=plot,
     bench=Bench("small", {}, "restitution_normal"),
+    knobs=(Knob("dt_fraction"),),
     doc=__doc__,
     critical_step=critical_step_expected,
 )

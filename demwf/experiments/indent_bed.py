@@ -56,7 +56,7 @@ import numpy as np
 from demwf import engines, plotting
 from demwf.analysis import indentation as ind
 from demwf.errors import InputError
-from demwf.experiments import Bench, Chart, Experiment, Param
+from demwf.experiments import Bench, Chart, Experiment, Knob, Param
 from demwf.physics import analytic
 from demwf.scene.model import Material, Scene
 from demwf.scene.plan import stage_plan, wall_position
@@ -440,6 +440,7 @@ EXPERIMENT = Experiment(
     analyse=analyse,
     plot=plot,
     prepare=prepare,
+    knobs=(Knob("dt"), Knob("speed")),
     doc=__doc__,
     analysis_params=("contact_threshold",),
     auto_speed=auto_speed,

@@ -21,7 +21,7 @@ from __future__ import annotations
 from demwf import plotting
 from demwf.analysis import pair as pair_analysis
 from demwf.errors import InputError
-from demwf.experiments import Bench, Chart, Experiment, Param
+from demwf.experiments import Bench, Chart, Experiment, Knob, Param
 from demwf.experiments.pair_common import (
     BRIDGE_PARAMS,
     CLAMP_PARAMS,
@@ -106,6 +106,7 @@ EXPERIMENT = Experiment(
     analyse=analyse,
     plot=plot,
     bench=Bench("small", {"restitution": "0.06"}, "tangential_stiffness"),
+    knobs=(Knob("dt_fraction"), Knob("velocity")),
     doc=__doc__,
     prepare=resolve_geometry,
     analysis_params=("l_bridge", "A_bridge"),

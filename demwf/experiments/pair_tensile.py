@@ -26,7 +26,7 @@ import numpy as np
 
 from demwf import plotting
 from demwf.analysis import pair as pair_analysis
-from demwf.experiments import Bench, Chart, Experiment, Param
+from demwf.experiments import Bench, Chart, Experiment, Knob, Param
 from demwf.experiments.pair_common import (
     BRIDGE_PARAMS,
     CLAMP_PARAMS,
@@ -122,6 +122,7 @@ EXPERIMENT = Experiment(
     analyse=analyse,
     plot=plot,
     bench=Bench("small", {"restitution": "0.06"}, "pull_off_force"),
+    knobs=(Knob("dt_fraction"), Knob("velocity")),
     doc=__doc__,
     prepare=resolve_geometry,
     analysis_params=("l_bridge", "A_bridge"),
