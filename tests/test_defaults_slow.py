@@ -41,6 +41,7 @@ def test_default_run(tmp_path, name, engine):
         lines = [ln for ln in out.stderr.splitlines() if ln.startswith("demwf: error:")]
         assert len(lines) == 1 and REFUSES[name, engine] in lines[0] and "Traceback" not in out.stderr
         assert not [p for p in (tmp_path / name).glob("*") if p.is_dir()] if (tmp_path / name).exists() else True
+        assert not [p for p in tmp_path.glob("*/*") if p.is_dir()]  # no specimen made before the refusal
         return
     assert out.returncode == 0, out.stderr[-2000:]
     summary = json.loads(out.stdout)

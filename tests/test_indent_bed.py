@@ -186,3 +186,13 @@ def test_step_above_the_damped_limit_is_warned(specimen):
     assert "warning" in coarse and coarse["dt_over_limit"] == pytest.approx(2.0)
     fine = _step_check(runs.build(exp, exp.resolve({**base, "dt": str(0.5 * lim)})))
     assert "warning" not in fine and fine["dt_over_limit"] == pytest.approx(0.5)
+
+
+def test_liggghts_refuses_the_default_restitution_before_making_the_bed(tmp_path):
+    """indent-bed on LIGGGHTS at the source's restitution 0.01: one line, and no pour or flattening made first
+    (the slow defaults test measured 253 s of specimen before this refusal)."""
+    p = subprocess.run([sys.executable, "-m", "demwf.cli", "run", "indent-bed", "--engine", "liggghts", "--runs",
+                        str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "LIGGGHTS 3.8.0 requires 0.05 < e <= 1" in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1
+    assert not [d for d in tmp_path.glob("*/*") if d.is_dir()]

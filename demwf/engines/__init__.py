@@ -9,6 +9,9 @@ An engine is an object with
 ``check(scene, options) -> dict``
     raise :class:`~demwf.errors.InputError` for a scene it cannot run (called
     before anything is written); return the substitutions it will make;
+``check_parameters(params, options) -> None``
+    refuse an experiment's physical parameters it cannot take (e.g. a restitution out of its range) before
+    the experiment's specimen is made, so a refusal costs seconds, not the specimen;
 ``hash_options(options) -> dict``
     the options that change its numbers (they enter the run's hash);
 ``write_inputs(scene, run_dir, options) -> list[Path]``

@@ -221,6 +221,7 @@ def run_experiment(exp, params: dict, engine: str = engines.DEFAULT, root="runs"
     if exp.compute is not None:
         return _run_compute(exp, params, root, force, base, options.wait)
     if exp.prepare is not None:
+        engines.get(engine).check_parameters(params, options)  # refused before the specimen is made
         params = prepared(exp, params, root, options)
         base = {"experiment": exp.name, "parameters": params}
     analysis = {k: params[k] for k in exp.analysis_params}  # after prepare: what it resolves is analysed

@@ -38,6 +38,19 @@ PROBE_QUANTITIES = (("position", ("x", "y", "z")), ("velocity", ("vx", "vy", "vz
 MESH_NEIGH_ONE = 10000
 
 
+def refused_restitution(values, substitute: float | None) -> list[float]:
+    """The values of ``values`` out of LIGGGHTS' range (sorted), or an InputError when there are some and no
+    substitute was asked for."""
+    bad = sorted({v for v in values if not (RESTITUTION_FLOOR < v <= 1.0)})
+    if bad and substitute is None:
+        raise InputError(
+            f"restitution = {', '.join(f'{v:g}' for v in bad)}: LIGGGHTS 3.8.0 requires {RESTITUTION_FLOOR} < e <= 1; "
+            "pass --substitute-restitution E (0.05 < E <= 1) to run with E instead (recorded in the result), "
+            "or use an engine without this limit"
+        )
+    return bad
+
+
 def restitution_plan(scene, substitute: float | None) -> tuple[list[list[float]], dict]:
     """Restitution matrix LIGGGHTS will get, and the substitutions made.
 
@@ -49,15 +62,9 @@ def restitution_plan(scene, substitute: float | None) -> tuple[list[list[float]]
             f"substitute_restitution = {substitute}: allowed range ({RESTITUTION_FLOOR}, 1] (LIGGGHTS 3.8.0 rule)"
         )
     mat = [list(row) for row in scene.interactions.restitution]
-    bad = sorted({v for row in mat for v in row if not (RESTITUTION_FLOOR < v <= 1.0)})
+    bad = refused_restitution([v for row in mat for v in row], substitute)
     if not bad:
         return mat, {}
-    if substitute is None:
-        raise InputError(
-            f"restitution = {', '.join(f'{v:g}' for v in bad)}: LIGGGHTS 3.8.0 requires {RESTITUTION_FLOOR} < e <= 1; "
-            "pass --substitute-restitution E (0.05 < E <= 1) to run with E instead (recorded in the result), "
-            "or use an engine without this limit"
-        )
     mat = [[substitute if v in bad else v for v in row] for row in mat]
     return mat, {"restitution": {"requested": bad, "used": substitute}}
 

@@ -100,6 +100,7 @@ from demwf.engines.liggghts.deck import (
     axis_of,
     deck_context,
     mesh_walls,
+    refused_restitution,
     render,
     restitution_plan,
     write_data,
@@ -190,6 +191,13 @@ class LiggghtsEngine:
                "bonds: bond_style harmonic only; bonded pairs keep their granular contact (special_bonds does not "
                "remove it from the granular neighbour list: docs/reports/bonds.md)"),
     )
+
+    def check_parameters(self, params: dict, options: RunOptions) -> None:
+        """Refuse, before a specimen is made, an experiment's ``restitution`` parameter out of LIGGGHTS' range
+        (the scene's check would say the same, after the specimen)."""
+        e = params.get("restitution")
+        if isinstance(e, float):
+            refused_restitution([e], options.substitute_restitution)
 
     def check(self, scene, options: RunOptions) -> dict:
         it = scene.interactions

@@ -41,6 +41,9 @@ class ReferenceEngine:
         notes=("exact planes and finite cylinders (no end caps)",),
     )
 
+    def check_parameters(self, params: dict, options: RunOptions) -> None:
+        """Nothing to refuse early: the parameters' own ranges are this engine's."""
+
     def check(self, scene, options: RunOptions) -> dict:
         cores = numba.config.NUMBA_NUM_THREADS
         if options.threads is not None and not 1 <= options.threads <= cores:
