@@ -22,7 +22,7 @@ def test_bench_small_runs_each_small_experiment_on_both_engines_and_they_agree()
         assert ref["steps"] == lig["steps"] > 0
         assert ref[key] == pytest.approx(lig[key], rel=1e-6), (row["experiment"], key)
         for r in (ref, lig):
-            assert 0 < r["loop"] <= r["engine_wall"] < r["wall"] and r["shared"] > 0
+            assert 0 < r["loop"] <= r["engine_wall"] < r["wall"] and r["other"] > 0
             assert r["step_cost"] == pytest.approx(r["loop"] / r["steps"])
         assert math.isclose(row["ratio_step"], lig["step_cost"] / ref["step_cost"])
 

@@ -36,9 +36,9 @@ pair-bonded), each whole ``demwf run`` in a fresh process on one reference
 thread and on one LIGGGHTS rank, with the role's fixed settings on both (a
 restitution both engines take, harmonic bonds); the repeats interleaved,
 the fastest of each counting.  Printed per run: the whole command, the
-engine's part of it, the stepping loop and its cost per step, and the
-start-up the two engines share (Python, demwf, the analysis and the plots:
-the command less the engine).
+engine's part of it, the stepping loop and its cost per step, and the rest
+of the command (Python, the imports, the reference engine's Numba among
+them, the analysis and the plots: the command less the engine).
 
 ``demwf bench parts`` — where the time of one step goes in the block sweep
 (:func:`demwf_engine.sweep.profile`: the sweep stopped after each part, from the
@@ -263,7 +263,7 @@ def _run_once(name: str, engine: str, fixed: dict, cores: int, out: Path, key: s
     wall, s = _timed_run(name, engine, cores, out, _sets(fixed))
     return {"experiment": name, "engine": engine, "wall": wall, "engine_wall": s["wall_time"], "loop": s["loop_time"],
             "steps": s["steps"], "n": s["n_particles"], "step_cost": s["loop_time"] / max(1, s["steps"]),
-            "shared": wall - s["wall_time"], "property": key, key: s.get(key)}
+            "other": wall - s["wall_time"], "property": key, key: s.get(key)}
 
 
 def small_table(repeats: int = 3, root: str | None = None) -> dict:
@@ -292,13 +292,13 @@ def format_small(res: dict) -> str:
     lines = [f"small scenes end to end, 1 reference thread vs 1 LIGGGHTS rank, best of {res['repeats']} "
              f"(host: {res['host']})",
              f"{'experiment':>13} {'engine':>10} {'steps':>7} {'wall [s]':>8} {'engine [s]':>10} {'loop [s]':>8} "
-             f"{'us/step':>8} {'shared [s]':>10}  property"]
+             f"{'us/step':>8} {'other [s]':>10}  property"]
     for row in res["rows"]:
         for eng in COMPARED:
             r = row[eng]
             v = r.get(r["property"])
             lines.append(f"{row['experiment']:>13} {eng:>10} {r['steps']:7d} {r['wall']:8.2f} {r['engine_wall']:10.3f} "
-                         f"{r['loop']:8.3f} {r['step_cost'] * 1e6:8.3f} {r['shared']:10.2f}  {r['property']} = "
+                         f"{r['loop']:8.3f} {r['step_cost'] * 1e6:8.3f} {r['other']:10.2f}  {r['property']} = "
                          f"{v if v is None else format(v, '.6g')}")
     lines.append("LIGGGHTS / reference (above 1: the reference engine is faster):")
     for row in res["rows"]:
