@@ -28,6 +28,7 @@ _LAZY = {
     "calibrate_pair": "demwf.api",
     "replicates": "demwf.api",
     "error_budget": "demwf.api",
+    "choose_accuracy": "demwf.api",
     "load": "demwf.api",
     "load_scene": "demwf.api",
 }

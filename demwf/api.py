@@ -200,6 +200,28 @@ def error_budget(experiment: str, engine: str = engines.DEFAULT, *, params: dict
                       options=_options(None, 1, None, None, progress), noise=noise, progress=progress)
 
 
+def choose_accuracy(experiment: str, tolerance: float, engine: str = engines.DEFAULT, *,
+                    params: dict | None = None, runs_dir="runs"):
+    """``demwf run EXPERIMENT --accuracy TOL`` from Python, without the run: the cheapest settings that the
+    stored convergence records say keep every headline property within the relative error ``tolerance``
+    (demwf.workflows.accuracy).
+
+    Returns
+    -------
+    demwf.workflows.accuracy.Plan
+        ``values`` (knob -> value, to pass to :func:`run`), ``errors`` (property -> predicted relative error),
+        ``particle_steps`` and ``wall_time`` [s] (predicted, on the record's host), ``lines()`` (the report).
+
+    Raises
+    ------
+    InputError
+        One line, where no record reaches ``tolerance`` or none exists.
+    """
+    from demwf.workflows import accuracy
+
+    return accuracy.choose(experiments.get(experiment), float(tolerance), engine, dict(params or {}), runs_dir)
+
+
 def calibrate_pair(targets: dict, free, *, runs_dir="runs", fixed: dict | None = None, bounds: dict | None = None,
                    starts: int = 3, verify: bool = True, progress: bool = True) -> tuple[dict, Path]:
     """``demwf calibrate pair`` from Python: fit the pair's ``free`` parameters to ``targets``.

@@ -18,6 +18,43 @@ def test_pareto_front_and_order_on_known_points():
     assert abs(charts.order(dt[1:], noisy[1:]) - 2.0) < 1e-9
 
 
+def test_orders_are_fitted_only_above_the_noise_floor():
+    """The issue's bend-3pt chart over dt (errors 0.19, 0.04, 0.08, "order 0.61") on a beam whose repeats
+    scatter by 10 %: every error is within two floors, so there is no order; with a floor of 1e-3 the same points
+    give the slope; a converging series keeps its order when the floor cuts its finest point."""
+    dt = np.array([2.0, 4.0, 8.0])
+    err = np.array([0.08, 0.04, 0.19])
+    assert np.isnan(charts.order(dt, err, noise=0.1))
+    assert charts.order(dt, err, noise=1e-3) == pytest.approx(np.polyfit(np.log(dt), np.log(err), 1)[0])
+    dt = np.array([0.01, 0.02, 0.05, 0.1])
+    e = 3.0 * dt ** 2
+    assert charts.order(dt, e, noise=2e-4) == pytest.approx(2.0, abs=1e-12)  # 3e-4 < 2 floors: left out
+    assert np.isnan(charts.order(dt, e, noise=0.02))  # only the coarsest is above 2 floors
+
+
+def test_noise_floor_is_the_relative_spread_of_the_repeats():
+    import pandas as pd
+
+    t = pd.DataFrame({"engine": ["reference"] * 4, "status": ["ok", "ok", "ok", "failed"],
+                      "f": [1.0, 1.1, 0.9, 50.0]})
+    assert charts.noise_values(t, "dt", ["f"])[("reference", "f")] == pytest.approx(0.1)
+
+
+def test_impact_chart_with_a_noise_floor(tmp_path):
+    """A smooth problem: the knob perturbed by 1e-6 moves the peak force by far less than its dt^2 errors, so the
+    floor is tiny and the order (fitted above it) stays 2; the band and the floor are in the table."""
+    out = charts.speed_accuracy("impact", "dt_fraction", ["0.05", "0.1", "0.2"], ["reference"],
+                                root=tmp_path / "runs", out_dir=tmp_path, noise=2)
+    floor = out["noise"]["reference:max_force"]
+    assert 0 <= floor < 1e-5
+    assert 1.8 < out["orders"]["reference:max_force"] < 2.5
+    t = out["table"]
+    assert (t["noise_floor"] == t["noise_floor"]).all() and t[t["property"] == "max_force"]["above_noise"].sum() >= 2
+    with pytest.raises(Exception, match="noise-from seeds: impact has no random specimen"):
+        charts.speed_accuracy("impact", "dt_fraction", ["0.1", "0.2"], ["reference"], root=tmp_path / "runs",
+                              noise=2, noise_from="seeds")
+
+
 def test_impact_chart_measures_the_integrators_order(tmp_path):
     """Hertz impact (the elastic, normal case): the peak force's error against the analytic Hertz value falls as
     dt^2 (velocity Verlet) between 0.05 and 0.2 T_R (measured 2.18; below 0.02 T_R the error stops at the
@@ -27,7 +64,9 @@ def test_impact_chart_measures_the_integrators_order(tmp_path):
     assert out["png"].exists() and out["csv"].exists()
     assert 1.8 < out["orders"]["reference:max_force"] < 2.5
     t = out["table"]
-    assert set(t["reference_from"]) <= {"analytic", "input"}
+    assert set(t[t["property"] != "restitution_normal"]["reference_from"]) == {"analytic"}
+    # the case's restitution is derived (no input column to compare with): the finest point is the reference
+    assert set(t[t["property"] == "restitution_normal"]["reference_from"]) == {"the most expensive point (0)"}
     assert t[t["property"] == "max_force"]["pareto_particle_steps"].all()  # cheaper is always worse here
 
 

@@ -81,9 +81,18 @@ def test_sigkill_at_random_moments_leaves_nothing_that_looks_finished(tmp_path):
     whole = time.time() - t0
     rng = random.Random(29)
     left = 0
-    for moment in sorted(rng.uniform(0.05, 1.05) * whole for _ in range(10)):
+    # 10 kills at random moments of a whole command (start-up, setup, stepping, writing), then 3 once its
+    # temporary exists (a few ms later), so that the recovery is tested however loaded the machine is
+    moments = sorted(rng.uniform(0.05, 1.05) * whole for _ in range(10)) + [None] * 3
+    for moment in moments:
         p = start(PAIR + ["--runs", str(root), "--force"], tmp_path)  # --force: a new run over the finished one
-        time.sleep(moment)
+        if moment is None:
+            t_end = time.time() + 120
+            while not dirs(base)["tmp"] and p.poll() is None and time.time() < t_end:
+                time.sleep(0.002)
+            time.sleep(rng.uniform(0.0, 0.02))
+        else:
+            time.sleep(moment)
         p.send_signal(signal.SIGKILL)
         p.wait(timeout=60)
         d = dirs(base)
@@ -97,7 +106,7 @@ def test_sigkill_at_random_moments_leaves_nothing_that_looks_finished(tmp_path):
         after = dirs(base)
         assert not after["tmp"] and [f.name for f in after["final"]] == [HASH] and is_complete(after["final"][0])
         assert len(after["interrupted"]) == left
-    assert left >= 3  # most kills came while the run was being built
+    assert left >= 3  # the kills that came once the temporary existed left it behind
 
 
 def test_overlapping_dask_sweeps_run_each_point_once(tmp_path):

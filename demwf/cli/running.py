@@ -55,6 +55,19 @@ def cmd_run(args) -> int:
         given = given_parameters(args)
         if getattr(args, "replicates", None) is not None or getattr(args, "error_budget", None) is not None:
             return _replicates_and_budget(exp, given, args, opts)
+        plan = None
+        if getattr(args, "accuracy", None) is not None:
+            from demwf.workflows import accuracy
+
+            if getattr(args, "auto", False):
+                raise InputError("--accuracy and --auto: give one (--accuracy chooses from measured records, "
+                                 "--auto from stability and quasi-static bounds)")
+            many = [k for k, v in given.items() if len(v) > 1]
+            if many:
+                raise InputError(f"--set {many[0]}: one value with --accuracy (several: demwf sweep)")
+            plan = accuracy.choose(exp, args.accuracy, args.engine, {k: v[0] for k, v in given.items()}, args.runs)
+            print("\n".join(plan.lines()), file=sys.stderr)
+            given = {**given, **{k: [f"{v:.12g}"] for k, v in plan.values.items()}}
         combos = combinations(exp, given)
         for params in combos:
             auto = getattr(args, "auto", False)
@@ -63,7 +76,7 @@ def cmd_run(args) -> int:
                 _least_physics(runs.build(exp, params), args)
             out = runs.run_experiment(exp, params, engine=args.engine, root=args.runs, force=args.force,
                                       options=opts, vtk=args.vtk, least_physics=auto)
-            summaries.append(dict(out.summary, reused=out.reused))
+            summaries.append(dict(out.summary, reused=out.reused, **(plan.summary() if plan else {})))
             if not args.json:
                 print_summary(summaries[-1])
         if not args.json:
@@ -170,6 +183,10 @@ def add(sub) -> None:
         p.add_argument("--levels", type=int, default=3, help="--error-budget: 3 levels per knob (the order measured) "
                        "or 2 (one refinement, the knob's formal order)")
         p.add_argument("--workers", type=int, default=1, help="replicates or refined runs at a time (default 1)")
+        p.add_argument("--accuracy", type=float, default=None, metavar="TOL",
+                       help="the cheapest settings that the stored convergence records say keep every headline "
+                            "property within the relative error TOL (printed with the predicted error and cost; "
+                            "refused in one line where no record reaches it: demwf.workflows.accuracy)")
         p.add_argument("--auto", action="store_true",
                        help="choose the time step from the stiffest interaction and a quasi-static loading "
                             "speed for what --set does not give, drop contact sub-models that cannot act "

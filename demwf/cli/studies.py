@@ -49,12 +49,18 @@ def cmd_chart(args) -> int:
         print(out["boundaries"].to_string(index=False))
         return 0
     out = charts.speed_accuracy(args.experiment, knob, values, args.engine or [engines.CHART_DEFAULT], fixed, args.runs,
-                                args.workers, args.output, opts, with_auto=args.auto, reference=args.reference)
+                                args.workers, args.output, opts, with_auto=args.auto, reference=args.reference,
+                                noise=args.noise_floor, noise_from=args.noise_from, record=args.record)
     print(f"chart: {out['png']}\ntable: {out['csv']}")
     if out["auto"] is not None:
         print(f"  --auto's choice (starred): {out['auto'].name} = {out['auto'].value:.4g} ({out['auto'].reason})")
     for k, v in out["orders"].items():
-        print(f"  measured order {k}: {v:.3f}")
+        floor = out["noise"].get(k)
+        band = "" if floor is None else f" (noise floor {floor:.3g}; fitted above {charts.ABOVE_NOISE:g} floors)"
+        text = "none: every error is within the noise floor" if floor is not None and v != v else f"{v:.3f}"
+        print(f"  measured order {k}: {text}{band}")
+    for f in out.get("records", []):
+        print(f"  convergence record: {f} (demwf run {args.experiment} --accuracy TOL reads it)")
     for f in out["failed"]:
         print(f"  failed or unstable point {f['point']}: {f['reason']}")
     return 0
@@ -99,6 +105,15 @@ def add(sub) -> None:
     p.add_argument("--reference", default=None, metavar="VALUE",
                    help="speed-accuracy: the knob value whose point is the reference (a model choice, e.g. "
                    "--knob cohesion=sjkr,sjkr2 --reference sjkr; the cores threads / np: default their smallest)")
+    p.add_argument("--noise-floor", type=int, default=0, metavar="N",
+                   help="speed-accuracy: repeat the reference point N times to measure each property's noise "
+                   "floor (a band; orders fitted above it)")
+    p.add_argument("--record", action="store_true",
+                   help="speed-accuracy: store the errors as a convergence record (RUNS/convergence) for "
+                   "demwf run --accuracy (the knob's default is added to the values)")
+    p.add_argument("--noise-from", default="perturb", choices=("perturb", "seeds"),
+                   help="the repeats: the knob changed by a relative 1e-6 on the same specimen (default), or the "
+                   "next seeds' specimens")
     p.add_argument("--np", type=int, default=1)
     p.add_argument("--threads", type=int, default=None)
     p.add_argument("--substitute-restitution", type=float, metavar="E")

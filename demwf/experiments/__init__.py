@@ -11,9 +11,9 @@ import importlib
 import pkgutil
 
 from demwf.errors import InputError
-from demwf.experiments.base import Bench, Chart, Experiment, Knob, Param
+from demwf.experiments.base import Bench, Chart, Experiment, Knob, Param, Preset
 
-__all__ = ["Bench", "Chart", "Experiment", "Knob", "Param", "get", "names", "register", "all_experiments"]
+__all__ = ["Bench", "Chart", "Experiment", "Knob", "Param", "Preset", "get", "names", "register", "all_experiments"]
 
 _REGISTRY: dict[str, Experiment] = {}
 _DISCOVERED = False

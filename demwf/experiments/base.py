@@ -120,6 +120,18 @@ class Knob:
 
 
 @dataclass(frozen=True)
+class Preset:
+    """A named set of settings, chosen by ``--set preset=NAME``: the parameter values it stands for (values as
+    typed; a parameter the user sets as well keeps the user's value), and ``substitutions``, the lines that say
+    where the scene departs from what the preset names and why (printed before the run, kept in its summary as
+    ``preset_substitutions``).  An engine's own substitutions (a restitution, a mesh for a cylinder) are the
+    engine's to record, in the result's ``substitutions``."""
+
+    values: dict[str, str] = field(default_factory=dict)
+    substitutions: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
 class Experiment:
     """A registered recipe.
 
@@ -143,7 +155,9 @@ class Experiment:
     that set its numerical accuracy (:class:`Knob`, for ``demwf run --error-budget``); ``bench`` its role
     in ``demwf bench`` (a :class:`Bench`, for an end-to-end benchmark); ``order`` its place in ``demwf
     list``; ``caveat(p) -> str | None``, where given, says before a run starts why these parameters cannot
-    give a stable run (printed on stderr, and kept in the summary as ``caveat``).
+    give a stable run (printed on stderr, and kept in the summary as ``caveat``); ``presets`` the values of its
+    ``preset`` parameter that stand for a set of other settings (:class:`Preset`, e.g. ``source``: the
+    source's settings).
     """
 
     name: str
@@ -166,6 +180,7 @@ class Experiment:
     bench: Bench | None = None
     order: int = 1000
     caveat: Callable | None = None
+    presets: dict[str, Preset] = field(default_factory=dict)
 
     def param(self, name: str) -> Param:
         for p in self.params:
@@ -180,8 +195,17 @@ class Experiment:
         return dict(self.shown).get(key, "")
 
     def resolve(self, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
-        """Defaults updated with ``overrides`` (strings or values), each checked."""
+        """Defaults, then the chosen preset's values (:class:`Preset`), then ``overrides`` (strings or values),
+        each checked."""
         values = {p.name: p.default for p in self.params}
-        for name, text in (overrides or {}).items():
-            values[name] = self.param(name).parse(text)
+        given = {name: self.param(name).parse(text) for name, text in (overrides or {}).items()}
+        preset = self.presets.get(given.get("preset", values.get("preset")))
+        if preset is not None:
+            values.update({k: self.param(k).parse(v) for k, v in preset.values.items()})
+        values.update(given)
         return values
+
+    def preset_substitutions(self, params: dict[str, Any]) -> tuple[str, ...]:
+        """The substitutions of the preset ``params`` name (none without one)."""
+        preset = self.presets.get(params.get("preset"))
+        return preset.substitutions if preset is not None else ()

@@ -88,7 +88,7 @@ from demwf import engines, plotting
 from demwf.analysis import bending as bd
 from demwf.analysis.figures import force_deflection
 from demwf.errors import InputError
-from demwf.experiments import Bench, Chart, Experiment, Knob, Param
+from demwf.experiments import Bench, Chart, Experiment, Knob, Param, Preset
 from demwf.scene.model import Material
 from demwf.scene.particles import ParticleTable
 from demwf.scene.plan import stage_plan, wall_position
@@ -108,6 +108,23 @@ from demwf.specimens.sources import check_compatible, open_run
 INDENTER = "indenter"
 SUPPORTS = ("support_left", "support_right")
 PRESETS = {"full": {"n": 730, "width": 10e-6}, "small": {"n": 365, "width": 5e-6}}
+PRESETS["source"] = PRESETS["full"]
+#: E4 as the source ran it, where the source's setting gives a test (its restitution, frictions between the
+#: spheres, radius, span and tools are the defaults)
+SOURCE = Preset(
+    values={"speed": "1e-3", "rolling": "cdt"},
+    substitutions=(
+        "the beam is formed from a loose column packed under gravity along -x through the source's gamma ramp "
+        "(1e6, 2e8, 2e9, 1e10 J/m^3), not by insertion continuing while gamma rises",
+        "the beam is a strip periodic along y (periodic_width): the source's free beam rolls off the supports "
+        "(docs/reports/bending.md, Finding 2)",
+        "the tools have friction and rolling friction 0.5 (tool_friction, tool_rolling_friction), not 1e-4: with "
+        "1e-4 the strip slides along x and the spheres on the supports roll like bearings",
+        "the step is 3e-11 s (dt), not the source's 2.22e-10 s: at that step the formed beam heats to 2.7e-2 m/s "
+        "and cannot rest on the supports (docs/reports/bending.md, Finding 1); --set dt=2.22e-10 runs it anyway",
+        "the beam settles under a viscous drag (damping_time) and the indenter preloads it by 10 nm before the "
+        "loading, so the first touch kicks nothing",
+    ))
 MID_PROBES, SUPPORT_PROBES = 3, 2
 #: the bending step as a fraction of form-beam's (demwf.specimens.beams.step_for): 3e-11 s at 1 um (docs/reports/bending.md)
 STEP = 0.5
@@ -115,8 +132,9 @@ STEP = 0.5
 STAY = 0.03
 
 PARAMS = (
-    Param("preset", "small", "-", "small (half the width: 365 spheres in 5 x 10 um) or full (the source's 730 in "
-          "10 x 10 um)", kind=str, choices=("small", "full")),
+    Param("preset", "small", "-", "small (half the width: 365 spheres in 5 x 10 um), full (the source's 730 in "
+          "10 x 10 um) or source (the full beam at the source's settings: 1 mm/s, cdt rolling; see "
+          "preset_substitutions)", kind=str, choices=("small", "full", "source")),
     Param("periodic_width", True, "-", "the beam periodic along y (a strip of the box's width) instead of free "
           "sides, when demwf forms it (a free beam of frictionless spheres rolls off the supports: docs/reports/bending.md)",
           kind=bool),
@@ -608,6 +626,7 @@ EXPERIMENT = Experiment(
     plot=plot,
     prepare=prepare,
     knobs=(Knob("dt", summary_key="dt"), Knob("speed")),
+    presets={"source": SOURCE},
     doc=__doc__,
     analysis_params=("contact_threshold", "beam_poisson"),
     size_economy=("small (the default) kept: half the source's periodic width keeps the automatic flexural "

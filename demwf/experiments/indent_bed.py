@@ -56,7 +56,7 @@ import numpy as np
 from demwf import engines, plotting
 from demwf.analysis import indentation as ind
 from demwf.errors import InputError
-from demwf.experiments import Bench, Chart, Experiment, Knob, Param
+from demwf.experiments import Bench, Chart, Experiment, Knob, Param, Preset
 from demwf.physics import analytic
 from demwf.scene.model import Material, Scene
 from demwf.scene.plan import stage_plan, wall_position
@@ -80,8 +80,9 @@ SPECIMEN_KINDS = ("flatten-bed", "pour")
 
 PARAMS = (
     Param("scene", "E2", "-", "the source's scene", kind=str, choices=("E2", "E3")),
-    Param("preset", "small", "-", "small (a few minutes on 2 cores) or full (the source's size)", kind=str,
-          choices=("small", "full")),
+    Param("preset", "small", "-", "small (a few minutes on 2 cores), full (the source's size) or source (the "
+          "source's size and settings: 8 mm/s, no hold, back up at 40 mm/s; see preset_substitutions)", kind=str,
+          choices=("small", "full", "source")),
     Param("specimen", None, "-", "a flattened bed (RUN_DIR of flatten-bed); default: made by pour + flatten-bed",
           kind=str),
     Param("specimen_engine", "reference", "-", "engine that makes the specimen when none is given", kind=str,
@@ -108,6 +109,21 @@ PARAMS = (
     Param("dt", 1e-6, "s", "time step", lo=0.0),
 )
 SOURCE_UNLOAD_SPEED = 40e-3
+#: the bed size of each preset
+SIZE = {"small": "small", "full": "full", "source": "full"}
+#: E2 and E3 as the source ran them (its restitution 0.01, step 1e-6 s, frictions and cdt rolling are the defaults)
+SOURCE = Preset(
+    values={"speed": "8e-3", "source_unloading": "true"},
+    substitutions=(
+        "the bed is a loose column (solid fraction 0.25) left to fall for the source's forming time, not "
+        "spheres inserted at 5e4 /s (2e5 /s for E3): the same spheres, frictions and times (docs/reports/specimens.md)",
+        f"the flattening plate runs at {PLATE_DT:g} s, not the source's 1e-6 s: at 1e-6 s under the plate the "
+        "spheres reach 4.4 m/s and one leaves through the floor (docs/reports/specimens.md)",
+        "the indenter starts 20 um above the bed (gap) and goes 0.3 mm below first contact (depth); the source moved "
+        "it down for 0.1 s at 8 mm/s from a height it does not give",
+        "the cylinder is exact on the reference engine and a mesh of facet_angle facets on LIGGGHTS; LIGGGHTS needs "
+        "a restitution above 0.05 (--substitute-restitution, recorded in the result)",
+    ))
 
 
 def _radius(p) -> float:
@@ -119,7 +135,7 @@ def prepare(p, run):
     if p["specimen"]:
         return p
     sc = SCENES[p["scene"]]
-    n, width = sc[p["preset"]]
+    n, width = sc[SIZE[p["preset"]]]
     pour = run("pour", {"n": n, "width": width, "seed": p["seed"], "restitution": p["restitution"],
                         "t_form": sc["t_form"], "t_settle": 0.04, "dt": p["dt"]}, p["specimen_engine"])
     plate = {"specimen": str(pour.path), "speed": sc["plate_speed"], "time": sc["plate_time"],
@@ -441,6 +457,7 @@ EXPERIMENT = Experiment(
     plot=plot,
     prepare=prepare,
     knobs=(Knob("dt"), Knob("speed")),
+    presets={"source": SOURCE},
     doc=__doc__,
     analysis_params=("contact_threshold",),
     auto_speed=auto_speed,

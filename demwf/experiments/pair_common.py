@@ -67,6 +67,36 @@ BRIDGE_PARAMS = (
 )
 
 
+PRESET_PARAM = Param("preset", "demwf", "-", "demwf (the defaults: the pair driven directly) or source (the source's "
+                     "settings: the pair held by four clamps each, the source's step of 1.25e-10 s; see "
+                     "preset_substitutions)", kind=str, choices=("demwf", "source"))
+
+#: the source's step for E5 and E6 [s]; with the clamps (0.5 r) the step is a fraction of their Rayleigh step
+SOURCE_DT = 1.25e-10
+
+
+def source_preset(substitutions: tuple[str, ...] = ()):
+    """E5 and E6 as the source ran them: four clamps per particle and its step; the other settings (speed,
+    restitution, friction, gamma, radius, material) are the defaults already."""
+    from demwf.experiments import Preset
+    from demwf.physics.analytic import rayleigh_timestep
+
+    clamp = 0.5 * 1e-6
+    fraction = SOURCE_DT / rayleigh_timestep(clamp, 4240.0, 2.83e11, 0.28)
+    return Preset(
+        values={"clamps": "four", "clamp_radius_ratio": "0.5", "dt_fraction": f"{fraction:.6g}"},
+        substitutions=(
+            "the funnels and the gravity (-50 m/s^2) that lined the pair up are left out: the pair is placed on the "
+            "z axis near its equilibrium overlap (m g is 1e-12 N against 1e-5 N of bridge force)",
+            "the clamps are four spheres of 0.5 r per particle in a tetrahedral cage, preloaded to the pull-off "
+            "force (the source gives neither their size nor their preload)",
+            "dt_fraction 0.5996 of the clamps' Rayleigh step is the source's 1.25e-10 s at r = 1 um (with "
+            "another radius the fraction stays, the step scales with it)",
+            "rolling friction 1e-4 (cdt) is left out: the particles do not roll (the pull is axial; E6 suppresses "
+            "rotation), so its torque would be zero",
+        ) + substitutions)
+
+
 def material(p) -> Material:
     return Material(name="TiO2", shear_modulus=p["shear_modulus"], poisson=p["poisson"], density=p["density"])
 

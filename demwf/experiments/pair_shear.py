@@ -27,11 +27,13 @@ from demwf.experiments.pair_common import (
     CLAMP_PARAMS,
     FIXED,
     MATERIAL_PARAMS,
+    PRESET_PARAM,
     bridge_geometry,
     resolve_geometry,
     equilibrium_overlap,
     pair_law,
     pair_scene,
+    source_preset,
     steps_for,
 )
 from demwf.physics import analytic
@@ -45,7 +47,7 @@ PARAMS = MATERIAL_PARAMS + (
     Param("rotation", "suppressed", "-", "with clamps: the particles' rotation suppressed (E6) or free (the lower "
           "particle then rolls in its cage and the clamps' friction sets the plateau: docs/reports/validation.md)",
           kind=str, choices=("suppressed", "free")),
-) + CLAMP_PARAMS + BRIDGE_PARAMS
+) + CLAMP_PARAMS + BRIDGE_PARAMS + (PRESET_PARAM,)
 
 
 def build_scene(p):
@@ -110,4 +112,7 @@ EXPERIMENT = Experiment(
     doc=__doc__,
     prepare=resolve_geometry,
     analysis_params=("l_bridge", "A_bridge"),
+    presets={"source": source_preset((
+        "the pair is placed at its equilibrium overlap and held (hold_factor 1) instead of pulled until the force "
+        "first changes: the same state, the net normal force zero",))},
 )

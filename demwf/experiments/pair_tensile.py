@@ -32,11 +32,13 @@ from demwf.experiments.pair_common import (
     CLAMP_PARAMS,
     FIXED,
     MATERIAL_PARAMS,
+    PRESET_PARAM,
     bridge_geometry,
     resolve_geometry,
     equilibrium_overlap,
     pair_law,
     pair_scene,
+    source_preset,
     steps_for,
 )
 from demwf.physics import analytic
@@ -46,7 +48,7 @@ PARAMS = MATERIAL_PARAMS + (
     Param("mu", 1e-4, "-", "sliding friction coefficient", lo=0.0, lo_open=False),
     Param("start_factor", 1.2, "-", "start overlap / analytic equilibrium overlap", lo=1.0, hi=3.0, lo_open=False),
     Param("end_gap_factor", 0.2, "-", "stop when the gap is this many equilibrium overlaps", lo=0.0, hi=10.0),
-) + CLAMP_PARAMS + BRIDGE_PARAMS
+) + CLAMP_PARAMS + BRIDGE_PARAMS + (PRESET_PARAM,)
 
 
 def build_scene(p):
@@ -127,4 +129,5 @@ EXPERIMENT = Experiment(
     prepare=resolve_geometry,
     analysis_params=("l_bridge", "A_bridge"),
     auto_speed=auto_speed,
+    presets={"source": source_preset()},
 )

@@ -23,6 +23,15 @@ of each property is the slope of log(error) against log(knob) (the time step:
 the integrator's order; a loading speed: the rate effect's) fitted over the
 points whose error is at least 10 times the smallest one (below that the error
 is round-off or the reference's own).
+
+The **noise floor** (``noise = N``, ``demwf chart speed-accuracy --noise-floor N``) is the scatter a
+property shows where the knob makes no difference: the reference point is run again N times, each with
+its knob changed by a relative 1e-6 (``noise_from = "perturb"``: the same specimen; a smooth problem moves
+by about 1e-6, a chaotic one, a packing or a breaking beam, by its whole scatter), or on the N specimens of
+the next seeds (``noise_from = "seeds"``: the specimen's scatter, for experiments with a ``seed``).  The
+floor of each property is the sample standard deviation of those N + 1 values over their mean, drawn as a
+band; orders are then fitted only over the points whose error exceeds twice the floor (two points are
+enough), and a property with fewer such points has no order (NaN: its errors are noise, not convergence).
 """
 
 from __future__ import annotations
@@ -89,7 +98,8 @@ def reference_values(table, props, knob: str | None = None, reference=None) -> d
             a = f"analytic_{p}"
             if a in t and np.isfinite(t[a].astype(float)).any():
                 out[(eng, p)] = (float(t[a].astype(float).dropna().iloc[0]), "analytic")
-            elif p == "restitution_normal" and "restitution" in t:
+            elif (p == "restitution_normal" and "restitution" in t
+                  and np.isfinite(t["restitution"].astype(float)).any()):
                 out[(eng, p)] = (float(t["restitution"].astype(float).iloc[0]), "input")
             elif p in t:
                 out[(eng, p)] = (float(top[p]), f"the most expensive point ({top['point']})")
@@ -106,16 +116,62 @@ def pareto(cost, err) -> np.ndarray:
     return keep & np.isfinite(err)
 
 
-def order(knob_values, err) -> float:
-    """Slope of log(error) against log(knob) over the points with error >= 10 x the smallest (NaN: < 3 points)."""
+#: orders are fitted over the points whose error exceeds this many noise floors (2 sigma)
+ABOVE_NOISE = 2.0
+
+#: the relative change of the knob that makes one perturbed repeat of the reference point
+PERTURBATION = 1e-6
+
+
+def order(knob_values, err, noise: float | None = None) -> float:
+    """Slope of log(error) against log(knob).  Without a measured ``noise`` floor (relative): over the points
+    with error >= 10 x the smallest (NaN: < 3 points); with one: over the points whose error exceeds
+    :data:`ABOVE_NOISE` floors (NaN: < 2 such points)."""
     x, e = np.asarray(knob_values, float), np.asarray(err, float)
     ok = np.isfinite(e) & (e > 0)
+    if noise is not None and math.isfinite(noise):
+        sel = ok & (e > ABOVE_NOISE * noise)
+        if sel.sum() < 2:
+            return math.nan
+        return float(np.polyfit(np.log(x[sel]), np.log(e[sel]), 1)[0])
     if ok.sum() < 3:
         return math.nan
     sel = ok & (e >= 10.0 * e[ok].min())
     if sel.sum() < 3:
         sel = ok
     return float(np.polyfit(np.log(x[sel]), np.log(e[sel]), 1)[0])
+
+
+def noise_values(table, knob: str, props) -> dict:
+    """{(engine, property): relative noise floor}: the sample standard deviation over the mean of the points
+    of ``table`` (the reference point and its repeats, status ok), nan with fewer than two."""
+    out = {}
+    for eng, t in table[table["status"] == "ok"].groupby("engine"):
+        for p in props:
+            if p in t:
+                v = t[p].astype(float).dropna().to_numpy()
+                out[(eng, p)] = float(np.std(v, ddof=1) / abs(v.mean())) if len(v) > 1 and v.mean() else math.nan
+    return out
+
+
+def _repeats(exp, knob: str, value: str, n: int, noise_from: str, fixed: dict) -> dict:
+    """The grid of the n repeats of the reference point ``knob = value`` (see the module docstring)."""
+    if noise_from == "seeds":
+        if "seed" not in {p.name for p in exp.params}:
+            raise InputError(f"--noise-from seeds: {exp.name} has no random specimen (no seed parameter); "
+                             "use --noise-from perturb")
+        from demwf.workflows.replicates import seeds
+
+        first = int(exp.resolve({k: v for k, v in fixed.items() if k == "seed"})["seed"])
+        return {knob: [value], "seed": seeds(first, n + 1)}
+    if noise_from != "perturb":
+        raise InputError(f"--noise-from {noise_from}: allowed values perturb, seeds")
+    try:
+        x = float(value)
+    except ValueError:
+        raise InputError(f"--noise-floor: the knob {knob} = {value} is not a number to perturb; use "
+                         "--noise-from seeds") from None
+    return {knob: [value] + [f"{x * (1.0 + PERTURBATION * k):.12g}" for k in range(1, n + 1)]}
 
 
 def error_table(table, knob: str, props, reference=None):
@@ -159,11 +215,14 @@ def auto_value(exp, knob: str, fixed: dict, root="runs", options=None):
 
 def speed_accuracy(experiment: str, knob: str | None = None, values=None, engines=("reference",), fixed=None,
                    root="runs", workers: int = 1, out_dir=None, options=None, with_auto: bool = False,
-                   reference=None):
+                   reference=None, noise: int = 0, noise_from: str = "perturb", record: bool = False):
     """Sweep the knob, chart every property's error against wall time and particle-steps; return the paths and
     the measured orders.  ``with_auto`` adds the value ``demwf run --auto`` chooses for the knob (a star on the
     chart, ``auto`` in the table); ``reference`` makes the point of that knob value the reference (the
-    cores' default: their smallest value; see the module docstring)."""
+    cores' default: their smallest value; see the module docstring); ``noise`` repeats of the reference
+    point (``noise_from``: perturb or seeds) measure the noise floor, drawn as a band; ``record`` stores the
+    table as a convergence record per engine in ``root/convergence`` (demwf.workflows.accuracy), the knob's
+    default added to the sweep."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -201,6 +260,17 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
         auto_text = f"{chosen.value:.4g}"
         if all(abs(float(v) / float(auto_text) - 1) > 1e-9 for v in values):
             values.append(auto_text)
+    if record:
+        if cores or reference is not None:
+            raise InputError("--record: a record is of an accuracy knob, not of the cores or a model choice")
+        default = exp.param(knob).default
+        if not isinstance(default, (int, float)) or isinstance(default, bool):
+            raise InputError(f"--record: {knob} has a derived default (set by the scene), so the record's cost "
+                             "cannot be put against the defaults; chart a knob with a fixed default")
+        if knob in (fixed or {}):
+            default = float(exp.param(knob).parse(fixed[knob]))
+        if all(abs(float(v) / default - 1) > 1e-9 for v in values):
+            values.append(f"{default:.12g}")
     grid = {knob: list(values), **{k: [v] for k, v in (fixed or {}).items()}}
     table, sweep_dir = sweeps.run(experiment, grid, list(engines), root=root, workers=workers,
                                   options=options or RunOptions(progress=False), progress=True)
@@ -210,6 +280,23 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
         raise DemwfError(f"chart speed-accuracy {experiment}: no point of the sweep is stable, nothing to chart "
                          f"(table: {sweep_dir / 'results.csv'}; {reasons})")
     t = error_table(table, knob, props, reference)
+    floors = {}
+    if noise:
+        if not isinstance(noise, int) or noise < 2:
+            raise InputError(f"--noise-floor {noise}: allowed range [2, inf) repeats (a spread needs three points)")
+        if reference is not None:
+            raise InputError("--noise-floor: not with --reference (a model choice's difference is no convergence)")
+        for eng in t["engine"].unique():
+            g = t[(t["engine"] == eng)]
+            ref_value = g.loc[g["particle_steps"].idxmax(), knob]
+            text = next(v for v in values if bool(np.asarray(_matches(pd.Series([ref_value]), v))[0]))
+            rgrid = {**_repeats(exp, knob, text, noise, noise_from, dict(fixed or {})),
+                     **{k: [v] for k, v in (fixed or {}).items() if k != "seed" or noise_from != "seeds"}}
+            rtable, _ = sweeps.run(experiment, rgrid, [eng], root=root, workers=workers,
+                                   options=options or RunOptions(progress=False), progress=True)
+            floors.update(noise_values(rtable, knob, props))
+    t["noise_floor"] = [floors.get((e, p), math.nan) for e, p in zip(t["engine"], t["property"])]
+    t["above_noise"] = t["rel_error"] > ABOVE_NOISE * t["noise_floor"]
     t["auto"] = np.isclose(t[knob].astype(float), float(auto_text), rtol=1e-9) if chosen is not None else False
     from pathlib import Path
 
@@ -220,13 +307,18 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
     orders = {}
     for k, ((eng, p), g) in enumerate(t.groupby(["engine", "property"], sort=False)):
         g = g.sort_values(knob)
+        floor = floors.get((eng, p))
         if pd.api.types.is_numeric_dtype(g[knob]) and reference is None:
-            orders[f"{eng}:{p}"] = order(g[knob], g["rel_error"])
+            orders[f"{eng}:{p}"] = order(g[knob], g["rel_error"], floor if noise else None)
         for ax, cost in zip(axes, ("wall_time", "particle_steps")):
-            lab = f"{p} ({eng})" + (f", order {orders[f'{eng}:{p}']:.2f}" if f"{eng}:{p}" in orders and ax is axes[0]
-                                    else "")
+            o = orders.get(f"{eng}:{p}")
+            lab = f"{p} ({eng})" + ("" if o is None or ax is not axes[0] else
+                                    ", noise: no order" if noise and not math.isfinite(o) else f", order {o:.2f}")
             ax.loglog(g[cost], g["rel_error_drawn"], "o-" if reference is None else "o", ms=4, color=f"C{k}",
                       label=lab)
+            if floor is not None and math.isfinite(floor):
+                ax.axhspan(drawn_floor(t["rel_error"]), max(floor, drawn_floor(t["rel_error"])), color=f"C{k}",
+                           alpha=0.12, lw=0)
             front = g[g[f"pareto_{cost}"]]
             ax.loglog(front[cost], front["rel_error_drawn"], "o", ms=9, mfc="none", mec="k")
             star = g[g["auto"].astype(bool)]
@@ -243,13 +335,25 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
                        f"relative difference from {knob} = {reference}")
     axes[0].legend(fontsize=7)
     star = f"; stars: --auto's {knob} = {auto_text}" if chosen is not None else ""
+    if floors:
+        star += f"; bands: noise floor over {noise} repeats ({noise_from})"
     if reference is not None:
         star += f"; {knob} = {reference} is the reference, drawn at {drawn_floor(t['rel_error']):.0e}"
     fig.suptitle(f"{experiment}: speed against accuracy over {knob} = {', '.join(values)} (black rings: Pareto front"
                  f"{star})", fontsize=10)
     png, csv = _save(fig, t, out_dir, stem)
-    return {"png": png, "csv": csv, "orders": orders, "failed": bad[["point", "reason"]].to_dict("records"),
-            "table": t, "auto": chosen}
+    stored = []
+    if record:
+        from demwf.workflows import accuracy
+
+        noise_keys = {f"{e}:{p}": v for (e, p), v in floors.items()}
+        for eng in t["engine"].unique():
+            rec = accuracy.make_record(experiment, knob, eng, t, dict(fixed or {}), default, noise_keys,
+                                       command=f"demwf chart speed-accuracy {experiment} --knob {knob}="
+                                       + ",".join(values) + f" --engine {eng}")
+            stored.append(accuracy.write_record(rec, root))
+    return {"png": png, "csv": csv, "orders": orders, "records": stored, "failed": bad[["point", "reason"]].to_dict("records"),
+            "table": t, "auto": chosen, "noise": {f"{e}:{p}": v for (e, p), v in floors.items()}}
 
 
 # ------------------------------------------------------------------ stability maps

@@ -231,6 +231,10 @@ def run_experiment(exp, params: dict, engine: str = engines.DEFAULT, root="runs"
     if caveat:
         print(f"demwf: note: {exp.name}: {caveat}", file=sys.stderr)
         base["caveat"] = caveat
+    subs = exp.preset_substitutions(params)
+    if subs:
+        print(f"demwf: note: {exp.name} preset {params['preset']}: " + "; ".join(subs), file=sys.stderr)
+        base["preset_substitutions"] = "; ".join(subs)
     if least_physics:
         from demwf.physics.economy import least_physics as economise
 

@@ -1,0 +1,94 @@
+"""``--accuracy TOL``: the choice from convergence records (planted records: the cheapest measured setting that
+reaches TOL, the refusals), and on pair-tensile and impact end to end: a record made by the chart, the choice at
+5, 2 and 1 %, and the chosen run against a run four times finer in every knob, within TOL in every case."""
+
+import json
+import math
+
+import pytest
+
+from demwf import experiments
+from demwf.engines import RunOptions
+from demwf.errors import InputError
+from demwf.workflows import accuracy, charts, runs
+
+
+def _plant(root, exp, knob, default, order, c, values, noise=None):
+    """A record whose error is c * value^order, cost 1 / value (as a step or a speed)."""
+    pts = [{"value": v, "particle_steps": 1e6 * default / v, "wall_time": 10.0 * default / v, "reference": False,
+            "errors": {p: c * v ** order for p in experiments.get(exp).chart.properties}} for v in values]
+    rec = {"experiment": exp, "knob": knob, "engine": "reference", "default": default, "fixed": {},
+           "noise": noise or {}, "points": pts, "date": "2026-12-23", "host": "test", "command": "planted"}
+    accuracy.write_record(rec, root)
+
+
+def test_the_cheapest_measured_setting_that_reaches_tol(tmp_path):
+    exp = experiments.get("impact")
+    _plant(tmp_path, "impact", "dt_fraction", 0.3, 2.0, 0.1, [0.05, 0.1, 0.2, 0.3, 0.5, 1.0])
+    plan = accuracy.choose(exp, 0.01, "reference", {}, tmp_path)  # 0.1 * 0.3^2 = 0.009
+    assert plan.values == {"dt_fraction": 0.3}
+    assert plan.particle_steps == pytest.approx(1e6)
+    plan = accuracy.choose(exp, 0.05, "reference", {}, tmp_path)  # 0.1 * 0.5^2 = 0.025; 1.0 gives 0.1
+    assert plan.values == {"dt_fraction": 0.5} and plan.particle_steps == pytest.approx(0.6e6)
+    assert "0.6 x the defaults" in "\n".join(plan.lines())
+    with pytest.raises(InputError, match=r"--accuracy 1e-05: not reachable .*dt_fraction = 0.05\) give 0.00025"):
+        accuracy.choose(exp, 1e-5, "reference", {}, tmp_path)
+    with pytest.raises(InputError, match=r"--set dt_fraction = 0.4 with --accuracy: the record measured"):
+        accuracy.choose(exp, 0.05, "reference", {"dt_fraction": "0.4"}, tmp_path)
+    with pytest.raises(InputError, match=r"allowed range \(0, 1\)"):
+        accuracy.choose(exp, 2.0, "reference", {}, tmp_path)
+
+
+def test_two_knobs_share_the_tolerance_and_the_cost_multiplies(tmp_path):
+    exp = experiments.get("pair-tensile")
+    _plant(tmp_path, "pair-tensile", "velocity", 1e-4, 1.0, 1.0, [1e-5, 1e-4, 1e-3, 1e-2])
+    _plant(tmp_path, "pair-tensile", "dt_fraction", 0.3, 1.0, 0.01, [0.1, 0.3, 1.0])
+    plan = accuracy.choose(exp, 0.02, "reference", {}, tmp_path)
+    # the coarsest of both (1/100 x 0.3 of the steps) is within 0.02
+    assert plan.values == {"velocity": 1e-2, "dt_fraction": 1.0}
+    assert plan.particle_steps == pytest.approx(1e6 * 0.01 * 0.3)
+    # velocity first: 0.01 + |0.01 - 0.003| of the step (dt first: 0.01 + |0.01 - 1e-4|)
+    assert max(plan.errors.values()) == pytest.approx(0.017)
+
+
+def test_a_noise_floor_above_tol_and_a_missing_record_are_one_line(tmp_path):
+    with pytest.raises(InputError, match="no convergence record of pair-tensile on liggghts"):
+        accuracy.choose(experiments.get("pair-tensile"), 0.05, "liggghts", {}, tmp_path)
+    exp = experiments.get("impact")
+    _plant(tmp_path, "impact", "dt_fraction", 0.3, 2.0, 0.1, [0.1, 0.3], noise={"max_force": 0.03})
+    with pytest.raises(InputError, match="noise floor of max_force is 0.03"):
+        accuracy.choose(exp, 0.02, "reference", {}, tmp_path)
+
+
+def test_a_users_record_replaces_the_shipped_one(tmp_path):
+    shipped = accuracy.records("impact", "reference", tmp_path / "none")
+    assert "dt_fraction" in shipped  # demwf/workflows/convergence ships it
+    _plant(tmp_path, "impact", "dt_fraction", 0.3, 2.0, 0.1, [0.3, 1.0])
+    assert accuracy.records("impact", "reference", tmp_path)["dt_fraction"]["command"] == "planted"
+
+
+def _finer(exp, params, plan):
+    return {**params, **{k: v / 4.0 for k, v in plan.values.items()}}
+
+
+@pytest.mark.parametrize("name,knob,values", [("pair-tensile", "velocity", "1e-5,1e-4,1e-3,1e-2,3e-2"),
+                                              ("impact", "dt_fraction", "0.02,0.05,0.1,0.2,0.5,1")])
+def test_accuracy_holds_its_promise(tmp_path, name, knob, values):
+    """A record from the chart (reference engine), then at 5, 2 and 1 % the chosen run against one four times
+    finer in each chosen knob: every headline property within TOL of it."""
+    root = tmp_path / "runs"
+    out = charts.speed_accuracy(name, knob, values.split(","), ["reference"], root=root, out_dir=tmp_path,
+                                record=True)
+    rec = json.loads(out["records"][0].read_text())
+    assert rec["knob"] == knob and any(math.isclose(p["value"], rec["default"]) for p in rec["points"])
+    exp = experiments.get(name)
+    opts = RunOptions(progress=False, threads=1)
+    for tol in (0.05, 0.02, 0.01):
+        plan = accuracy.choose(exp, tol, "reference", {}, root)
+        p = exp.resolve({k: f"{v:.12g}" for k, v in plan.values.items()})
+        s = runs.run_experiment(exp, p, engine="reference", root=root, options=opts).summary
+        f = runs.run_experiment(exp, exp.resolve({k: f"{v:.12g}" for k, v in _finer(exp, p, plan).items()
+                                                  if k in plan.values}),
+                                engine="reference", root=root, options=opts).summary
+        for prop in exp.chart.properties:
+            assert abs(s[prop] / f[prop] - 1) <= tol, (tol, prop, plan.values)
