@@ -151,3 +151,13 @@ def test_force_law_outputs(existing):
     assert len(rows) == 1 + 3 * 3  # header + 3 variants x 3 gammas
     # the lens area is about half of 4 pi R* d: it needs more gamma for the same overlap
     assert s["sjkr_sensible_gamma_max"] > s["doubled_sensible_gamma_max"] > s["sjkr2_sensible_gamma_max"] > 0
+
+
+def test_an_experiment_name_run_from_inside_its_run_root(existing):
+    """Run from inside the run root, whose ``pair-tensile/`` folder holds its runs: the name is still the experiment
+    (a replicate set run this way once read bend-3pt/ as a scene directory from its third seed on)."""
+    cwd, first = existing
+    root = cwd / "runs"
+    p = demwf(["run", "pair-tensile", *SUB, "--runs", ".", "--json"], dict(os.environ), root)
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["run_dir"].endswith(first["run_dir"].split("/")[-1])

@@ -23,9 +23,11 @@ SUFFIXES = (".toml", ".json")
 
 def is_scene_file(target) -> bool:
     """True when ``target`` names a scene file or a directory (rather than an experiment, whose names hold no
-    path separator): a bad one is then refused by :func:`read` as a scene, not as an unknown experiment."""
+    path separator): a bad one is then refused by :func:`read` as a scene, not as an unknown experiment.  A bare
+    name (no separator, no suffix) is a scene only as a directory holding ``scene.json``: run from inside a
+    run root, ``bend-3pt`` is the experiment, not the root's ``bend-3pt/`` folder of runs."""
     p = Path(target)
-    return p.suffix in SUFFIXES or p.is_dir() or "/" in str(target)
+    return p.suffix in SUFFIXES or "/" in str(target) or (p / SCENE_FILE).is_file()
 
 
 def read(path) -> tuple[dict, Path]:
