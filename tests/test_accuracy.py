@@ -92,3 +92,19 @@ def test_accuracy_holds_its_promise(tmp_path, name, knob, values):
                                 engine="reference", root=root, options=opts).summary
         for prop in exp.chart.properties:
             assert abs(s[prop] / f[prop] - 1) <= tol, (tol, prop, plan.values)
+
+
+def test_a_run_at_a_recorded_setting_carries_the_records_error_bars(tmp_path):
+    """The defaults are a recorded setting: the summary holds each headline property's error from the shipped
+    records (at the defaults: the default point's own error); another gamma is not, and gets none."""
+    exp = experiments.get("pair-tensile")
+    opts = RunOptions(progress=False, threads=1)
+    s = runs.run_experiment(exp, exp.resolve({}), engine="reference", root=tmp_path, options=opts).summary
+    rec = accuracy.records("pair-tensile", "reference", tmp_path)["velocity"]
+    at = next(p for p in rec["points"] if math.isclose(p["value"], 1e-4))
+    assert s["pull_off_force_numerical_error_rel"] == pytest.approx(abs(at["signed"]["pull_off_force"]), rel=1e-6)
+    assert abs(s["pull_off_force_rel_error"]) == pytest.approx(s["pull_off_force_numerical_error_rel"], rel=1e-3)
+    assert "record over velocity" in s["numerical_error_from"]
+    other = runs.run_experiment(exp, exp.resolve({"gamma": "1e10"}), engine="reference", root=tmp_path,
+                                options=opts).summary
+    assert not any(k.endswith("_numerical_error_rel") for k in other)

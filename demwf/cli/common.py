@@ -104,5 +104,9 @@ def print_summary(s: dict, keys: tuple[tuple[str, str], ...] | None = None) -> N
             extra = f"   (vs Coulomb limit: {s['plateau_rel_error']:+.2e})"
         unit = units.get(k) or ("N" if k.endswith(("_max_force", "_final_force_z")) else "")
         print(f"  {k:28s} {fmt(s[k]):>14s} {unit}{extra}")
+    bars = {k[:-len("_numerical_error_rel")]: v for k, v in s.items() if k.endswith("_numerical_error_rel")}
+    if bars:
+        print("  numerical error at this setting (stored convergence records, relative): "
+              + ", ".join(f"{k} {v:.2g}" for k, v in bars.items()))
     if s.get("warning"):
         print(f"  WARNING: {s['warning']}")

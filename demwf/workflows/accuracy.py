@@ -9,6 +9,11 @@ into ``ROOT/convergence/``; those that ship with demwf (``demwf/workflows/conver
 (their commands and dates: docs/reports/sweeps.md).  A user's record of the same experiment, knob and engine
 replaces the shipped one.
 
+A run made **at a recorded setting** (every parameter as the records held it, each knob at one of its measured
+values) gets its numerical error bars from them without any extra run (:func:`error_bars`): the summary's
+``<property>_numerical_error_rel`` is the predicted relative error of each headline property, and
+``numerical_error_from`` names the records.
+
 The choice: every combination of the knobs' **measured** values (none is extrapolated beyond its record) has,
 for each headline property, a predicted error (:func:`bound`: one knob's measured error at its value plus the
 absolute shift each other knob's value makes from its default, the smallest such sum; the knobs' effects are
@@ -211,3 +216,35 @@ def choose(exp, tolerance: float, engine: str, given: dict, root="runs") -> Plan
         str(r["fixed"].get(k)) == str(v) for r in recs.values())))
     return Plan(tolerance, {n: p["value"] for n, p in zip(options, combo)}, errs, ps0 * ratio, w0 * wratio, ps0, w0,
                 recs, others, unmeasured)
+
+
+def error_bars(exp, params: dict, engine: str, root="runs") -> dict:
+    """Summary keys with the records' relative error of each headline property for a run at ``params``
+    (resolved, before the experiment's prepare step), when that is a recorded setting; {} otherwise (see the
+    module docstring)."""
+    try:
+        recs = records(exp.name, engine, root)
+    except InputError:
+        return {}
+    headline = list(exp.chart.properties) if exp.chart else []
+    if not recs or not headline or not all(isinstance(params.get(k), (int, float)) for k in recs):
+        return {}
+    for rec in recs.values():  # every other parameter as this record held it
+        held = exp.resolve({k: v for k, v in rec["fixed"].items()})
+        if any(params.get(k) != v for k, v in held.items() if k not in recs):
+            return {}
+    chosen = {}
+    for name, rec in recs.items():
+        pts = [p for p in rec["points"] if math.isclose(p["value"], float(params[name]), rel_tol=1e-9)]
+        if not pts:
+            return {}
+        chosen[name] = pts[0]
+    try:
+        base = {n: _default_point(r) for n, r in recs.items()}
+    except InputError:
+        return {}
+    out = {f"{k}_numerical_error_rel": bound(k, chosen, base, recs) for k in headline}
+    out = {k: v for k, v in out.items() if math.isfinite(v)}
+    if out:
+        out["numerical_error_from"] = "; ".join(f"record over {n} ({r['engine']}, {r['date']})" for n, r in recs.items())
+    return out

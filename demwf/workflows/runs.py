@@ -220,10 +220,14 @@ def run_experiment(exp, params: dict, engine: str = engines.DEFAULT, root="runs"
     base = {"experiment": exp.name, "parameters": params}
     if exp.compute is not None:
         return _run_compute(exp, params, root, force, base, options.wait)
+    from demwf.workflows.accuracy import error_bars
+
+    bars = error_bars(exp, params, engine, root)  # at a recorded setting: the records' error bars
     if exp.prepare is not None:
         engines.get(engine).check_parameters(params, options)  # refused before the specimen is made
         params = prepared(exp, params, root, options)
         base = {"experiment": exp.name, "parameters": params}
+    base.update(bars)
     analysis = {k: params[k] for k in exp.analysis_params}  # after prepare: what it resolves is analysed
     t0 = time.perf_counter()
     scene = build(exp, params)
