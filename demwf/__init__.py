@@ -26,6 +26,7 @@ _LAZY = {
     "run_scene": "demwf.api",
     "sweep": "demwf.api",
     "calibrate_pair": "demwf.api",
+    "calibrate_bulk": "demwf.api",
     "replicates": "demwf.api",
     "error_budget": "demwf.api",
     "choose_accuracy": "demwf.api",

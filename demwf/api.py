@@ -250,6 +250,41 @@ def calibrate_pair(targets: dict, free, *, runs_dir="runs", fixed: dict | None =
     return calibration.run_pair(ts, list(free), fixed, bounds, runs_dir, starts, verify, progress)
 
 
+def calibrate_bulk(experiment: str, targets: dict, free: dict, *, runs_dir="runs", fixed: dict | None = None,
+                   noise: dict | None = None, validate: str | None = None, engine: str = "reference",
+                   budget: int = 60, workers: int = 1, seed: int = 0, progress: bool = True) -> tuple[dict, Path]:
+    """``demwf calibrate bulk`` from Python: level 2, the ``free`` parameters fitted to summary keys of
+    ``experiment`` through a Gaussian-process surrogate with asynchronous sequential design
+    (demwf.workflows.bulk).
+
+    Parameters
+    ----------
+    experiment : str
+        e.g. ``"bend-3pt"``.
+    targets : dict
+        summary key -> value (in the key's unit) or (value, relative uncertainty).
+    free : dict
+        parameter -> (lo, hi) search range (searched in log; both positive).
+    fixed : dict, optional
+        Other parameters of the experiment (e.g. the level-1 result, ``preset``).
+    noise : dict, optional
+        target -> relative scatter over specimens, carried as the surrogate's noise.
+    validate : str, optional
+        A summary key left out of the fit, predicted at the best set and compared with its run.
+
+    Returns
+    -------
+    (report, directory): the report and ``runs_dir/calibrations/bulk/<hash>`` (resumable: a second call with a
+    larger ``budget`` adds evaluations only).
+    """
+    from demwf.workflows import bulk, calibration
+
+    ts = [calibration.Target(k, *(v if isinstance(v, tuple) else (v,))) for k, v in targets.items()]
+    problem = bulk.BulkProblem(experiment, ts, [bulk.Free(k, float(lo), float(hi)) for k, (lo, hi) in free.items()],
+                               fixed, noise, validate)
+    return bulk.calibrate(problem, engine, runs_dir, workers, budget, seed, progress)
+
+
 def load(run_dir) -> Run:
     """The finished run in ``run_dir`` (a directory under ``runs/``), with its summary; its result is read
     when first asked for (``.result``)."""

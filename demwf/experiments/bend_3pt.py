@@ -171,6 +171,10 @@ PARAMS = (
     Param("rolling", "epsd2", "-", "rolling resistance: epsd2 (an elastic-plastic spring; the beam's strength "
           "converges in the step) or cdt (the source's constant torque; the strength then depends on the step: "
           "docs/reports/bending.md)", kind=str, choices=("cdt", "epsd2")),
+    Param("rolling_friction", E4["rolling_friction"], "-", "rolling friction between the beam's spheres (E4's 1e-4; "
+          "the coefficient of the rolling model): a level-2 calibration knob", lo=0.0, lo_open=False),
+    Param("gamma", E4["gamma_ramp"][-1], "J/m^3", "cohesion energy density while the beam bends (E4's final 1e10; "
+          "the beam is formed through E4's ramp whatever it is)", lo=0.0),
     Param("rotation", "free", "-", "the beam's spheres turn (free) or only translate (locked: no rotation is "
           "integrated, the source's limited rotation at its limit; both engines)", kind=str,
           choices=("free", "locked")),
@@ -315,7 +319,7 @@ def build_scene(p):
                     meta={"span": l, "tool_radius": R, "beam_top": top, "mid_x": 0.0,
                           "period_y": (yhi - ylo) if per else None},
                     tool_friction=p["tool_friction"], tool_rolling_friction=p["tool_rolling_friction"],
-                    periodic_y=per, rolling=p["rolling"])
+                    periodic_y=per, rolling=p["rolling"], rolling_friction=p["rolling_friction"], gamma=p["gamma"])
     return sc.replace(motions={"beam": {"kind": "free", "spin": False}}) if locked else sc
 
 

@@ -121,13 +121,14 @@ def gamma_matrix(gamma: float) -> list[list[float]]:
 def beam_scene(name: str, particles: ParticleTable, box_lo, box_hi, stages, *, experiment: str, walls=(),
                gravity=(0.0, 0.0, -9.81), restitution=None, every=1000, particles_every="end", probes=(),
                gamma=None, dt=None, meta=None, tool_friction=None, tool_rolling_friction=None,
-               periodic_y: bool = False, rolling: str = "cdt") -> Scene:
+               periodic_y: bool = False, rolling: str = "cdt", rolling_friction=None) -> Scene:
     """A scene of E4's material: ``particles`` in a closed box ``box_lo``-``box_hi`` [m] with the given
     stages (dicts), walls (dicts, type 2 = the tool material) and the particle cohesion ``gamma`` [J/m^3]
     (default: E4's last value); ``tool_friction`` and ``tool_rolling_friction`` [-] between particles and
     tools (default: E4's 1e-4, as between particles); ``periodic_y`` makes the box periodic along y (a strip of
     the box's width: demwf/experiments/bend_3pt.py says why); ``rolling`` the rolling-resistance model (E4's
-    ``cdt``, or ``epsd2``: docs/reports/bending.md compares them)."""
+    ``cdt``, or ``epsd2``: docs/reports/bending.md compares them) and ``rolling_friction`` [-] its coefficient
+    between particles (default: E4's 1e-4)."""
     tool = dict(E4["tool"], name="tool")
     mat = {"name": "TiO2", "shear_modulus": E4["shear_modulus"], "poisson": E4["poisson"], "density": E4["density"]}
     e = E4["restitution"] if restitution is None else restitution
@@ -139,7 +140,8 @@ def beam_scene(name: str, particles: ParticleTable, box_lo, box_hi, stages, *, e
         "contact": {"cohesion": "sjkr2", "rolling": rolling},
         "interactions": {"restitution": m2(e), "friction": m2(E4["friction"], tool_friction),
                          "cohesion_energy_density": gamma_matrix(E4["gamma_ramp"][-1] if gamma is None else gamma),
-                         "rolling_friction": m2(E4["rolling_friction"], tool_rolling_friction)},
+                         "rolling_friction": m2(E4["rolling_friction"] if rolling_friction is None
+                                                else rolling_friction, tool_rolling_friction)},
         "gravity": list(gravity),
         "walls": list(walls),
         "box": {"lo": list(box_lo), "hi": list(box_hi), "periodic": [False, bool(periodic_y), False]},

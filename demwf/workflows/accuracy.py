@@ -246,5 +246,6 @@ def error_bars(exp, params: dict, engine: str, root="runs") -> dict:
     out = {f"{k}_numerical_error_rel": bound(k, chosen, base, recs) for k in headline}
     out = {k: v for k, v in out.items() if math.isfinite(v)}
     if out:
-        out["numerical_error_from"] = "; ".join(f"record over {n} ({r['engine']}, {r['date']})" for n, r in recs.items())
+        out["numerical_error_from"] = "; ".join(f"record over {n} ({r['engine']}, {r['date']})"
+                                                for n, r in recs.items())
     return out

@@ -48,21 +48,23 @@ class Target:
     uncertainty: float = DEFAULT_UNCERTAINTY  # relative
 
 
-def parse_target(text: str) -> Target:
-    """``NAME=VALUE``, ``NAME=VALUE+-U`` (U absolute) or ``NAME=VALUE+-P%``; one line for anything else."""
+def parse_target(text: str, allowed=None) -> Target:
+    """``NAME=VALUE``, ``NAME=VALUE+-U`` (U absolute) or ``NAME=VALUE+-P%``; one line for anything else.
+    ``allowed``: the target names (default: the pair's, demwf.physics.pair_targets.TARGETS)."""
     m = re.fullmatch(r"\s*([A-Za-z_]\w*)\s*=\s*([^+]+?)\s*(?:(?:\+-|±)\s*([0-9.eE+-]+)\s*(%?))?\s*", text)
     if not m:
         raise InputError(f"--target {text!r}: expected NAME=VALUE, NAME=VALUE+-U or NAME=VALUE+-P%")
     name, value, unc, pct = m.groups()
-    if name not in pair_targets.TARGETS:
-        raise InputError(f"--target {name}: unknown target; allowed: {', '.join(pair_targets.TARGETS)}")
+    allowed = pair_targets.TARGETS if allowed is None else allowed
+    if name not in allowed:
+        raise InputError(f"--target {name}: unknown target; allowed: {', '.join(allowed)}")
     try:
         v = float(value)
         u = DEFAULT_UNCERTAINTY if unc is None else float(unc) / (100.0 if pct else v)
     except (ValueError, ZeroDivisionError):
         raise InputError(f"--target {text!r}: VALUE and U must be numbers") from None
     if not (math.isfinite(v) and v > 0):
-        raise InputError(f"--target {name} = {value}: allowed range (0, inf) Pa")
+        raise InputError(f"--target {name} = {value}: allowed range (0, inf)")
     if not (math.isfinite(u) and u > 0):
         raise InputError(f"--target {name}: uncertainty {unc}{pct or ''}: allowed range (0, inf)")
     return Target(name, v, u)
