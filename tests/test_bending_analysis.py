@@ -259,6 +259,11 @@ def test_chord_modulus_of_a_straight_and_of_a_yielding_curve():
     F = S * np.minimum(d, 0.003 * l * l / (6 * h))
     assert bd.chord_modulus(d, F, l, w, h) == pytest.approx(E, rel=1e-12)
     assert bd.chord_modulus(d[:3], F[:3], l, w, h) != bd.chord_modulus(d[:3], F[:3], l, w, h)  # NaN: too few
+    # a beam that gives way inside the window (the force falls by 70 % and the deflection runs on, as the E4 full
+    # beam of seed 1 did on 2026-12-23): no negative modulus, NaN
+    at = 0.0008 * l * l / (6 * h)
+    broke = np.where(d < at, F, 0.3 * S * at)
+    assert np.isnan(bd.chord_modulus(d, broke, l, w, h))
 
 
 def test_nonaffine_rearrangement_found_where_planted():

@@ -454,13 +454,15 @@ def chord_modulus(d, F, l, w, h, strains=CHORD_STRAINS) -> float:
     """The chord flexural modulus [Pa] of ISO 178: ``l^3/(4 w h^3)`` times the slope of a line fitted to the
     loading samples whose outer-fibre strain ``6 h d / l^2`` lies between ``strains`` (deflection ``d`` [m]
     counted from the first contact, force ``F`` [N], span ``l``, width ``w``, height ``h`` [m]).  Needs no
-    elastic-part detection: NaN when fewer than 3 samples fall in the range."""
+    elastic-part detection: NaN when fewer than 3 samples fall in the range, and NaN when the fitted slope is
+    not positive (the force falls across the window: the beam gave way inside it, and no modulus is there)."""
     d, F = np.asarray(d, float), np.asarray(F, float)
     lo, hi = (e * l * l / (6.0 * h) for e in strains)
     sel = (d >= lo) & (d <= hi)
     if sel.sum() < 3:
         return math.nan
-    return float(flexural_modulus(np.polyfit(d[sel], F[sel], 1)[0], l, w, h))
+    slope = np.polyfit(d[sel], F[sel], 1)[0]
+    return float(flexural_modulus(slope, l, w, h)) if slope > 0 else math.nan
 
 
 #: ISO 178's conventional deflection 1.5 h on its standard span 16 h, as an outer-fibre strain: 6 * 1.5 / 16^2
