@@ -240,7 +240,9 @@ def calibrate(problem: BulkProblem, engine: str = "reference", root="runs", work
         return _fit(problem, X, Y, [problem.noise.get(k, 0.0) for k in keys])
 
     running = {}
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    from demwf.workflows.sweeps import pool_context
+
+    with ProcessPoolExecutor(max_workers=workers, mp_context=pool_context()) as pool:
         while len(rows) < budget:
             while len(running) < workers and len(rows) + len(running) < budget:
                 if queue:

@@ -294,6 +294,23 @@ def _failed_row(p: Point, reason: str) -> dict:
             "reused": False, "wall_time": float("nan")}
 
 
+def pool_context():
+    """The multiprocessing context of local worker pools: ``fork`` (fast, nothing re-imported), unless this
+    process has already run a threaded Numba kernel.  Numba's OpenMP layer (GNU libgomp) is not fork-safe, and
+    a forked worker aborts with 'fork() called from a process already using GNU OpenMP'; such a process gets
+    ``spawn`` instead.  A script that runs demwf.run then demwf.sweep must then keep its top level under
+    ``if __name__ == "__main__":``, as spawn re-imports it."""
+    import multiprocessing
+
+    try:
+        import numba
+
+        numba.threading_layer()  # raises ValueError while no parallel kernel has run here
+    except (ImportError, ValueError):
+        return multiprocessing.get_context("fork")
+    return multiprocessing.get_context("spawn")
+
+
 def _local_pool(pts, workers, args, marks: Path, done) -> None:
     """The points on a process pool.  A worker that dies breaks the whole pool (concurrent.futures stops the
     other workers): the points still marked as running in ``marks`` were in the worker that died and get a
@@ -305,7 +322,7 @@ def _local_pool(pts, workers, args, marks: Path, done) -> None:
     strikes: dict[int, int] = {}
     pending = list(pts)
     while pending:
-        with ProcessPoolExecutor(max_workers=workers, initializer=_pool_worker) as pool:
+        with ProcessPoolExecutor(max_workers=workers, initializer=_pool_worker, mp_context=pool_context()) as pool:
             futs = {pool.submit(run_point, p, *args): p for p in pending}
             pending = []
             for f in as_completed(futs):
