@@ -140,7 +140,10 @@ def sweep(experiment: str, grid: dict, engines: list[str] | tuple[str, ...] = (e
     engines : list of str
         The engines to run every point on.
     workers : int
-        Points run at once (local processes, or dask workers with ``executor="dask"``).
+        Points run at once (local processes, or dask workers with ``executor="dask"``).  The local processes
+        are forked, unless this process has already run a threaded kernel (an earlier :func:`run` of a large
+        scene): GNU OpenMP is not fork-safe, so they are then spawned, and a script must keep its top level
+        under ``if __name__ == "__main__":``.
 
     Returns
     -------
