@@ -111,3 +111,14 @@ def test_bad_path_is_one_line_exit_2_and_writes_nothing(param, kind, files, tmp_
     assert err.startswith("demwf: error: ") and "\n" not in err and "Traceback" not in err, err
     assert err.removeprefix("demwf: error: ").startswith(NAMED[param]), err
     assert (_tree(tmp_path), _tree(files["run_of_pair_tensile"].parents[2])) == before  # nothing written
+
+
+@pytest.mark.parametrize("recipe", [[], {}, 3, None])
+def test_a_recipe_that_is_not_a_name_is_one_line(recipe, tmp_path):
+    """Found by the fuzzer (2026-12-23): ``particles.recipe = []`` raised TypeError (unhashable) from deep
+    inside instead of naming the field."""
+    from demwf.errors import InputError
+    from demwf.specimens.sources import from_source
+
+    with pytest.raises(InputError, match=r"particles.recipe = .*: allowed values"):
+        from_source({"recipe": recipe, "nx": 2}, tmp_path)

@@ -39,7 +39,8 @@ SHORT = grid(8)  # the tests beside the issue's 24-point sweep: the same faults 
 
 
 def _killer(root: Path, times: int, killed: list):
-    """Kill the worker running point SLOW, ``times`` times (each time 0.3 s after its run directory appeared)."""
+    """Kill the worker running point SLOW, ``times`` times (each time 0.3 s after its own run directory appeared:
+    the first attempt's temporary, still there when the second starts, does not count)."""
     def loop():
         seen = set()
         for _ in range(3000):
@@ -49,8 +50,8 @@ def _killer(root: Path, times: int, killed: list):
                     pid = int(mark.read_text())
                 except (OSError, ValueError):
                     continue
-                if pid in seen or not list(root.glob(f"pair-tensile/.{slow_hash()}.tmp-*")):
-                    continue  # killed once it is running: its run directory exists
+                if pid in seen or not list(root.glob(f"pair-tensile/.{slow_hash()}.tmp-*-{pid}")):
+                    continue  # killed once it is running: its own run directory (named by its PID) exists
                 time.sleep(0.3)
                 try:
                     os.kill(pid, signal.SIGKILL)

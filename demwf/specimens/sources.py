@@ -41,7 +41,7 @@ def from_source(spec: dict, base: Path) -> ParticleTable:
             raise InputError(f"particles: unknown field {sorted(set(spec) - {'specimen'})[0]!r} beside specimen")
         return from_run(_resolve(spec["specimen"], base), "particles.specimen")
     name = spec["recipe"]
-    if name not in RECIPES:
+    if not isinstance(name, str) or name not in RECIPES:
         raise InputError(f"particles.recipe = {name!r}: allowed values {', '.join(RECIPES)}")
     args = {k: v for k, v in spec.items() if k != "recipe"}
     import inspect
