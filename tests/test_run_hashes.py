@@ -35,8 +35,10 @@ PINNED = {
     ("pour", (), "reference"): "1fa0ea2835a7f1a9",
     ("pour", (), "liggghts"): "000c64d8f18179da",
     ("flatten-bed", (("specimen", "BED"),), "reference"): "4eccf9de65419434",
-    ("indent-bed", (("specimen", "BED"),), "reference"): "a7d8470dfc768e92",
-    ("indent-bed", (("specimen", "BED"),), "liggghts"): "c4edc4d03fa61496",
+    # were a7d8470dfc768e92 and c4edc4d03fa61496: indent-bed's default step is 5e-7 s, not the source's 1e-6 s,
+    # which is above the bed's damped limit and gave a stiffness 26 % low (issue 28, item 3)
+    ("indent-bed", (("specimen", "BED"),), "reference"): "3acd658fe6a437aa",
+    ("indent-bed", (("specimen", "BED"),), "liggghts"): "ba35e062368e8d42",
     ("form-beam", (), "reference"): "2d8889a97b16b67f",
     ("form-beam", (), "liggghts"): "67de04a4cf6eed8c",
     ("bend-3pt", (("specimen", STRIP), ("span", "1.4e-5")), "reference"): "5e43478944a269ad",

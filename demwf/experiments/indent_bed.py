@@ -106,14 +106,17 @@ PARAMS = (
     Param("fine_unload", 1e-6, "m", "the first part of the unloading, sampled at every step", lo=0.0),
     Param("lift_speed", 2e-2, "m/s", "speed of the indenter's lift-off after that part", lo=0.0),
     Param("contact_threshold", 0.01, "-", "first contact: force above this fraction of the peak", lo=0.0, hi=1.0),
-    Param("dt", 1e-6, "s", "time step", lo=0.0),
+    Param("dt", 5e-7, "s", "time step (the source's 1e-6 s is above the bed's damped stability limit, 6.8e-7 s at "
+          "e = 0.01, and gives a stiffness 26 % low; 5e-7 s is within 0.8 % of 2.5e-7 s: docs/reports/sweeps.md)",
+          lo=0.0),
 )
 SOURCE_UNLOAD_SPEED = 40e-3
 #: the bed size of each preset
 SIZE = {"small": "small", "full": "full", "source": "full"}
-#: E2 and E3 as the source ran them (its restitution 0.01, step 1e-6 s, frictions and cdt rolling are the defaults)
+#: E2 and E3 as the source ran them (its step of 1e-6 s; its restitution 0.01, frictions and cdt rolling are the
+#: defaults)
 SOURCE = Preset(
-    values={"speed": "8e-3", "source_unloading": "true"},
+    values={"speed": "8e-3", "source_unloading": "true", "dt": "1e-6"},
     substitutions=(
         "the bed is a loose column (solid fraction 0.25) left to fall for the source's forming time, not "
         "spheres inserted at 5e4 /s (2e5 /s for E3): the same spheres, frictions and times (docs/reports/specimens.md)",
