@@ -36,7 +36,7 @@ PINNED = {
     ("pour", (), "liggghts"): "000c64d8f18179da",
     ("flatten-bed", (("specimen", "BED"),), "reference"): "4eccf9de65419434",
     # were a7d8470dfc768e92 and c4edc4d03fa61496: indent-bed's default step is 5e-7 s, not the source's 1e-6 s,
-    # which is above the bed's damped limit and gave a stiffness 26 % low (issue 28, item 3)
+    # which is above the bed's damped limit and gave a stiffness 20 % low against 1.25e-7 s (issue 28, item 3)
     ("indent-bed", (("specimen", "BED"),), "reference"): "3acd658fe6a437aa",
     ("indent-bed", (("specimen", "BED"),), "liggghts"): "ba35e062368e8d42",
     ("form-beam", (), "reference"): "2d8889a97b16b67f",
