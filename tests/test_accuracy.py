@@ -15,7 +15,7 @@ from demwf.workflows import accuracy, charts, runs
 
 def _plant(root, exp, knob, default, order, c, values, noise=None):
     """A record whose error is c * value^order, cost 1 / value (as a step or a speed)."""
-    pts = [{"value": v, "particle_steps": 1e6 * default / v, "wall_time": 10.0 * default / v, "reference": False,
+    pts = [{"value": v, "particle_steps": 1e6 * default / v, "wall_time": 10.0 * default / v,
             "errors": {p: c * v ** order for p in experiments.get(exp).chart.properties}} for v in values]
     rec = {"experiment": exp, "knob": knob, "engine": "reference", "default": default, "fixed": {},
            "noise": noise or {}, "points": pts, "date": "2026-12-23", "host": "test", "command": "planted"}
@@ -102,7 +102,7 @@ def test_a_run_at_a_recorded_setting_carries_the_records_error_bars(tmp_path):
     s = runs.run_experiment(exp, exp.resolve({}), engine="reference", root=tmp_path, options=opts).summary
     rec = accuracy.records("pair-tensile", "reference", tmp_path)["velocity"]
     at = next(p for p in rec["points"] if math.isclose(p["value"], 1e-4))
-    assert s["pull_off_force_numerical_error_rel"] == pytest.approx(abs(at["signed"]["pull_off_force"]), rel=1e-6)
+    assert s["pull_off_force_numerical_error_rel"] == pytest.approx(abs(at["errors"]["pull_off_force"]), rel=1e-6)
     assert abs(s["pull_off_force_rel_error"]) == pytest.approx(s["pull_off_force_numerical_error_rel"], rel=1e-3)
     assert "record over velocity" in s["numerical_error_from"]
     other = runs.run_experiment(exp, exp.resolve({"gamma": "1e10"}), engine="reference", root=tmp_path,

@@ -45,8 +45,7 @@ def _bulk(args) -> int:
     from demwf.workflows import calibration as cal
 
     exp = experiments.get(args.experiment)
-    keys = sorted({k for k, _ in exp.shown} | set(exp.chart.properties if exp.chart else ()))
-    targets = [cal.parse_target(t, keys) for t in args.target or []]
+    targets = [cal.parse_target(t, bulk.target_keys(exp)) for t in args.target or []]
     bounds = _bounds(args.bound)
     free = [f.strip() for f in (args.free or "").split(",") if f.strip()]
     missing = [f for f in free if f not in bounds]

@@ -79,10 +79,10 @@ def source_preset(substitutions: tuple[str, ...] = ()):
     """E5 and E6 as the source ran them: four clamps per particle and its step; the other settings (speed,
     restitution, friction, gamma, radius, material) are the defaults already."""
     from demwf.experiments import Preset
-    from demwf.physics.analytic import rayleigh_timestep
 
-    clamp = 0.5 * 1e-6
-    fraction = SOURCE_DT / rayleigh_timestep(clamp, 4240.0, 2.83e11, 0.28)
+    d = {p.name: p.default for p in MATERIAL_PARAMS}  # E5's material, at which the source's step is set
+    fraction = SOURCE_DT / analytic.rayleigh_timestep(0.5 * d["radius"], d["density"], d["shear_modulus"],
+                                                      d["poisson"])
     return Preset(
         values={"clamps": "four", "clamp_radius_ratio": "0.5", "dt_fraction": f"{fraction:.6g}"},
         substitutions=(

@@ -1,10 +1,10 @@
 """``demwf run NAME --accuracy TOL``: the cheapest settings that the stored convergence records say reach TOL.
 
 A **convergence record** is one knob swept on one engine, the other parameters held: for every measured value
-of the knob, the point's particle-steps and wall time, and each headline property's relative error against the
-converged reference (the speed-accuracy chart's table, demwf.workflows.charts: the analytic value where the
-experiment has one, else the most expensive point, which has no error of its own and is not offered), with the
-noise floor where it was measured.  ``demwf chart speed-accuracy NAME --knob K=V1,... --record`` writes one
+of the knob, the point's particle-steps and wall time, and each headline property's signed relative error
+``value / reference - 1`` against the converged reference (the speed-accuracy chart's table,
+demwf.workflows.charts: the analytic value where the experiment has one, else the most expensive point, which
+has no error of its own and is not offered), with the noise floor where it was measured.  ``demwf chart speed-accuracy NAME --knob K=V1,... --record`` writes one
 into ``ROOT/convergence/``; those that ship with demwf (``demwf/workflows/convergence/``) were made the same way
 (their commands and dates: docs/reports/sweeps.md).  A user's record of the same experiment, knob and engine
 replaces the shipped one.
@@ -47,19 +47,18 @@ def record_name(experiment: str, knob: str, engine: str) -> str:
 
 def make_record(experiment: str, knob: str, engine: str, table, fixed: dict, default, noise: dict | None = None,
                 command: str = "") -> dict:
-    """A convergence record from a speed-accuracy error table (demwf.workflows.charts.error_table) of one engine."""
+    """A convergence record from a speed-accuracy error table (demwf.workflows.charts.error_table) of one engine;
+    ``noise``: {(engine, property): relative noise floor}.  A point's error is NaN where it has none (the
+    reference point itself)."""
     t = table[table["engine"] == engine]
     points = []
     for value, g in t.groupby(knob):
-        errors = {r["property"]: float(r["rel_error"]) for _, r in g.iterrows()}
-        signed = {r["property"]: (float(r["value"]) / float(r["reference"]) - 1.0 if math.isfinite(r["rel_error"])
+        errors = {r["property"]: (float(r["value"]) / float(r["reference"]) - 1.0 if math.isfinite(r["rel_error"])
                                   else math.nan) for _, r in g.iterrows()}
         points.append({"value": float(value), "particle_steps": float(g["particle_steps"].iloc[0]),
-                       "wall_time": float(g["wall_time"].iloc[0]), "errors": errors, "signed": signed,
-                       "reference": bool(g["reference_from"].str.startswith("the most expensive").all()
-                                         and all(math.isnan(e) for e in errors.values()))})
+                       "wall_time": float(g["wall_time"].iloc[0]), "errors": errors})
     return {"experiment": experiment, "knob": knob, "engine": engine, "default": float(default), "fixed": fixed,
-            "noise": {k.split(":", 1)[1]: v for k, v in (noise or {}).items() if k.startswith(f"{engine}:")},
+            "noise": {p: v for (e, p), v in (noise or {}).items() if e == engine},
             "points": sorted(points, key=lambda p: p["value"]), "date": date.today().isoformat(),
             "host": platform.node() + " " + platform.processor(), "command": command}
 
@@ -136,7 +135,12 @@ def _default_point(rec: dict) -> dict:
 
 
 def _signed(point: dict, prop: str) -> float:
-    return point.get("signed", point["errors"]).get(prop, math.nan)
+    return point["errors"].get(prop, math.nan)
+
+
+def _measured(point: dict) -> bool:
+    """Whether the point has an error of its own (not the record's reference point)."""
+    return any(math.isfinite(v) for v in point["errors"].values())
 
 
 def bound(prop: str, chosen: dict, base: dict, recs: dict) -> float:
@@ -182,13 +186,13 @@ def choose(exp, tolerance: float, engine: str, given: dict, root="runs") -> Plan
     headline = measured
     options = {}
     for name, rec in recs.items():
-        pts = [p for p in rec["points"] if not p.get("reference")]
+        pts = [p for p in rec["points"] if _measured(p)]
         if name in given:
             x = float(exp.param(name).parse(given[name]))
             pts = [p for p in pts if math.isclose(p["value"], x, rel_tol=1e-9)]
             if not pts:
                 raise InputError(f"--set {name} = {given[name]} with --accuracy: the record measured "
-                                 + ", ".join(f"{p['value']:g}" for p in rec["points"] if not p.get("reference"))
+                                 + ", ".join(f"{p['value']:g}" for p in rec["points"] if _measured(p))
                                  + " (give one of them, or leave it to --accuracy)")
         options[name] = pts
     base = {n: _default_point(r) for n, r in recs.items()}

@@ -61,6 +61,11 @@ class Free:
     hi: float
 
 
+def target_keys(exp) -> list[str]:
+    """The summary keys of experiment ``exp`` a bulk calibration may target: those it shows and charts."""
+    return sorted({k for k, _ in exp.shown} | set(exp.chart.properties if exp.chart else ()))
+
+
 class BulkProblem:
     """Targets (demwf.workflows.calibration.Target, named by summary keys of ``experiment``), free parameters
     with bounds, the fixed rest; ``noise`` {target: relative scatter over specimens}."""
@@ -82,7 +87,7 @@ class BulkProblem:
                 raise InputError(f"--bound {f.name}={f.lo:g}:{f.hi:g}: allowed 0 < LO < HI (searched in log)")
             self.exp.param(f.name).check(f.lo)
             self.exp.param(f.name).check(f.hi)
-        shown = {k for k, _ in self.exp.shown} | set(self.exp.chart.properties if self.exp.chart else ())
+        shown = target_keys(self.exp)
         for t in targets:
             if t.name not in shown:
                 raise InputError(f"--target {t.name}: not a summary key {experiment} reports; allowed: "

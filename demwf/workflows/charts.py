@@ -289,7 +289,7 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
         for eng in t["engine"].unique():
             g = t[(t["engine"] == eng)]
             ref_value = g.loc[g["particle_steps"].idxmax(), knob]
-            text = next(v for v in values if bool(np.asarray(_matches(pd.Series([ref_value]), v))[0]))
+            text = f"{ref_value:.12g}" if isinstance(ref_value, (int, float, np.number)) else str(ref_value)
             rgrid = {**_repeats(exp, knob, text, noise, noise_from, dict(fixed or {})),
                      **{k: [v] for k, v in (fixed or {}).items() if k != "seed" or noise_from != "seeds"}}
             rtable, _ = sweeps.run(experiment, rgrid, [eng], root=root, workers=workers,
@@ -346,14 +346,13 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
     if record:
         from demwf.workflows import accuracy
 
-        noise_keys = {f"{e}:{p}": v for (e, p), v in floors.items()}
         for eng in t["engine"].unique():
-            rec = accuracy.make_record(experiment, knob, eng, t, dict(fixed or {}), default, noise_keys,
+            rec = accuracy.make_record(experiment, knob, eng, t, dict(fixed or {}), default, floors,
                                        command=f"demwf chart speed-accuracy {experiment} --knob {knob}="
                                        + ",".join(values) + f" --engine {eng}")
             stored.append(accuracy.write_record(rec, root))
-    return {"png": png, "csv": csv, "orders": orders, "records": stored, "failed": bad[["point", "reason"]].to_dict("records"),
-            "table": t, "auto": chosen, "noise": {f"{e}:{p}": v for (e, p), v in floors.items()}}
+    return {"png": png, "csv": csv, "orders": orders, "records": stored,
+            "failed": bad[["point", "reason"]].to_dict("records"), "table": t, "auto": chosen, "noise": {f"{e}:{p}": v for (e, p), v in floors.items()}}
 
 
 # ------------------------------------------------------------------ stability maps
