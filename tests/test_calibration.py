@@ -63,6 +63,24 @@ def test_locked_pair_shows_as_a_vanishing_singular_value():
     assert "implies a strength of" in rep["unreachable"]["bridge_strength"]
 
 
+def test_modulus_ceiling_of_the_hertz_stiffness():
+    """At the realistic composition (55 % ceramic, 45 % polymer, Z = 8) and E4's particle (G = 9e10 Pa), PMMA's
+    3 GPa needs an overlap far beyond 0.5 r: the ceiling is Kh sqrt(0.5 r) l / (2 A), the calibration leaves
+    the modulus unreached and its reason names the overlap, not the locked strength."""
+    p = {**BASE, "shear_modulus": 9e10, "ceramic_fraction": 0.55, "polymer_fraction": 0.45, "coordination": 8}
+    top = pair_targets.modulus_ceiling(p)
+    law = pair_targets.law_of({**p, "gamma": top["gamma"]})
+    assert law.equilibrium_overlap() == pytest.approx(0.5 * p["radius"], rel=1e-9)
+    length, A = pair_targets.geometry(p)
+    kh = 4.0 / 3.0 * law.Es * math.sqrt(law.Rs)
+    assert top["bridge_modulus"] == pytest.approx(kh * math.sqrt(0.5 * p["radius"]) * length / (2 * A), rel=1e-9)
+    assert pair_targets.overlap_for_modulus(p, top["bridge_modulus"]) == pytest.approx(0.5, rel=1e-9)
+    targets = [cal.Target("bridge_modulus", 3e9, 0.08), cal.Target("bridge_strength", 70e6, 0.1)]
+    rep = cal.calibrate(cal.PairProblem(targets, ["gamma"], p))
+    why = rep["unreachable"]["bridge_modulus"]
+    assert "needs an equilibrium overlap of 2.38 r" in why and "at most 1.374e+09 Pa" in why
+
+
 @pytest.mark.parametrize("true", [
     dict(gamma=7e9, offset=0.08, tangential_scale=0.2, mu=0.15),
     dict(gamma=3e9, offset=0.02, tangential_scale=1.5, mu=0.4),

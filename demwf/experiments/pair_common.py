@@ -116,9 +116,8 @@ def resolve_geometry(p, run=None) -> dict:
     return {**p, "l_bridge": l_b, "A_bridge": a_b}
 
 
-#: the pair experiments refuse equilibrium overlaps beyond this fraction of the radius (Hertz and the
-#: cohesion areas are small-overlap laws; the force-law experiment charts the sensible range)
-MAX_OVERLAP_RATIO = 0.5
+#: the pair experiments refuse equilibrium overlaps beyond this fraction of the radius
+MAX_OVERLAP_RATIO = pair_targets.MAX_OVERLAP_RATIO
 
 
 def equilibrium_overlap(p) -> float:

@@ -53,6 +53,9 @@ EXPONENTS = {
 
 
 COMPOSITION = ("ceramic_fraction", "polymer_fraction", "coordination")
+#: the pair law is used up to this equilibrium overlap / radius (Hertz and the cohesion areas are small-overlap
+#: laws; the pair experiments refuse beyond it, and the force-law experiment charts the sensible range)
+MAX_OVERLAP_RATIO = 0.5
 
 
 def geometry(p) -> tuple[float, float]:
@@ -112,6 +115,24 @@ def locked_strength(p, bridge_modulus: float) -> float:
     length, A = geometry(p)
     kh = 4.0 / 3.0 * law.Es * math.sqrt(law.Rs)
     return 32.0 * bridge_modulus**3 * A**2 / (27.0 * kh**2 * length**3)
+
+
+def modulus_ceiling(p) -> dict:
+    """The largest bridge modulus [Pa] the pair law gives at r_c = r: at the gamma [J/m^3] whose equilibrium
+    overlap is ``MAX_OVERLAP_RATIO`` r.  The tangent stiffness is ``Kh sqrt(d0) / 2`` at delta = 0, so the
+    particle's modulus and radius cap it whatever gamma is: ``E_b <= Kh sqrt(0.5 r) l / (2 A)``."""
+    q = {**p, "r_cohesion": None}
+    E = analytic.youngs_from_shear(p["shear_modulus"], p["poisson"])
+    gmax = analytic.gamma_for_overlap(p["radius"], E, p["poisson"], p.get("cohesion", "sjkr2"), MAX_OVERLAP_RATIO)
+    return {"gamma": gmax, "bridge_modulus": predict({**q, "gamma": gmax})["bridge_modulus"]}
+
+
+def overlap_for_modulus(p, bridge_modulus: float) -> float:
+    """The equilibrium overlap / radius [-] at which the pair law gives ``bridge_modulus`` [Pa] at r_c = r
+    (the modulus grows as gamma and the overlap as gamma^2 there)."""
+    q = {**p, "r_cohesion": None}
+    g = q["gamma"] * bridge_modulus / predict(q)["bridge_modulus"]
+    return law_of({**q, "gamma": g}).equilibrium_overlap() / p["radius"]
 
 
 def shear_ratio(p) -> float:

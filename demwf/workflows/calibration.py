@@ -285,6 +285,17 @@ def _why(problem, fit, t, at_bound, rank) -> str:
     words = f"{t.name} stays {100 * rel:+.3g} % from {t.value:.4g} Pa"
     p = {**problem.base, **fit.params}
     names = {x.name: x for x in problem.targets}
+    if "bridge_modulus" in names and t.name in ("bridge_modulus", "bridge_strength") \
+            and "shear_modulus" not in problem.free:
+        Eb, top = names["bridge_modulus"].value, pair_targets.modulus_ceiling(p)
+        if Eb > top["bridge_modulus"]:
+            return (f"{words}: a bridge modulus of {Eb:.4g} Pa needs an equilibrium overlap of "
+                    f"{pair_targets.overlap_for_modulus(p, Eb):.3g} r; the pair law holds to "
+                    f"{pair_targets.MAX_OVERLAP_RATIO:g} r, where the bridge modulus is at most "
+                    f"{top['bridge_modulus']:.4g} Pa (gamma = {top['gamma']:.4g} J/m^3) for this particle and "
+                    "bridge: the Hertz stiffness caps the contact's (Kh sqrt(d0) / 2). What moves it: a longer or "
+                    "thinner bridge (a larger l / A), a stiffer or larger particle, or bonds (the parallel bond's "
+                    "stiffness is free of the overlap)")
     if {"bridge_modulus", "bridge_strength"} <= set(names) and t.name in ("bridge_modulus", "bridge_strength") \
             and "shear_modulus" not in problem.free:
         Eb, sb = names["bridge_modulus"].value, names["bridge_strength"].value
