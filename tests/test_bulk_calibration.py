@@ -78,3 +78,11 @@ def test_a_second_call_resumes(calibrated):
 def test_bad_requests_are_one_line(build, words):
     with pytest.raises(InputError, match=words):
         build()
+
+
+def test_another_seed_is_another_calibration():
+    """The seed sets the start design and the candidates, so it names the directory: three starts are three
+    calibrations (before, seeds 2 and 3 reused seed 1's directory and report); seed 0 keeps its old name."""
+    problem = bulk.BulkProblem("pair-tensile", [Target("bridge_strength", 4e7)], [bulk.Free("gamma", 1e9, 1e10)])
+    names = {problem.hash(s) for s in (0, 1, 2, 3)}
+    assert len(names) == 4 and problem.hash(2) == problem.hash(2)

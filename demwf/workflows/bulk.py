@@ -100,11 +100,14 @@ class BulkProblem:
         self.noise = {t.name: float((noise or {}).get(t.name, 0.0)) for t in self.targets}
         self.validate = validate
 
-    @property
-    def hash(self) -> str:
+    def hash(self, seed: int = 0) -> str:
+        """The calibration directory's name: the problem and the ``seed`` of its design (another seed is
+        another calibration, from other starting points)."""
         data = {"experiment": self.exp.name, "targets": [asdict(t) for t in self.targets],
                 "free": [asdict(f) for f in self.free], "fixed": self.fixed, "noise": self.noise,
                 "validate": self.validate}
+        if seed:  # seed 0 keeps the name it had before the seed was part of it
+            data["seed"] = seed
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
     def value(self, j: int, x: float) -> float:
@@ -209,7 +212,7 @@ def calibrate(problem: BulkProblem, engine: str = "reference", root="runs", work
         raise InputError(f"--budget {budget}: allowed range [3, inf) evaluations")
     if not (isinstance(workers, int) and workers >= 1):
         raise InputError(f"--workers {workers}: allowed range [1, inf)")
-    out = Path(root) / "calibrations" / "bulk" / problem.hash
+    out = Path(root) / "calibrations" / "bulk" / problem.hash(seed)
     out.mkdir(parents=True, exist_ok=True)
     table_path = out / "evaluations.csv"
     rows = pd.read_csv(table_path).to_dict("records") if table_path.exists() else []  # resume
@@ -276,7 +279,7 @@ def calibrate(problem: BulkProblem, engine: str = "reference", root="runs", work
     if gps is None:
         raise DemwfError(f"calibrate bulk: fewer than 2 of {len(rows)} evaluations finished, nothing to fit "
                          f"(table: {table_path})")
-    report = _report(problem, rows, gps, keys, engine, root, out, time.perf_counter() - t0)
+    report = _report(problem, rows, gps, keys, engine, root, out, time.perf_counter() - t0, seed)
     (out / "calibration.json").write_text(json.dumps(report, indent=1, default=float) + "\n")
     lines = [f"# demwf calibrate bulk ({problem.exp.name}): the fitted parameters "
              f"(use: demwf run {problem.exp.name} --params calibrated.toml)", "[parameters]"]
@@ -287,7 +290,7 @@ def calibrate(problem: BulkProblem, engine: str = "reference", root="runs", work
     return report, out
 
 
-def _report(problem, rows, gps, keys, engine, root, out, wall) -> dict:
+def _report(problem, rows, gps, keys, engine, root, out, wall, seed) -> dict:
     from scipy.stats import qmc
 
     nt = len(problem.targets)
@@ -316,7 +319,7 @@ def _report(problem, rows, gps, keys, engine, root, out, wall) -> dict:
                                                      "from it" + (f", with {', '.join(at_edge)} at the edge of its "
                                                                   "range" if at_edge else ""))})
     failures = [{"evaluation": r["evaluation"], "reason": r["reason"]} for r in rows if r["status"] != "ok"]
-    rep = {"experiment": problem.exp.name, "engine": engine, "hash": problem.hash, "best": best,
+    rep = {"experiment": problem.exp.name, "engine": engine, "hash": problem.hash(seed), "seed": seed, "best": best,
            "intervals_95": intervals, "at_edge": at_edge, "targets": targets, "evaluations": len(rows),
            "finished": len(ok), "failures": failures, "wall_time": wall, "best_run": check.get("run_dir", ""),
            "best_run_status": check["status"], "noise": problem.noise, "fixed": problem.fixed}
