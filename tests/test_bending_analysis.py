@@ -401,3 +401,19 @@ def test_conventional_stress_and_strength_of_a_beam_that_does_not_break():
     peak = bd.curve(d, G, l, w, h, loading, ~loading)
     assert peak["strength_in_test"]
     assert peak["flexural_strength"] == pytest.approx(bd.flexural_stress(G.max(), l, w, h), rel=1e-12)
+
+
+def test_rupture_ends_the_record_only_when_the_force_never_comes_back():
+    """A linear rise to a peak and a fall to debris-level force is a rupture at the first sample below 10 % of
+    the peak; a partial drop, or a fall that the beam recovers from (above half the peak), is none."""
+    rise = np.linspace(0.0, 1.0, 50)
+    loading = np.ones(80, bool)
+    brittle = np.concatenate([rise, [0.5, 0.05], np.full(28, 0.02)])
+    assert bd.rupture(brittle, loading) == 51
+    partial = np.concatenate([rise, np.full(30, 0.3)])
+    assert bd.rupture(partial, loading) is None
+    recovers = np.concatenate([rise, [0.05], np.linspace(0.1, 0.8, 29)])
+    assert bd.rupture(recovers, loading) is None
+    unloading_only = loading.copy()
+    unloading_only[50:] = False  # samples after the loading do not count
+    assert bd.rupture(brittle, unloading_only) is None

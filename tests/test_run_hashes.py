@@ -41,8 +41,10 @@ PINNED = {
     ("indent-bed", (("specimen", "BED"),), "liggghts"): "ba35e062368e8d42",
     ("form-beam", (), "reference"): "2d8889a97b16b67f",
     ("form-beam", (), "liggghts"): "67de04a4cf6eed8c",
-    ("bend-3pt", (("specimen", STRIP), ("span", "1.4e-5")), "reference"): "5e43478944a269ad",
-    ("bend-3pt", (("specimen", STRIP), ("span", "1.4e-5")), "liggghts"): "214c288f524a930c",
+    # were 5e43478944a269ad and 214c288f524a930c: bend-3pt unloads at 5 x its speed by default (the unloading took
+    # half the steps; the loading is unchanged, the residual deflection moves by -0.23 %: issue 30, item 4)
+    ("bend-3pt", (("specimen", STRIP), ("span", "1.4e-5")), "reference"): "4819c57c424830ba",
+    ("bend-3pt", (("specimen", STRIP), ("span", "1.4e-5")), "liggghts"): "53472ceba785d167",
     ("pair-bonded", (), "reference"): "dcfa9ffcc60e27ba",
     # was 27cfd65399784288: a harmonic pair no longer holds a spin (no torque acts), so LIGGGHTS runs it (issue 30)
     ("pair-bonded", (("law", "harmonic"),), "liggghts"): "d4e4cf13941c41b6",

@@ -484,6 +484,25 @@ def conventional_stress(d, F, l, w, h, strain: float = CONVENTIONAL_STRAIN) -> f
     return float(flexural_stress(Fk, l, w, h))
 
 
+def rupture(F, loading, fall: float = 0.1, recover: float = 0.5) -> int | None:
+    """The sample at which a beam ruptured, or None: the first loading sample after the peak force below ``fall``
+    of it, provided the force never again rises above ``recover`` of the peak while loading.  ISO 178 ends the
+    test at rupture; the fits then end there too, instead of spanning the debris that follows (a bonded beam
+    breaks in two at its first crack: docs/reports/bending.md).  ``F`` [N], ``loading`` a boolean mask."""
+    F = np.asarray(F, float)
+    k = np.nonzero(loading)[0]
+    if len(k) < 2:
+        return None
+    ip = int(np.argmax(F[k]))
+    peak = F[k[ip]]
+    after = k[ip + 1:]
+    low = np.nonzero(F[after] < fall * peak)[0]
+    if not (peak > 0 and len(low)):
+        return None
+    cut = int(after[low[0]])
+    return cut if not (F[after[after > cut]] > recover * peak).any() else None
+
+
 def curve(d, F, l, w, h, loading, unloading, poisson: float = 0.25, min_drop: float = 0.05,
           n_sigma: float = 8.0) -> dict:
     """Everything that follows from a force–deflection record alone (see the module docstring).

@@ -89,6 +89,8 @@ from demwf.analysis import bending as bd
 from demwf.analysis.figures import force_deflection
 from demwf.errors import InputError
 from demwf.experiments import Bench, Chart, Experiment, Knob, Param, Preset
+from demwf.physics import pair_targets
+from demwf.scene.bonds import BondModel, create
 from demwf.scene.model import Material
 from demwf.scene.particles import ParticleTable
 from demwf.scene.plan import stage_plan, wall_position
@@ -112,7 +114,7 @@ PRESETS["source"] = PRESETS["full"]
 #: E4 as the source ran it, where the source's setting gives a test (its restitution, frictions between the
 #: spheres, radius, span and tools are the defaults)
 SOURCE = Preset(
-    values={"speed": "1e-3", "rolling": "cdt"},
+    values={"speed": "1e-3", "unload_speed": "1e-3", "rolling": "cdt"},
     substitutions=(
         "the beam is formed from a loose column packed under gravity along -x through the source's gamma ramp "
         "(1e6, 2e8, 2e9, 1e10 J/m^3), not by insertion continuing while gamma rises",
@@ -126,6 +128,10 @@ SOURCE = Preset(
         "loading, so the first touch kicks nothing",
     ))
 MID_PROBES, SUPPORT_PROBES = 3, 2
+#: the default unloading speed / the loading speed: the unloading took half the steps at 1; at 5 the residual
+#: deflection moves by -0.23 % (-0.41 % at 10) and the loading is untouched, bit for bit (small beam, seed 1,
+#: 2026-12-23: docs/reports/bending.md)
+UNLOAD = 5.0
 #: the bending step as a fraction of form-beam's (demwf.specimens.beams.step_for): 3e-11 s at 1 um (docs/reports/bending.md)
 STEP = 0.5
 #: a beam whose centre moves more than this fraction of the span across the supports has left the test
@@ -150,7 +156,8 @@ PARAMS = (
     Param("speed", 2e-2, "m/s", "indenter speed down (the source's 1 mm/s; with epsd2 20 mm/s is quasi-static: "
           "chord within 0.09 % of 5 mm/s on three full beams; with cdt the strength depends on it: docs/reports/bending.md)",
           lo=0.0),
-    Param("unload_speed", None, "m/s", "indenter speed back up (default: speed)", lo=0.0),
+    Param("unload_speed", None, "m/s", "indenter speed back up (default: UNLOAD x speed; only residual_deflection "
+          "reads the unloading: docs/reports/bending.md)", lo=0.0),
     Param("depth", 1.2e-6, "m", "indenter travel below first contact (the default takes E4's beam past ISO "
           "178's conventional deflection, 3.5 % outer-fibre strain: flexural_stress_conventional)", lo=0.0),
     Param("gap", 5e-9, "m", "start gap between the indenter and the highest sphere under it", lo=0.0),
@@ -173,8 +180,34 @@ PARAMS = (
           "docs/reports/bending.md)", kind=str, choices=("cdt", "epsd2")),
     Param("rolling_friction", E4["rolling_friction"], "-", "rolling friction between the beam's spheres (E4's 1e-4; "
           "the coefficient of the rolling model): a level-2 calibration knob", lo=0.0, lo_open=False),
-    Param("gamma", E4["gamma_ramp"][-1], "J/m^3", "cohesion energy density while the beam bends (E4's final 1e10; "
-          "the beam is formed through E4's ramp whatever it is)", lo=0.0),
+    Param("gamma", E4["gamma_ramp"][-1], "J/m^3", "cohesion energy density between the beam's spheres (E4's final "
+          "1e10): the beam is formed through E4's ramp stopped or continued there (form-beam's gamma_final), since a "
+          "beam formed at 1e10 and bent at another gamma leaves its equilibrium at once", lo=0.0),
+    Param("friction", E4["friction"], "-", "friction between the beam's spheres (E4's 1e-4; the pair calibration's "
+          "mu, which sets the shear strength)", lo=0.0, lo_open=False),
+    Param("tangential_scale", 1.0, "-", "factor on the Mindlin stiffness between the beam's spheres, the Coulomb "
+          "cap unchanged (the pair calibration's s_t; reference engine)", lo=0.0),
+    Param("bridges", "cohesion", "-", "what holds the beam: cohesion (E4's sjkr2, the source's model) or bonds "
+          "(a Potyondy-Cundall parallel bond between every two spheres of the seated beam at most a bridge length "
+          "apart, with the bridge_* properties and geometry; reference engine)", kind=str, choices=("cohesion", "bonds")),
+    Param("bond_gamma", 2e8, "J/m^3", "bridges = bonds: the cohesion the beam is formed with (E4's ramp stopped "
+          "there) and that acts between unbonded spheres; small, so that the bonds carry the load and a breaking bond "
+          "releases no self-stress (a beam formed at 1e10 loses every bond at once: docs/reports/bending.md)", lo=0.0),
+    Param("bridge_modulus", 3e9, "Pa", "bridges = bonds: the bridge's Young's modulus E_b (S_n = E_b / l; "
+          "PMMA's 3 GPa)", lo=0.0),
+    Param("bridge_shear_modulus", 1.1e9, "Pa", "bridges = bonds: the bridge's shear modulus G_b (S_t = G_b / l)",
+          lo=0.0),
+    Param("bridge_strength", 70e6, "Pa", "bridges = bonds: the bridge's tensile strength sigma_max (PMMA's 70 MPa)",
+          lo=0.0),
+    Param("bridge_shear_strength", 55e6, "Pa", "bridges = bonds: the bridge's shear strength tau_max", lo=0.0),
+    Param("l_bridge", None, "m", "bridges = bonds: the bridge length l (default radius/10, or from the "
+          "composition)", lo=0.0),
+    Param("A_bridge", None, "m^2", "bridges = bonds: the bridge cross-section A = pi r_b^2 (default "
+          "pi (radius/2)^2, or from the composition)", lo=0.0),
+    Param("ceramic_fraction", None, "-", "bridges = bonds: the composite's ceramic volume fraction (with "
+          "polymer_fraction and coordination: l and A from demwf.physics.composition)", lo=0.0),
+    Param("polymer_fraction", None, "-", "bridges = bonds: the composite's polymer volume fraction", lo=0.0),
+    Param("coordination", None, "-", "bridges = bonds: bridged contacts per particle (E4's beams: about 8)", lo=0.0),
     Param("rotation", "free", "-", "the beam's spheres turn (free) or only translate (locked: no rotation is "
           "integrated, the source's limited rotation at its limit; both engines)", kind=str,
           choices=("free", "locked")),
@@ -192,9 +225,11 @@ def prepare(p, run):
     if p["specimen"]:
         return p
     pre = PRESETS[p["preset"]]
-    beam = run("form-beam", {"n": spheres_for(pre["n"], p["radius"]), "width": pre["width"], "radius": p["radius"],
-                             "seed": p["seed"], "periodic_width": p["periodic_width"], "restitution": p["restitution"]},
-               p["specimen_engine"])  # formed at form-beam's own step
+    form = {"n": spheres_for(pre["n"], p["radius"]), "width": pre["width"], "radius": p["radius"],
+            "seed": p["seed"], "periodic_width": p["periodic_width"], "restitution": p["restitution"]}
+    if formed_gamma(p) != E4["gamma_ramp"][-1]:
+        form["gamma_final"] = formed_gamma(p)
+    beam = run("form-beam", form, p["specimen_engine"])  # formed at form-beam's own step
     p["specimen"] = str(beam.path)
     return p
 
@@ -236,6 +271,13 @@ def build_scene(p):
     src = spec.scene
     check_compatible(src, [Material(name="TiO2", shear_modulus=E4["shear_modulus"], poisson=E4["poisson"],
                                     density=E4["density"])], where=f"specimen = {p['specimen']!r}")
+    formed, want = _specimen_gamma(src), formed_gamma(p)
+    if not math.isclose(formed, want, rel_tol=1e-9):
+        what = ("bridges = bonds needs a beam formed at bond_gamma" if p["bridges"] == "bonds" else
+                "the beam bends at gamma")
+        raise InputError(f"specimen: formed at gamma = {formed:g} J/m^3; {what} = {want:g} J/m^3 (leave specimen "
+                         "out, and demwf forms one there, or form-beam --set gamma_final=...): its contacts would "
+                         "leave their equilibrium at once (docs/reports/bending.md)")
     table = spec.final_table()
     x = table.position.copy()
     r = table.radius
@@ -267,7 +309,7 @@ def build_scene(p):
     cyl_len = yhi - ylo if per else width + 4 * float(r.max())
     dt = p["dt"] or STEP * step_for(float(r.min()))  # the specimen's spheres set the derived step
     v = p["speed"]
-    vu = p["unload_speed"] or v
+    vu = p["unload_speed"] or UNLOAD * v
     approach = int(math.ceil((p["gap"] + p["preload"]) / (v * dt))) if settle_on(p, dt) else 0
     travel = p["gap"] + p["depth"]
     load = max(1, int(math.ceil(travel / (v * dt))) - approach)
@@ -319,8 +361,75 @@ def build_scene(p):
                     meta={"span": l, "tool_radius": R, "beam_top": top, "mid_x": 0.0,
                           "period_y": (yhi - ylo) if per else None},
                     tool_friction=p["tool_friction"], tool_rolling_friction=p["tool_rolling_friction"],
-                    periodic_y=per, rolling=p["rolling"], rolling_friction=p["rolling_friction"], gamma=p["gamma"])
+                    periodic_y=per, rolling=p["rolling"], rolling_friction=p["rolling_friction"],
+                    gamma=p["bond_gamma"] if p["bridges"] == "bonds" else p["gamma"],
+                    friction=p["friction"], tangential_scale=p["tangential_scale"])
+    if p["bridges"] == "bonds":
+        sc = _bonded(sc, p)
     return sc.replace(motions={"beam": {"kind": "free", "spin": False}}) if locked else sc
+
+
+def formed_gamma(p) -> float:
+    """The cohesion [J/m^3] the beam must be formed with: the one it bends at (``gamma``, or ``bond_gamma`` beside
+    bonds), so that its contacts start in their equilibrium."""
+    return p["bond_gamma"] if p["bridges"] == "bonds" else p["gamma"]
+
+
+def _specimen_gamma(src) -> float:
+    """The cohesion [J/m^3] between the beam's spheres at the end of forming (its last stage that sets one)."""
+    for st in reversed(src.stages):
+        g = st.cohesion_energy_density
+        if g is not None:
+            return float(g if isinstance(g, (int, float)) else g[0][0])
+    return float(src.interactions.cohesion_energy_density[0][0])
+
+
+def bridge_bond(p) -> BondModel:
+    """The parallel bond of ``bridges = bonds``: a bridge of length l and cross-section A (pair_targets.geometry:
+    given, from the composition, or the source's r/10 and pi (r/2)^2) with the bridge's moduli and strengths.
+
+    Its axial stiffness ``S_n A = E_b A / l`` is the bridge's, so ``bridge_modulus`` is the pair-tensile
+    bridge modulus of the bond by construction; ``S_t = G_b / l`` likewise.  Bending and twisting follow from
+    the section as Potyondy & Cundall (2004) wrote them (``bending = "potyondy"``: I = pi r_b^4 / 4).  The
+    bond replaces the contact while it holds (``contact = "exclude"``); a broken bond leaves the cohesive
+    contact of ``gamma``, as the beam was formed."""
+    length, A = pair_targets.geometry(p)
+    return BondModel(law="parallel", normal_stiffness_per_area=p["bridge_modulus"] / length,
+                     shear_stiffness_per_area=p["bridge_shear_modulus"] / length, radius=math.sqrt(A / math.pi),
+                     bending="potyondy", tensile_strength=p["bridge_strength"],
+                     shear_strength=p["bridge_shear_strength"], contact="exclude")
+
+
+def _debris_walls(sc) -> list[dict]:
+    """Planes of the tools' material one sphere radius inside the box's non-periodic x and z sides: a breaking
+    bond releases its elastic energy into its spheres (m/s for PMMA bridges), and the fragments it throws
+    bounce off these instead of ending the run as lost atoms."""
+    lo, hi = sc.box.lo, sc.box.hi
+    r = float(sc.particles.radius.max())
+    mid = [0.5 * (a + b) for a, b in zip(lo, hi)]
+    plane = lambda name, axis, at, sign: {  # noqa: E731
+        "name": name, "kind": "plane", "type": TOOL, "direction": [float(sign * (k == axis)) for k in range(3)],
+        "point": [at if k == axis else mid[k] for k in range(3)]}
+    return [plane("debris_left", 0, lo[0] + r, 1), plane("debris_right", 0, hi[0] - r, -1),
+            plane("debris_floor", 2, lo[2] + r, 1), plane("debris_lid", 2, hi[2] - r, -1)]
+
+
+def _bonded(sc, p):
+    """``sc`` with a bridge bond between every two spheres of the seated beam whose surfaces are at most a bridge
+    length l apart (the composition's l is the mean surface gap; at 2e8 J/m^3 the beam's spheres touch 4.3
+    neighbours each, and 7.0 lie within r/10), refused in one line where the step is above the bonds' critical
+    step."""
+    from demwf.physics.stability import bond_critical_step
+
+    length, _ = pair_targets.geometry(p)
+    bonds = create(sc.particles, sc.particles.radius + 0.5 * length, sc.box)
+    bonded = sc.replace(bond_model=bridge_bond(p).model_dump(), bonds=bonds,
+                        walls=sc.header()["walls"] + _debris_walls(sc))
+    crit = bond_critical_step(bonded)["dt_critical"]
+    if not sc.dt < crit:
+        raise InputError(f"dt = {sc.dt:g} s: the bridge bonds' critical step is {crit:.3g} s; allowed range (0, "
+                         f"{crit:.3g}) s (stiffer bridges need a smaller step)")
+    return bonded
 
 
 def curves(result, threshold: float):
@@ -351,6 +460,9 @@ def analyse(result, p):
     l = sc.meta["span"]
     d, beam, F, names, sink = curves(result, p["contact_threshold"])
     load = (names == "load") & (d >= 0)
+    cut = bd.rupture(F, load)
+    if cut is not None:  # the test ends at rupture (ISO 178): the fits do not span the pieces that follow
+        load &= np.arange(len(F)) <= cut
     un = names == "unload"
     # geometry from the beam as placed on the supports (the same on every engine), span from the peak frame
     r = result.particles["radius"]
@@ -368,6 +480,9 @@ def analyse(result, p):
     # the beam's own mid-span deflection: the primary record (the indenter's travel adds the local flow of the
     # spheres under it, the toe; its modulus is reported beside as the source's)
     out.update(bd.curve(beam, F, l, w, h, load, un, poisson=p["beam_poisson"]))
+    out.update(ruptured=cut is not None, rupture_deflection=float(beam[cut]) if cut is not None else math.nan)
+    if cut is not None:  # the record ends at the rupture, right after its peak: the strength is the test's
+        out["strength_in_test"] = True
     ind = bd.curve(d, F, l, w, h, load, un, poisson=p["beam_poisson"])
     out.update(flexural_stiffness_indenter=ind["flexural_stiffness"], flexural_modulus_indenter=ind["flexural_modulus"],
                flexural_modulus_chord_indenter=ind["flexural_modulus_chord"],
@@ -377,7 +492,18 @@ def analyse(result, p):
     out.update(_opened(result, geo))
     out.update(_mechanisms(result, d, beam, sink, F, load, l, out))
     out.update(_stability(result, p))
+    if sc.bonds is not None:
+        out.update(_bond_counts(result, p))
     return out
+
+
+def _bond_counts(result, p) -> dict:
+    """``bridges = bonds``: the bonds made and broken (by mode) and the bridge geometry they were made with."""
+    br = result.broken
+    length, A = pair_targets.geometry(p)
+    return {"n_bonds": len(result.scene.bonds), "bonds_broken": int(len(br["bond"])),
+            "bonds_broken_tensile": int((br["mode"] == 1).sum()), "bonds_broken_shear": int((br["mode"] == 2).sum()),
+            "l_bridge": length, "A_bridge": A}
 
 
 def _stability(result, p) -> dict:
@@ -579,6 +705,8 @@ def _side_view(result, summary, threshold, out_dir):
         for xi, zi, ri in zip(x[:, 0], x[:, 2], result.particles["radius"]):
             ax.add_patch(plotting.circle((xi * 1e6, zi * 1e6), ri * 1e6, alpha=0.25, lw=0))
         for wl in sc.walls:
+            if wl.kind != "cylinder":
+                continue
             c = wall_position(sc, plan, wl.name, fr["step"])
             ax.add_patch(plotting.circle((c[0] * 1e6, c[2] * 1e6), R * 1e6, fill=False, color="k"))
         sel = table[:, 0] <= fr["time"] if len(table) else np.zeros(0, bool)

@@ -97,6 +97,8 @@ PARAMS = (
     Param("open_speed", 0.05, "m/s", "speed at which the box walls move away", lo=0.0),
     Param("damping_time", None, "s", "m/c of the viscous drag while the box opens (0: none; derived: 1e-8 s x "
           "radius / 1 um)", lo=0.0, lo_open=False),
+    Param("gamma_final", E4["gamma_ramp"][-1], "J/m^3", "the last gamma of the ramp (E4's 1e10; a smaller one "
+          "stops E4's ramp there: the weakly cohesive beam that bend-3pt's bridges = bonds bonds)", lo=0.0),
     Param("restitution", E4["restitution"], "-", "coefficient of restitution", lo=0.0, hi=1.0, hi_open=False),
     Param("dt", None, "s", "time step (derived: 6e-11 s x radius / 1 um, 0.081 T_R; the source's 2.22e-10 s is "
           "unstable for the formed beam: docs/reports/bending.md)", lo=0.0),
@@ -146,8 +148,8 @@ def build_scene(p):
     top = float(pos[:, 0].max()) + 2 * r
     walls = box_walls(top, W, H, per)
     g_form = [-p["gravity_form"], 0.0, 0.0]
-    ramp = E4["gamma_ramp"]
-    stages = ramp_stages("compact", steps(p["t_compact"]), steps(p["t_ramp"])) + [release_stage(p, walls)]
+    ramp = ramp_to(p["gamma_final"])
+    stages = ramp_stages("compact", steps(p["t_compact"]), steps(p["t_ramp"]), ramp) + [release_stage(p, walls)]
     m = 3 * r + p["open_speed"] * steps(p["t_release"]) * dt  # room for the walls' way out
     lo, hi = box_bounds(top, W, H, per, m)
     return beam_scene(f"beam-{p['n']}-seed{p['seed']}", table, lo, hi, stages,
@@ -179,10 +181,19 @@ def box_bounds(length: float, width: float, height: float, periodic_y: bool, mar
     return (-m, 0.0 if periodic_y else -m, -m), (length + m, width if periodic_y else width + m, height + m)
 
 
-def ramp_stages(first: str, first_steps: int, ramp_steps: int) -> list[dict]:
-    """E4's cohesion ramp as stages: ``first`` at gamma = 1e6 J/m^3 for ``first_steps``, then ``gamma1-3``
-    (2e8, 2e9, 1e10 J/m^3) for ``ramp_steps`` each."""
-    ramp = E4["gamma_ramp"]
+def ramp_to(gamma_final: float) -> tuple[float, ...]:
+    """E4's cohesion ramp [J/m^3] stopped at ``gamma_final``: its values below it, then ``gamma_final`` (E4's
+    own at 1e10; the compaction's 1e6 always first)."""
+    first = E4["gamma_ramp"][0]
+    if gamma_final < first:
+        raise InputError(f"gamma_final = {gamma_final:g} J/m^3: allowed range [{first:g}, inf) J/m^3 (the column "
+                         "packs at 1e6)")
+    return tuple(g for g in E4["gamma_ramp"] if g < gamma_final) + (gamma_final,)
+
+
+def ramp_stages(first: str, first_steps: int, ramp_steps: int, ramp=E4["gamma_ramp"]) -> list[dict]:
+    """A cohesion ramp as stages (default E4's): ``first`` at ``ramp[0]`` (1e6 J/m^3) for ``first_steps``,
+    then ``gamma1`` ... at the following values (2e8, 2e9, 1e10 J/m^3) for ``ramp_steps`` each."""
     return [{"name": first, "steps": first_steps, "cohesion_energy_density": gamma_matrix(ramp[0])}] + [
         {"name": f"gamma{k}", "steps": ramp_steps, "cohesion_energy_density": gamma_matrix(g)}
         for k, g in enumerate(ramp[1:], start=1)]
@@ -236,7 +247,7 @@ def analyse(result, p):
     box = result.scene.box
     period = box.hi[1] - box.lo[1] if box.periodic[1] else None
     out = beam_statistics(f["position"], result.particles["radius"], result.particles["mass"], f["velocity"],
-                          E4["gamma_ramp"][-1], period)
+                          p["gamma_final"], period)
     x, m, r = f["position"], result.particles["mass"], result.particles["radius"]
     split = rigid_split(x, f["velocity"], m, periodic_y=period is not None)
     out["deformation_rms_speed"] = split["deformation_rms_speed"]

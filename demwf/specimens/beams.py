@@ -121,27 +121,32 @@ def gamma_matrix(gamma: float) -> list[list[float]]:
 def beam_scene(name: str, particles: ParticleTable, box_lo, box_hi, stages, *, experiment: str, walls=(),
                gravity=(0.0, 0.0, -9.81), restitution=None, every=1000, particles_every="end", probes=(),
                gamma=None, dt=None, meta=None, tool_friction=None, tool_rolling_friction=None,
-               periodic_y: bool = False, rolling: str = "cdt", rolling_friction=None) -> Scene:
+               periodic_y: bool = False, rolling: str = "cdt", rolling_friction=None, friction=None,
+               tangential_scale: float = 1.0) -> Scene:
     """A scene of E4's material: ``particles`` in a closed box ``box_lo``-``box_hi`` [m] with the given
     stages (dicts), walls (dicts, type 2 = the tool material) and the particle cohesion ``gamma`` [J/m^3]
     (default: E4's last value); ``tool_friction`` and ``tool_rolling_friction`` [-] between particles and
     tools (default: E4's 1e-4, as between particles); ``periodic_y`` makes the box periodic along y (a strip of
     the box's width: demwf/experiments/bend_3pt.py says why); ``rolling`` the rolling-resistance model (E4's
     ``cdt``, or ``epsd2``: docs/reports/bending.md compares them) and ``rolling_friction`` [-] its coefficient
-    between particles (default: E4's 1e-4)."""
+    between particles (default: E4's 1e-4); ``friction`` [-] between particles (default: E4's 1e-4) and
+    ``tangential_scale`` [-] on their Mindlin stiffness (demwf.scene.model.Interactions; 1: none)."""
     tool = dict(E4["tool"], name="tool")
     mat = {"name": "TiO2", "shear_modulus": E4["shear_modulus"], "poisson": E4["poisson"], "density": E4["density"]}
     e = E4["restitution"] if restitution is None else restitution
     m2 = lambda v, t=None: [[v, v if t is None else t], [v if t is None else t, v]]  # noqa: E731
+    inter = {"restitution": m2(e), "friction": m2(E4["friction"] if friction is None else friction, tool_friction),
+             "cohesion_energy_density": gamma_matrix(E4["gamma_ramp"][-1] if gamma is None else gamma),
+             "rolling_friction": m2(E4["rolling_friction"] if rolling_friction is None else rolling_friction,
+                                    tool_rolling_friction)}
+    if tangential_scale != 1.0:  # left out at 1, so the scenes before the extension keep their hashes
+        inter["tangential_scale"] = m2(tangential_scale, 1.0)
     return Scene.from_dict({
         "name": name, "experiment": experiment,
         "materials": [mat, tool],
         "particles": particles,
         "contact": {"cohesion": "sjkr2", "rolling": rolling},
-        "interactions": {"restitution": m2(e), "friction": m2(E4["friction"], tool_friction),
-                         "cohesion_energy_density": gamma_matrix(E4["gamma_ramp"][-1] if gamma is None else gamma),
-                         "rolling_friction": m2(E4["rolling_friction"] if rolling_friction is None
-                                                else rolling_friction, tool_rolling_friction)},
+        "interactions": inter,
         "gravity": list(gravity),
         "walls": list(walls),
         "box": {"lo": list(box_lo), "hi": list(box_hi), "periodic": [False, bool(periodic_y), False]},
