@@ -392,7 +392,7 @@ def bridge_bond(p) -> BondModel:
     bridge modulus of the bond by construction; ``S_t = G_b / l`` likewise.  Bending and twisting follow from
     the section as Potyondy & Cundall (2004) wrote them (``bending = "potyondy"``: I = pi r_b^4 / 4).  The
     bond replaces the contact while it holds (``contact = "exclude"``); a broken bond leaves the cohesive
-    contact of ``gamma``, as the beam was formed."""
+    contact of ``bond_gamma``, at which the beam was formed."""
     length, A = pair_targets.geometry(p)
     return BondModel(law="parallel", normal_stiffness_per_area=p["bridge_modulus"] / length,
                      shear_stiffness_per_area=p["bridge_shear_modulus"] / length, radius=math.sqrt(A / math.pi),
