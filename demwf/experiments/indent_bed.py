@@ -107,8 +107,8 @@ PARAMS = (
     Param("lift_speed", 2e-2, "m/s", "speed of the indenter's lift-off after that part", lo=0.0),
     Param("contact_threshold", 0.01, "-", "first contact: force above this fraction of the peak", lo=0.0, hi=1.0),
     Param("dt", 5e-7, "s", "time step (the source's 1e-6 s is above the bed's damped stability limit, 6.8e-7 s at "
-          "e = 0.01, and gives a stiffness about 20 % low; at 5e-7 s the stiffness is still 9 % above 1.25e-7 s, "
-          "against a noise floor of 1.3 %: docs/reports/sweeps.md)", lo=0.0),
+          "e = 0.01, and gives a stiffness about 20 % low; at 5e-7 s the stiffness is within 0.2 % of 6.25e-8 s, with "
+          "a trajectory scatter of about 4 % per run: docs/reports/sweeps.md)", lo=0.0),
 )
 SOURCE_UNLOAD_SPEED = 40e-3
 #: the bed size of each preset
