@@ -89,6 +89,7 @@ from demwf.analysis import bending as bd
 from demwf.analysis.figures import force_deflection
 from demwf.errors import InputError
 from demwf.experiments import Bench, Chart, Experiment, Knob, Param, Preset
+from demwf.experiments.pair_common import BRIDGE_PARAMS
 from demwf.physics import pair_targets
 from demwf.scene.bonds import BondModel, create
 from demwf.scene.model import Material
@@ -200,14 +201,6 @@ PARAMS = (
     Param("bridge_strength", 70e6, "Pa", "bridges = bonds: the bridge's tensile strength sigma_max (PMMA's 70 MPa)",
           lo=0.0),
     Param("bridge_shear_strength", 55e6, "Pa", "bridges = bonds: the bridge's shear strength tau_max", lo=0.0),
-    Param("l_bridge", None, "m", "bridges = bonds: the bridge length l (default radius/10, or from the "
-          "composition)", lo=0.0),
-    Param("A_bridge", None, "m^2", "bridges = bonds: the bridge cross-section A = pi r_b^2 (default "
-          "pi (radius/2)^2, or from the composition)", lo=0.0),
-    Param("ceramic_fraction", None, "-", "bridges = bonds: the composite's ceramic volume fraction (with "
-          "polymer_fraction and coordination: l and A from demwf.physics.composition)", lo=0.0),
-    Param("polymer_fraction", None, "-", "bridges = bonds: the composite's polymer volume fraction", lo=0.0),
-    Param("coordination", None, "-", "bridges = bonds: bridged contacts per particle (E4's beams: about 8)", lo=0.0),
     Param("rotation", "free", "-", "the beam's spheres turn (free) or only translate (locked: no rotation is "
           "integrated, the source's limited rotation at its limit; both engines)", kind=str,
           choices=("free", "locked")),
@@ -217,7 +210,7 @@ PARAMS = (
           lo=0.0),
     Param("beam_poisson", 0.25, "-", "the beam's Poisson ratio in the Timoshenko correction", lo=-1.0, hi=0.5),
     Param("contact_threshold", 0.01, "-", "first contact: force above this fraction of the peak", lo=0.0, hi=1.0),
-)
+) + BRIDGE_PARAMS  # l and A of the bridges = bonds bonds (demwf.physics.pair_targets.geometry)
 
 
 def prepare(p, run):
@@ -226,9 +219,8 @@ def prepare(p, run):
         return p
     pre = PRESETS[p["preset"]]
     form = {"n": spheres_for(pre["n"], p["radius"]), "width": pre["width"], "radius": p["radius"],
-            "seed": p["seed"], "periodic_width": p["periodic_width"], "restitution": p["restitution"]}
-    if formed_gamma(p) != E4["gamma_ramp"][-1]:
-        form["gamma_final"] = formed_gamma(p)
+            "seed": p["seed"], "periodic_width": p["periodic_width"], "restitution": p["restitution"],
+            "gamma_final": formed_gamma(p)}
     beam = run("form-beam", form, p["specimen_engine"])  # formed at form-beam's own step
     p["specimen"] = str(beam.path)
     return p

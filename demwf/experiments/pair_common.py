@@ -56,8 +56,8 @@ CLAMP_PARAMS = (
 )
 
 BRIDGE_PARAMS = (
-    Param("l_bridge", None, "m", "bridge length for the bridge modulus (default radius/10, or from the composition)",
-          **POS),
+    Param("l_bridge", None, "m", "bridge length for the bridge modulus, and of bend-3pt's bonds (default radius/10, "
+          "or from the composition)", **POS),
     Param("A_bridge", None, "m^2", "bridge cross-section (default pi (radius/2)^2, or from the composition)", **POS),
     Param("ceramic_fraction", None, "-", "the composite's ceramic volume fraction: with polymer_fraction and "
           "coordination it sets l_bridge and A_bridge (demwf.physics.composition)", **POS),

@@ -58,8 +58,8 @@ def _warm_up(kernel: str = "block", loop: str | None = None) -> float:
 
 def material_table(scene, sp) -> np.ndarray:
     """(8, T, T) per type pair: E*, G* (times the tangential scale s_t: it enters only the tangential
-    stiffness, and with it epsd2's rolling spring kt R*^2), damping prefactors, friction, gamma (times the cohesion radius ratio lambda: the cohesion
-    area's prefactor), rolling friction (stage ``sp``), and 1 - lambda (the cohesion spheres' overlap is the
+    stiffness, and with it epsd2's rolling spring kt R*^2), damping prefactors, friction, gamma (times the
+    cohesion radius ratio lambda: the cohesion area's prefactor), rolling friction (stage ``sp``), and 1 - lambda (the cohesion spheres' overlap is the
     overlap less this times the radius sum).  Neutral extensions (lambda = s_t = 1) leave every number as it
     was, bit for bit."""
     mats = scene.materials
