@@ -66,10 +66,13 @@ Arrays (grouped as ``Bd = (ids, rows, par, state, out, flag, step, opts, acc, pf
     holds; 0: the contact acts beside the bond, as on LIGGGHTS).
 ``acc`` (nb, 9)
     the last evaluation's force on i, torque on i and torque on j (lever
-    included) [N, N m]: the first pass writes them (threads over bonds, each
-    bond its own row), the second adds them to the particles (threads over
-    particles, each particle its own bonds in ``plist`` order), so no two
-    threads write one particle and the sums do not depend on the threads.
+    included) [N, N m]: the first pass writes them (each thread a contiguous
+    range of bonds, in blocks of ``BLK``: a scalar gather of what the law
+    reads into a flat block, the law in loops over the block that Numba
+    vectorises, a scalar write with the breakage test), the second adds them
+    to the particles (each thread a range of particles, each particle its own
+    bonds in ``plist`` order), so no two threads write one particle and the
+    sums do not depend on the threads or the blocks (tests/test_bond_pass.py).
 ``pfirst`` (N + 1,), ``plist`` (2 nb,) int64
     each particle row's bonds (CSR, rebuilt with the rows): ``2 q + 0`` when
     it is bond q's i, ``2 q + 1`` when its j.
@@ -164,24 +167,69 @@ def external_forces(P):
             P[i, 3, q] += P[i, 10, q]
 
 
+#: below this half-angle of a step's rotation the quaternion update takes the series of cos(h) and sin(h) / h to
+#: h^8, whose first omitted terms, h^10 / 10! < 3e-27, are below the round-off (vectorised); above it, sin and cos
+SERIES_H = 0.01
+
+
+@njit(**FLAGS)
+def rotate_quaternions(P, dt, threads):
+    """q <- exp(w dt / 2) q for every particle (w the lab-frame angular velocity at the half step); a particle
+    that does not spin keeps its quaternion bit for bit.  The half angle h = |w| dt / 2 of nearly every
+    particle is below ``SERIES_H``: those take the series in a vectorised loop, the others sin and cos after.
+    Each of ``threads`` threads takes a range of particles (one thread, or fewer than ``SERIAL``: no parallel
+    region)."""
+    n = P.shape[0]
+    if threads == 1 or n < SERIAL:
+        _rotate_range(0, n, P, dt)
+    else:
+        _rotate_threads(P, dt, threads)
+
+
 @njit(parallel=True, **FLAGS)
-def rotate_quaternions(P, dt):
-    """q <- exp(w dt / 2) q for every particle (w the lab-frame angular velocity at the half step)."""
-    for i in prange(P.shape[0]):
+def _rotate_threads(P, dt, nt):
+    n = P.shape[0]
+    for t in prange(nt):
+        _rotate_range(t * n // nt, (t + 1) * n // nt, P, dt)
+
+
+@njit(**FLAGS)
+def _rotate_range(i0, i1, P, dt):
+    """:func:`rotate_quaternions` for the particle rows i0..i1."""
+    large = 0
+    for i in range(i0, i1):
         wx, wy, wz = P[i, 2, 0], P[i, 2, 1], P[i, 2, 2]
         th = math.sqrt(wx * wx + wy * wy + wz * wz) * dt
-        if th == 0.0:
-            continue
-        s = math.sin(0.5 * th) / (th / dt)
-        c = math.cos(0.5 * th)
-        ax, ay, az = wx * s, wy * s, wz * s
-        w0, x0, y0, z0 = P[i, 8, 0], P[i, 8, 1], P[i, 8, 2], P[i, 9, 0]
-        w1 = c * w0 - ax * x0 - ay * y0 - az * z0
-        x1 = c * x0 + ax * w0 + ay * z0 - az * y0
-        y1 = c * y0 - ax * z0 + ay * w0 + az * x0
-        z1 = c * z0 + ax * y0 - ay * x0 + az * w0
-        nq = 1.0 / math.sqrt(w1 * w1 + x1 * x1 + y1 * y1 + z1 * z1)
-        P[i, 8, 0], P[i, 8, 1], P[i, 8, 2], P[i, 9, 0] = w1 * nq, x1 * nq, y1 * nq, z1 * nq
+        h2 = 0.25 * th * th
+        c = 1.0 - 0.5 * h2 * (1.0 - h2 * (1.0 / 12.0) * (1.0 - h2 * (1.0 / 30.0) * (1.0 - h2 * (1.0 / 56.0))))
+        sinc = 1.0 - h2 * (1.0 / 6.0) * (1.0 - h2 * 0.05 * (1.0 - h2 * (1.0 / 42.0) * (1.0 - h2 * (1.0 / 72.0))))
+        s = 0.5 * dt * sinc  # sin(h) / |w|
+        big = 0.5 * th >= SERIES_H
+        large += big
+        _turn(P, i, wx * s, wy * s, wz * s, c, th == 0.0 or big)
+    if large == 0:
+        return
+    for i in range(i0, i1):
+        wx, wy, wz = P[i, 2, 0], P[i, 2, 1], P[i, 2, 2]
+        th = math.sqrt(wx * wx + wy * wy + wz * wz) * dt
+        if 0.5 * th >= SERIES_H:
+            s = math.sin(0.5 * th) / (th / dt)
+            _turn(P, i, wx * s, wy * s, wz * s, math.cos(0.5 * th), False)
+
+
+@njit(inline="always", **FLAGS)
+def _turn(P, i, ax, ay, az, c, keep):
+    """Particle i's quaternion times (c, ax, ay, az), normalised (``keep``: unchanged)."""
+    w0, x0, y0, z0 = P[i, 8, 0], P[i, 8, 1], P[i, 8, 2], P[i, 9, 0]
+    w1 = c * w0 - ax * x0 - ay * y0 - az * z0
+    x1 = c * x0 + ax * w0 + ay * z0 - az * y0
+    y1 = c * y0 - ax * z0 + ay * w0 + az * x0
+    z1 = c * z0 + ax * y0 - ay * x0 + az * w0
+    nq = 1.0 / math.sqrt(w1 * w1 + x1 * x1 + y1 * y1 + z1 * z1)
+    P[i, 8, 0] = w0 if keep else w1 * nq
+    P[i, 8, 1] = x0 if keep else x1 * nq
+    P[i, 8, 2] = y0 if keep else y1 * nq
+    P[i, 9, 0] = z0 if keep else z1 * nq
 
 
 @njit(inline="always", **FLAGS)
@@ -211,150 +259,328 @@ def _rotation_vector(q0, q1, q2, q3):
     return f * q1, f * q2, f * q3
 
 
+#: bonds per block of the first pass (a block's fields stay in the L1 cache)
+BLK = 64
+#: float fields of a block (offsets in units of BLK): the gathered inputs, then what the law computes
+(DX, DY, DZ, FI, KN, KT, KTW, KB, XL0, VIX, VIY, VIZ, WIX, WIY, WIZ, VJX, VJY, VJZ, WJX, WJY, WJZ,
+ S0, S1, S2, S3, S4, S5, S6, S7, S8, S9, QA0, QA1, QA2, QA3, QB0, QB1, QB2, QB3,
+ NX, NY, NZ, FN, FTX, FTY, FTZ, MN, MX, MY, MZ, TBX, TBY, TBZ, FX, FY, FZ, SIG, TAU,
+ XA, XRB, XB4, XJ4, XCTW, D0, D1, D2, D3, TQ, TIX, TIY, TIZ, TJX, TJY, TJZ) = tuple(k * BLK for k in range(74))
+NFIELD = 74
+#: below this tan(theta / 2) (theta = 3.4 deg) the objective law's rotation angle comes from the series of
+#: atan(t) / t to t^10, whose first omitted term, t^12 / 13 < 5e-20, is below the round-off (vectorised);
+#: above it (or for a quaternion the series cannot take) from the arc tangent
+SERIES_T = 0.03
+#: fewer bonds (or particles) than this: the passes run serially (a parallel region costs more than they do)
+SERIAL = 256
+
+
 @njit(**FLAGS)
-def forces(P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk):
+def forces(P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk, threads):
     """Add every intact bond's force and torque to ``P[:, 3]`` and ``P[:, 4]``; returns the bonds broken now.
 
     ``update`` false (a run's setup): the incremental law applies its stored loads without an increment and no
     bond breaks.  ``first, nbr, pk``: the pair list, to restore the contact of a pair whose bond breaks when
-    bonded pairs are excluded from contact.  Two passes (see ``acc``): the loads bond by bond, then the sums
-    particle by particle, each over threads.
+    bonded pairs are excluded from contact.  Two passes (see ``acc``): the loads bond by bond, in blocks of
+    ``BLK`` bonds (gather, the law's vectorised loops, write), each of ``threads`` threads a contiguous range of
+    bonds; then the sums particle by particle, each thread a range of particles.  On one thread, or below
+    ``SERIAL`` bonds (particles), a pass runs without a parallel region.  A bond's loads are the same
+    operations in the same order whatever block or thread it falls in, so the result depends on neither.
     """
-    if Bd[0].shape[0] == 0:
+    nb = Bd[0].shape[0]
+    if nb == 0:
         return 0
-    nbroken = _loads(P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk)
-    _gather(P, Bd)
+    if threads == 1 or nb < SERIAL:
+        nbroken = _loads_range(0, nb, np.empty(NFIELD * BLK), P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk)
+    else:
+        nbroken = _loads_threads(P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk, threads)
+    if threads == 1 or P.shape[0] < SERIAL:
+        _gather_range(0, P.shape[0], P, Bd)
+    else:
+        _gather_threads(P, Bd, threads)
     return nbroken
 
 
 @njit(parallel=True, **FLAGS)
-def _gather(P, Bd):
+def _gather_threads(P, Bd, nt):
+    n = P.shape[0]
+    for t in prange(nt):
+        _gather_range(t * n // nt, (t + 1) * n // nt, P, Bd)
+
+
+@njit(**FLAGS)
+def _gather_range(i0, i1, P, Bd):
+    """The second pass over particle rows i0..i1: each particle's bonds' loads, in ``plist`` order, added to its
+    force and torque (i's end: +F and its torque; j's end: -F and its torque; no branch on the end)."""
     acc, pfirst, plist = Bd[8], Bd[9], Bd[10]
-    for i in prange(P.shape[0]):
-        for k in range(pfirst[i], pfirst[i + 1]):
+    for i in range(i0, i1):
+        k0, k1 = pfirst[i], pfirst[i + 1]
+        if k0 == k1:
+            continue
+        fx, fy, fz = P[i, 3, 0], P[i, 3, 1], P[i, 3, 2]
+        tx, ty, tz = P[i, 4, 0], P[i, 4, 1], P[i, 4, 2]
+        for k in range(k0, k1):
             e = plist[k]
             q = e >> 1
-            if e & 1:
-                for c in range(3):
-                    P[i, 3, c] -= acc[q, c]
-                    P[i, 4, c] += acc[q, 6 + c]
-            else:
-                for c in range(3):
-                    P[i, 3, c] += acc[q, c]
-                    P[i, 4, c] += acc[q, 3 + c]
+            j = e & 1
+            sg = 1.0 - 2.0 * j
+            o = 3 + 3 * j
+            fx += sg * acc[q, 0]
+            fy += sg * acc[q, 1]
+            fz += sg * acc[q, 2]
+            tx += acc[q, o]
+            ty += acc[q, o + 1]
+            tz += acc[q, o + 2]
+        P[i, 3, 0], P[i, 3, 1], P[i, 3, 2] = fx, fy, fz
+        P[i, 4, 0], P[i, 4, 1], P[i, 4, 2] = tx, ty, tz
 
 
 @njit(parallel=True, **FLAGS)
-def _loads(P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk):
-    """The first pass: every bond's loads into ``acc`` (zeros for a broken bond); the number broken now."""
-    ids, rows, par, state, out, flag, bstep, opts, acc = Bd[0], Bd[1], Bd[2], Bd[3], Bd[4], Bd[5], Bd[6], Bd[7], Bd[8]
-    law = opts[0]
+def _loads_threads(P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk, nt):
+    """The first pass on ``nt`` threads, each over its contiguous range of bonds; the number broken now."""
+    nb = Bd[0].shape[0]
+    broke = np.zeros(nt, np.int64)
+    for t in prange(nt):
+        broke[t] = _loads_range(t * nb // nt, (t + 1) * nb // nt, np.empty(NFIELD * BLK), P, I, Bd, Lp, hL, dt,
+                                update, step, first, nbr, pk)
+    return broke.sum()
+
+
+@njit(**FLAGS)
+def _loads_range(q0, q1, b, P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk):
+    """The first pass over bonds q0..q1 in blocks of BLK (``b`` the block); the number broken now."""
+    law = Bd[7][0]
     nbroken = 0
-    rad = I[0]
-    for q in prange(ids.shape[0]):
+    for s in range(q0, q1, BLK):
+        m = min(BLK, q1 - s)
+        _gather(s, m, b, P, I[0], Bd, Lp, hL, law, update)
+        _normal(m, b)
+        if law == 1:
+            _incremental(m, b, dt, update)
+        elif law == 2:
+            _rotations(m, b)
+            _objective(m, b)
+        _combine(m, b, law)
+        nbroken += _write(s, m, b, I[0], Bd, law, update, step, first, nbr, pk)
+    return nbroken
+
+
+@njit(**FLAGS)
+def _gather(s, m, b, P, rad, Bd, Lp, hL, law, update):
+    """Bonds s..s+m into the block: the branch vector d = x_j - x_i (minimum image), i's share of the radius sum,
+    the law's parameters and state, and what the law reads of the particles (spins and velocities, or
+    orientations).  Harmonic bonds, which read little, take a loop of their own (without the minimum image
+    when no side is periodic)."""
+    rows, par, state = Bd[1], Bd[2], Bd[3]
+    periodic = Lp[0] > 0.0 or Lp[1] > 0.0 or Lp[2] > 0.0
+    if law == 0 and not periodic:  # the minimum image is the identity: x - 0 (x > h) + 0 (x < -h) = x
+        for k in range(m):
+            q = s + k
+            a, c = rows[q, 0], rows[q, 1]
+            b[DX + k] = P[c, 0, 0] - P[a, 0, 0]
+            b[DY + k] = P[c, 0, 1] - P[a, 0, 1]
+            b[DZ + k] = P[c, 0, 2] - P[a, 0, 2]
+            b[FI + k] = rad[a] / (rad[a] + rad[c])
+            b[KN + k], b[XL0 + k] = par[q, 0], par[q, 4]
+        return
+    for k in range(m):
+        q = s + k
+        a, c = rows[q, 0], rows[q, 1]
+        dx = P[c, 0, 0] - P[a, 0, 0]
+        b[DX + k] = dx - Lp[0] * (dx > hL[0]) + Lp[0] * (dx < -hL[0])
+        dy = P[c, 0, 1] - P[a, 0, 1]
+        b[DY + k] = dy - Lp[1] * (dy > hL[1]) + Lp[1] * (dy < -hL[1])
+        dz = P[c, 0, 2] - P[a, 0, 2]
+        b[DZ + k] = dz - Lp[2] * (dz > hL[2]) + Lp[2] * (dz < -hL[2])
+        b[FI + k] = rad[a] / (rad[a] + rad[c])
+        b[KN + k], b[KT + k], b[KTW + k], b[KB + k], b[XL0 + k] = par[q, 0], par[q, 1], par[q, 2], par[q, 3], par[q, 4]
+        if law > 0:
+            b[XRB + k], b[XA + k], b[XB4 + k], b[XJ4 + k], b[XCTW + k] = (par[q, 5], par[q, 6], par[q, 7],
+                                                                           par[q, 8], par[q, 9])
+            for f in range(10):
+                b[S0 + f * BLK + k] = state[q, f]
+        if law == 1 and update:
+            for e in range(3):
+                b[VIX + e * BLK + k] = P[a, 1, e]
+                b[WIX + e * BLK + k] = P[a, 2, e]
+                b[VJX + e * BLK + k] = P[c, 1, e]
+                b[WJX + e * BLK + k] = P[c, 2, e]
+        elif law == 2:
+            b[QA0 + k], b[QA1 + k], b[QA2 + k], b[QA3 + k] = P[a, 8, 0], P[a, 8, 1], P[a, 8, 2], P[a, 9, 0]
+            b[QB0 + k], b[QB1 + k], b[QB2 + k], b[QB3 + k] = P[c, 8, 0], P[c, 8, 1], P[c, 8, 2], P[c, 9, 0]
+
+
+@njit(**FLAGS)
+def _normal(m, b):
+    """The unit normal and the harmonic normal force F_n = k_n (L - L0) (every law's start)."""
+    for k in range(m):
+        dx, dy, dz = b[DX + k], b[DY + k], b[DZ + k]
+        L = math.sqrt(dx * dx + dy * dy + dz * dz)
+        b[NX + k], b[NY + k], b[NZ + k] = dx / L, dy / L, dz / L
+        b[FN + k] = b[KN + k] * (L - b[XL0 + k])
+        b[FTX + k] = b[FTY + k] = b[FTZ + k] = 0.0
+        b[MN + k] = b[MX + k] = b[MY + k] = b[MZ + k] = 0.0
+
+
+@njit(**FLAGS)
+def _incremental(m, b, dt, update):
+    """The parallel bond's increments (``update``) and the projection of its stored shear force and bending
+    moment onto the current tangent plane."""
+    if update:
+        for k in range(m):
+            nx, ny, nz, fi = b[NX + k], b[NY + k], b[NZ + k], b[FI + k]
+            dx, dy, dz = b[DX + k], b[DY + k], b[DZ + k]
+            cix, ciy, ciz = fi * dx, fi * dy, fi * dz  # c - x_i
+            cjx, cjy, cjz = cix - dx, ciy - dy, ciz - dz  # c - x_j
+            wix, wiy, wiz = b[WIX + k], b[WIY + k], b[WIZ + k]
+            wjx, wjy, wjz = b[WJX + k], b[WJY + k], b[WJZ + k]
+            vx = b[VJX + k] + wjy * cjz - wjz * cjy - b[VIX + k] - (wiy * ciz - wiz * ciy)
+            vy = b[VJY + k] + wjz * cjx - wjx * cjz - b[VIY + k] - (wiz * cix - wix * ciz)
+            vz = b[VJZ + k] + wjx * cjy - wjy * cjx - b[VIZ + k] - (wix * ciy - wiy * cix)
+            vn = vx * nx + vy * ny + vz * nz
+            wx, wy, wz = wjx - wix, wjy - wiy, wjz - wiz
+            wn = wx * nx + wy * ny + wz * nz
+            kn, kt, ktw, kb = b[KN + k], b[KT + k], b[KTW + k], b[KB + k]
+            b[S0 + k] += kn * vn * dt
+            b[S1 + k] += kt * (vx - vn * nx) * dt
+            b[S2 + k] += kt * (vy - vn * ny) * dt
+            b[S3 + k] += kt * (vz - vn * nz) * dt
+            b[S4 + k] += ktw * wn * dt
+            b[S5 + k] += kb * (wx - wn * nx) * dt
+            b[S6 + k] += kb * (wy - wn * ny) * dt
+            b[S7 + k] += kb * (wz - wn * nz) * dt
+    for k in range(m):
+        nx, ny, nz = b[NX + k], b[NY + k], b[NZ + k]
+        s1, s2, s3, s5, s6, s7 = b[S1 + k], b[S2 + k], b[S3 + k], b[S5 + k], b[S6 + k], b[S7 + k]
+        p = s1 * nx + s2 * ny + s3 * nz
+        s1 -= p * nx
+        s2 -= p * ny
+        s3 -= p * nz
+        p = s5 * nx + s6 * ny + s7 * nz
+        s5 -= p * nx
+        s6 -= p * ny
+        s7 -= p * nz
+        b[S1 + k], b[S2 + k], b[S3 + k], b[S5 + k], b[S6 + k], b[S7 + k] = s1, s2, s3, s5, s6, s7
+        b[FN + k] = b[S0 + k]
+        b[FTX + k], b[FTY + k], b[FTZ + k] = s1, s2, s3
+        b[MN + k] = b[S4 + k]
+        b[MX + k], b[MY + k], b[MZ + k] = s5, s6, s7
+
+
+@njit(**FLAGS)
+def _rotations(m, b):
+    """The objective law's rotation since bonding, in i's frame: the rotation vector of q_d = (q_i^* q_j)
+    q_rel0^*, angle in [0, pi].  With t = tan(theta / 2) = |q_d's vector| / q_d's scalar (sign made positive),
+    theta / sin(theta / 2) = (2 / cos(theta / 2)) atan(t) / t: the series below ``SERIES_T`` in a vectorised
+    loop, the arc tangent in a second loop for the rest."""
+    for k in range(m):
+        qa0, qa1, qa2, qa3 = b[QA0 + k], b[QA1 + k], b[QA2 + k], b[QA3 + k]
+        r0, r1, r2, r3 = _qmul(qa0, -qa1, -qa2, -qa3, b[QB0 + k], b[QB1 + k], b[QB2 + k], b[QB3 + k])
+        d0, d1, d2, d3 = _qmul(r0, r1, r2, r3, b[S6 + k], -b[S7 + k], -b[S8 + k], -b[S9 + k])
+        sg = -1.0 if d0 < 0.0 else 1.0
+        d0, d1, d2, d3 = sg * d0, sg * d1, sg * d2, sg * d3
+        t = math.sqrt(d1 * d1 + d2 * d2 + d3 * d3) / d0
+        t2 = t * t
+        f = 2.0 / d0 * (1.0 - t2 * (1.0 / 3.0 - t2 * (0.2 - t2 * (1.0 / 7.0 - t2 * (1.0 / 9.0 - t2 / 11.0)))))
+        b[TBX + k], b[TBY + k], b[TBZ + k] = f * d1, f * d2, f * d3
+        b[D0 + k], b[D1 + k], b[D2 + k], b[D3 + k], b[TQ + k] = d0, d1, d2, d3, t
+    for k in range(m):
+        if not b[TQ + k] < SERIES_T:
+            b[TBX + k], b[TBY + k], b[TBZ + k] = _rotation_vector(b[D0 + k], b[D1 + k], b[D2 + k], b[D3 + k])
+
+
+@njit(**FLAGS)
+def _objective(m, b):
+    """The objective law's shear force (the material points' offset normal to n) and moments (the rotation
+    vector split into twist and bending)."""
+    for k in range(m):
+        nx, ny, nz, fi = b[NX + k], b[NY + k], b[NZ + k], b[FI + k]
+        qa0, qa1, qa2, qa3 = b[QA0 + k], b[QA1 + k], b[QA2 + k], b[QA3 + k]
+        nix, niy, niz = _rotate(qa0, qa1, qa2, qa3, b[S0 + k], b[S1 + k], b[S2 + k])
+        njx, njy, njz = _rotate(b[QB0 + k], b[QB1 + k], b[QB2 + k], b[QB3 + k], b[S3 + k], b[S4 + k], b[S5 + k])
+        L0 = b[XL0 + k]
+        li = fi * L0
+        lj = L0 - li
+        ux = b[DX + k] - li * nix - lj * njx
+        uy = b[DY + k] - li * niy - lj * njy
+        uz = b[DZ + k] - li * niz - lj * njz
+        un = ux * nx + uy * ny + uz * nz
+        kt = b[KT + k]
+        b[FTX + k], b[FTY + k], b[FTZ + k] = kt * (ux - un * nx), kt * (uy - un * ny), kt * (uz - un * nz)
+        tx, ty, tz = _rotate(qa0, qa1, qa2, qa3, b[TBX + k], b[TBY + k], b[TBZ + k])
+        tn = tx * nx + ty * ny + tz * nz
+        b[MN + k] = b[KTW + k] * tn
+        kb = b[KB + k]
+        b[MX + k], b[MY + k], b[MZ + k] = kb * (tx - tn * nx), kb * (ty - tn * ny), kb * (tz - tn * nz)
+
+
+@njit(**FLAGS)
+def _combine(m, b, law):
+    """F = F_n n + F_t, the twist added to the moment, and (laws with a section) the stresses sigma and tau."""
+    for k in range(m):
+        nx, ny, nz, Fn, Mn = b[NX + k], b[NY + k], b[NZ + k], b[FN + k], b[MN + k]
+        Fx, Fy, Fz = Fn * nx + b[FTX + k], Fn * ny + b[FTY + k], Fn * nz + b[FTZ + k]
+        Mx, My, Mz = b[MX + k] + Mn * nx, b[MY + k] + Mn * ny, b[MZ + k] + Mn * nz
+        b[FX + k], b[FY + k], b[FZ + k] = Fx, Fy, Fz
+        b[MX + k], b[MY + k], b[MZ + k] = Mx, My, Mz
+        fi, dx, dy, dz = b[FI + k], b[DX + k], b[DY + k], b[DZ + k]
+        cix, ciy, ciz = fi * dx, fi * dy, fi * dz  # c - x_i
+        cjx, cjy, cjz = cix - dx, ciy - dy, ciz - dz  # c - x_j
+        b[TIX + k] = Mx + ciy * Fz - ciz * Fy  # the torques with the lever
+        b[TIY + k] = My + ciz * Fx - cix * Fz
+        b[TIZ + k] = Mz + cix * Fy - ciy * Fx
+        b[TJX + k] = -Mx - (cjy * Fz - cjz * Fy)
+        b[TJY + k] = -My - (cjz * Fx - cjx * Fz)
+        b[TJZ + k] = -Mz - (cjx * Fy - cjy * Fx)
+    if law > 0:
+        for k in range(m):
+            nx, ny, nz, Fn, Mn = b[NX + k], b[NY + k], b[NZ + k], b[FN + k], b[MN + k]
+            Mx, My, Mz = b[MX + k], b[MY + k], b[MZ + k]
+            Ftx, Fty, Ftz = b[FTX + k], b[FTY + k], b[FTZ + k]
+            A, rb = b[XA + k], b[XRB + k]
+            Mt = math.sqrt((Mx - Mn * nx) ** 2 + (My - Mn * ny) ** 2 + (Mz - Mn * nz) ** 2)
+            b[SIG + k] = Fn / A + Mt * rb / b[XB4 + k]
+            b[TAU + k] = math.sqrt(Ftx * Ftx + Fty * Fty + Ftz * Ftz) / A + b[XCTW + k] * abs(Mn) * rb / b[XJ4 + k]
+
+
+@njit(**FLAGS)
+def _write(s, m, b, rad, Bd, law, update, step, first, nbr, pk):
+    """The block's loads into ``out`` and ``acc`` (lever torques added), the incremental state back, and the
+    breakage test (``update``, laws with strengths); the number broken now."""
+    par, state, out, flag, bstep, opts, acc = Bd[2], Bd[3], Bd[4], Bd[5], Bd[6], Bd[7], Bd[8]
+    rows = Bd[1]
+    nbroken = 0
+    for k in range(m):
+        q = s + k
         if flag[q] != 0:
             for c in range(9):
                 acc[q, c] = 0.0
             continue
-        a, b = rows[q, 0], rows[q, 1]
-        dx = P[b, 0, 0] - P[a, 0, 0]
-        dx = dx - Lp[0] * (dx > hL[0]) + Lp[0] * (dx < -hL[0])
-        dy = P[b, 0, 1] - P[a, 0, 1]
-        dy = dy - Lp[1] * (dy > hL[1]) + Lp[1] * (dy < -hL[1])
-        dz = P[b, 0, 2] - P[a, 0, 2]
-        dz = dz - Lp[2] * (dz > hL[2]) + Lp[2] * (dz < -hL[2])
-        L = math.sqrt(dx * dx + dy * dy + dz * dz)
-        nx, ny, nz = dx / L, dy / L, dz / L
-        kn, kt, ktw, kb, L0 = par[q, 0], par[q, 1], par[q, 2], par[q, 3], par[q, 4]
-        fi = rad[a] / (rad[a] + rad[b])
-        cix, ciy, ciz = fi * dx, fi * dy, fi * dz  # c - x_i
-        cjx, cjy, cjz = cix - dx, ciy - dy, ciz - dz  # c - x_j
-        Mx = My = Mz = 0.0
-        Fn = kn * (L - L0)
-        Ftx = Fty = Ftz = 0.0
-        Mn = 0.0
         if law == 1:
-            s = state[q]
-            if update:
-                wix, wiy, wiz = P[a, 2, 0], P[a, 2, 1], P[a, 2, 2]
-                wjx, wjy, wjz = P[b, 2, 0], P[b, 2, 1], P[b, 2, 2]
-                vx = P[b, 1, 0] + wjy * cjz - wjz * cjy - P[a, 1, 0] - (wiy * ciz - wiz * ciy)
-                vy = P[b, 1, 1] + wjz * cjx - wjx * cjz - P[a, 1, 1] - (wiz * cix - wix * ciz)
-                vz = P[b, 1, 2] + wjx * cjy - wjy * cjx - P[a, 1, 2] - (wix * ciy - wiy * cix)
-                vn = vx * nx + vy * ny + vz * nz
-                wx, wy, wz = wjx - wix, wjy - wiy, wjz - wiz
-                wn = wx * nx + wy * ny + wz * nz
-                s[0] += kn * vn * dt
-                s[1] += kt * (vx - vn * nx) * dt
-                s[2] += kt * (vy - vn * ny) * dt
-                s[3] += kt * (vz - vn * nz) * dt
-                s[4] += ktw * wn * dt
-                s[5] += kb * (wx - wn * nx) * dt
-                s[6] += kb * (wy - wn * ny) * dt
-                s[7] += kb * (wz - wn * nz) * dt
-            # keep the stored shear force and bending moment in the current tangent plane
-            p = s[1] * nx + s[2] * ny + s[3] * nz
-            s[1] -= p * nx
-            s[2] -= p * ny
-            s[3] -= p * nz
-            p = s[5] * nx + s[6] * ny + s[7] * nz
-            s[5] -= p * nx
-            s[6] -= p * ny
-            s[7] -= p * nz
-            Fn = s[0]
-            Ftx, Fty, Ftz = s[1], s[2], s[3]
-            Mn = s[4]
-            Mx, My, Mz = s[5], s[6], s[7]
-        elif law == 2:
-            s = state[q]
-            qa0, qa1, qa2, qa3 = P[a, 8, 0], P[a, 8, 1], P[a, 8, 2], P[a, 9, 0]
-            qb0, qb1, qb2, qb3 = P[b, 8, 0], P[b, 8, 1], P[b, 8, 2], P[b, 9, 0]
-            nix, niy, niz = _rotate(qa0, qa1, qa2, qa3, s[0], s[1], s[2])
-            njx, njy, njz = _rotate(qb0, qb1, qb2, qb3, s[3], s[4], s[5])
-            li = fi * L0
-            lj = L0 - li
-            ux = dx - li * nix - lj * njx
-            uy = dy - li * niy - lj * njy
-            uz = dz - li * niz - lj * njz
-            un = ux * nx + uy * ny + uz * nz
-            Ftx, Fty, Ftz = kt * (ux - un * nx), kt * (uy - un * ny), kt * (uz - un * nz)
-            # relative rotation since bonding, in i's frame: q_d = (q_i^* q_j) q_rel0^*
-            r0, r1, r2, r3 = _qmul(qa0, -qa1, -qa2, -qa3, qb0, qb1, qb2, qb3)
-            d0, d1, d2, d3 = _qmul(r0, r1, r2, r3, s[6], -s[7], -s[8], -s[9])
-            tbx, tby, tbz = _rotation_vector(d0, d1, d2, d3)
-            tx, ty, tz = _rotate(qa0, qa1, qa2, qa3, tbx, tby, tbz)
-            tn = tx * nx + ty * ny + tz * nz
-            Mn = ktw * tn
-            Mx, My, Mz = kb * (tx - tn * nx), kb * (ty - tn * ny), kb * (tz - tn * nz)
-        Fx, Fy, Fz = Fn * nx + Ftx, Fn * ny + Fty, Fn * nz + Ftz
-        Mx += Mn * nx
-        My += Mn * ny
-        Mz += Mn * nz
+            for f in range(8):
+                state[q, f] = b[S0 + f * BLK + k]
+        Fx, Fy, Fz = b[FX + k], b[FY + k], b[FZ + k]
+        Mx, My, Mz = b[MX + k], b[MY + k], b[MZ + k]
         if law > 0:
-            A, rb, B, J = par[q, 6], par[q, 5], par[q, 7], par[q, 8]
-            Mt = math.sqrt((Mx - Mn * nx) ** 2 + (My - Mn * ny) ** 2 + (Mz - Mn * nz) ** 2)
-            sigma = Fn / A + Mt * rb / B
-            tau = math.sqrt(Ftx * Ftx + Fty * Fty + Ftz * Ftz) / A + par[q, 9] * abs(Mn) * rb / J
+            sigma, tau = b[SIG + k], b[TAU + k]
             out[q, 6], out[q, 7] = sigma, tau
-            if update:
+            # sigma / sigma_max >= 1 exactly when sigma >= sigma_max (a correctly rounded quotient of positive
+            # numbers), so the ratios are computed for a breaking bond only
+            if update and (sigma >= par[q, 10] or tau >= par[q, 11]):
                 rs, rt = sigma / par[q, 10], tau / par[q, 11]
-                if rs >= 1.0 or rt >= 1.0:
-                    flag[q] = 1 if rs >= rt else 2
-                    bstep[q] = step
-                    nbroken += 1
-                    if opts[1] == 1:
-                        rsum = rad[a] + rad[b]
-                        _set_touch(a, b, first, nbr, pk, rsum * rsum)
-                    for c in range(9):
-                        acc[q, c] = 0.0
-                    continue
+                flag[q] = 1 if rs >= rt else 2
+                bstep[q] = step
+                nbroken += 1
+                if opts[1] == 1:
+                    a, c = rows[q, 0], rows[q, 1]
+                    rsum = rad[a] + rad[c]
+                    _set_touch(a, c, first, nbr, pk, rsum * rsum)
+                for c in range(9):
+                    acc[q, c] = 0.0
+                continue
         out[q, 0], out[q, 1], out[q, 2] = -Fx, -Fy, -Fz
         out[q, 3], out[q, 4], out[q, 5] = -Mx, -My, -Mz
         acc[q, 0], acc[q, 1], acc[q, 2] = Fx, Fy, Fz
-        acc[q, 3] = Mx + ciy * Fz - ciz * Fy
-        acc[q, 4] = My + ciz * Fx - cix * Fz
-        acc[q, 5] = Mz + cix * Fy - ciy * Fx
-        acc[q, 6] = -Mx - (cjy * Fz - cjz * Fy)
-        acc[q, 7] = -My - (cjz * Fx - cjx * Fz)
-        acc[q, 8] = -Mz - (cjx * Fy - cjy * Fx)
+        acc[q, 3], acc[q, 4], acc[q, 5] = b[TIX + k], b[TIY + k], b[TIZ + k]
+        acc[q, 6], acc[q, 7], acc[q, 8] = b[TJX + k], b[TJY + k], b[TJZ + k]
     return nbroken

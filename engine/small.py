@@ -7,11 +7,7 @@ Here each step is one loop nest in one function: the contact law is
 :func:`engine.kernels._contact` inlined (the scalar law the block sweep is
 tested against), and the walls, body forces and integration are inlined too.
 Only a neighbour rebuild (rare) and the bond pass (:func:`engine.bonds.forces`,
-whose two passes are parallel regions: with bonds a step still launches them)
-are calls.  (A serial bond pass that shares the law's source through an inlined
-per-bond function was tried: numba 0.68 lowered that function wrongly inside
-the ``prange`` loop, skipping the final stores, and calling it un-inlined
-made the threaded pass 2.3-3.3x slower on 7 104 bonds.)
+on one thread: its serial path, no parallel region) are calls.
 
 The step is the block sweep's (:func:`engine.sweep.advance`): kick and drift,
 walls moved, a rebuild when a particle or wall has moved half the skin, then
@@ -126,13 +122,13 @@ def _steps(nsteps, step, dt, P, I, L, S, box, Wt, whist, wforce, mats, model, re
             first, nbr, pk, hist, rollh, touch = L
             pwf, pwl = S[2], S[3]
         if quats and update:
-            BD.rotate_quaternions(P, dt)
+            BD.rotate_quaternions(P, dt, 1)
         if external:
             for i in range(n):
                 for q in range(3):
                     P[i, 3, q] += P[i, 10, q]
         if bonded:
-            nbroken += BD.forces(P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk)
+            nbroken += BD.forces(P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk, 1)
         # walls, particle by particle (the sweep's order)
         for w in range(nw):
             for q in range(3):

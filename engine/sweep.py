@@ -740,7 +740,7 @@ def setup_forces(P, I, L, S, box, Wt, whist, wforce, mats, model, reset_on_sep, 
     Lp, hL = periodic_lengths(lo, hi, per)
     P[:, 3:5] = 0.0
     BD.external_forces(P)
-    BD.forces(P, I, Bd, Lp, hL, dt, False, 0, first, nbr, pk)
+    BD.forces(P, I, Bd, Lp, hL, dt, False, 0, first, nbr, pk, S[0].shape[0] - 1)
     sweep(S, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, reset_on_sep, gravity,
           W, wkind, wtyp, whist, wforce, False, dt, 0, 0, 6)
 
@@ -780,11 +780,11 @@ def advance(nsteps, step, dt, P, I, L, S, box, Wt, whist, wforce, mats, model, r
             wmove = 0.0
         first, nbr, pk, hist, rollh, touch = L
         if quats:
-            BD.rotate_quaternions(P, dt)
+            BD.rotate_quaternions(P, dt, threads)
         if external:
             BD.external_forces(P)
         if bonded:  # (skipped calls: a two-sphere scene spends 2 us a step, a call costs 0.2 us)
-            nbroken += BD.forces(P, I, Bd, Lp, hL, dt, True, step, first, nbr, pk)
+            nbroken += BD.forces(P, I, Bd, Lp, hL, dt, True, step, first, nbr, pk, threads)
         last = s == nsteps - 1
         d2 = sweep(S, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, reset_on_sep, gravity,
                    W, wkind, wtyp, whist, wforce, True, dt, 1 if last else 2, step + 1, 6)

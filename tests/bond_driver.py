@@ -62,16 +62,16 @@ def rigid_rotation(law, axis, steps_per_turn, turns, preload=True, r=1e-4, L0=2.
 
     P[:, 0] = x0
     P[:, 2] = om
-    BD.forces(P, I, Bd, Lp, hL, dt, False, 0, first, nbr, pk)
+    BD.forces(P, I, Bd, Lp, hL, dt, False, 0, first, nbr, pk, 1)
     F0, M0 = loads()
     n = int(round(turns * steps_per_turn))
     for k in range(1, n + 1):
         R1, R0 = rotation(axis, k * dth), rotation(axis, (k - 1) * dth)
         P[:, 0] = c0 + (x0 - c0) @ R1.T
         P[:, 1] = ((x0 - c0) @ R1.T - (x0 - c0) @ R0.T) / dt
-        BD.rotate_quaternions(P, dt)
+        BD.rotate_quaternions(P, dt, 1)
         P[:, 3:5] = 0.0
-        BD.forces(P, I, Bd, Lp, hL, dt, True, k, first, nbr, pk)
+        BD.forces(P, I, Bd, Lp, hL, dt, True, k, first, nbr, pk, 1)
     F1, M1 = loads()
     R = rotation(axis, n * dth)
     out = {"F0": F0, "M0": M0, "F_body": R.T @ F1, "M_body": R.T @ M1, "unloaded_force": math.nan,

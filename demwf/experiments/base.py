@@ -100,11 +100,16 @@ class Chart:
 @dataclass(frozen=True)
 class Bench:
     """An end-to-end benchmark of the experiment (``demwf bench NAME``): the settings fixed for it and the
-    summary property printed beside the times."""
+    summary property printed beside the times.  ``variants`` (a parameter and its values), where given: the
+    reference engine's cost per step of each value, the scenes stepped in turn in one process with the
+    particles given a random spin of ``spin`` [rad/s] (``demwf bench NAME`` prints it after the end-to-end
+    table)."""
 
     name: str
     fixed: dict = field(default_factory=dict)
     property: str = ""
+    variants: tuple = ()
+    spin: float = 0.0
 
 
 @dataclass(frozen=True)

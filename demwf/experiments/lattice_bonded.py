@@ -47,7 +47,7 @@ import math
 import numpy as np
 
 from demwf import plotting
-from demwf.experiments import Chart, Experiment, Param
+from demwf.experiments import Bench, Chart, Experiment, Param
 from demwf.scene.bonds import BondModel, create, model_of
 from demwf.scene.model import Scene
 from demwf.scene.particles import ParticleTable
@@ -283,6 +283,11 @@ EXPERIMENT = Experiment(
     name="lattice-bonded",
     title="E1: bonded simple-cubic lattice under a cylindrical indenter",
     order=120,
+    # E1 on both engines with the law both have (harmonic, at a restitution LIGGGHTS takes); then the three laws'
+    # cost per step on the intact lattice, its spheres spinning at 1e-2 rad/s so the objective law's rotations
+    # are not the trivial identity
+    bench=Bench("lattice", {"bond": "harmonic", "restitution": "0.1"}, "max_indenter_force",
+                variants=("bond", ("harmonic", "parallel", "objective")), spin=1e-2),
     shown=(
         ("max_indenter_force", "N"),
         ("height_loss", "-"),

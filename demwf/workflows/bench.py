@@ -314,12 +314,16 @@ def _role(what: str):
 
 def end_to_end_table(preset: str = "small", specimen: str | None = None, parallel: int = 2, repeats: int = 1,
                      root: str | None = None, what: str = "indent") -> dict:
-    """An experiment of :func:`end_to_end` (E2 indentation, E4 bending) end to end on both engines (fresh
-    processes, back to back; the fastest of ``repeats``) on one specimen, made first if not given."""
+    """An experiment of :func:`end_to_end` (E2 indentation, E4 bending, E1 lattice) end to end on both engines
+    (fresh processes, back to back; the fastest of ``repeats``) on one specimen, made first if not given and the
+    experiment takes one; then, where its bench role has ``variants``, :func:`variants_table`."""
+    from demwf import experiments
+
     name, fixed, key = _role(what)
+    takes_specimen = any(p.name == "specimen" for p in experiments.get(name).params)
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(root or tmp)
-        if specimen is None:  # make (or reuse, by hash) the specimen as `demwf run` does
+        if specimen is None and takes_specimen:  # make (or reuse, by hash) the specimen as `demwf run` does
             specimen = _specimen(name, {**fixed, "preset": preset}, base / "specimens")
         rows = []
         for engine in COMPARED:
@@ -332,7 +336,25 @@ def end_to_end_table(preset: str = "small", specimen: str | None = None, paralle
     scene = " ".join([name, *(f"{k}={v}" for k, v in fixed.items()), f"preset={preset}"])
     return {"scene": scene, "specimen": specimen, "parallel": parallel,
             "rows": rows, "ratio_wall": lig["wall"] / ref["wall"], "ratio_loop": lig["loop"] / ref["loop"],
-            "property": key}
+            "property": key, "variants": variants_table(what, preset, parallel)}
+
+
+def variants_table(what: str, preset: str, parallel: int) -> dict | None:
+    """The reference engine's cost per step of each value of the bench role's ``variants`` parameter, on 1 and
+    ``parallel`` threads, the scenes stepped in turn in one process (None without variants)."""
+    from demwf import engines, experiments
+
+    exp = experiments.get(_role(what)[0])
+    if not exp.bench.variants:
+        return None
+    param, values = exp.bench.variants
+    fixed = {k: v for k, v in exp.bench.fixed.items() if k != param}
+    scenes = {f"{param}={v}": exp.build_scene(exp.resolve({**{k: exp.param(k).parse(x) for k, x in fixed.items()},
+                                                           "preset": preset, param: v}))
+              for v in values}
+    eng = engines.with_capability("profiling")[0]
+    rows = {t: eng.profile_steps(scenes, t, spin=exp.bench.spin) for t in sorted({1, parallel})}
+    return {"param": param, "values": list(values), "spin": exp.bench.spin, "rows": rows, "host": host()}
 
 
 def _specimen(name: str, params: dict, root: Path) -> str:
@@ -345,7 +367,8 @@ def _specimen(name: str, params: dict, root: Path) -> str:
 
 def _end_to_end_once(what: str, engine: str, preset: str, specimen: str, parallel: int, out: Path) -> dict:
     name, fixed, key = _role(what)
-    wall, s = _timed_run(name, engine, parallel, out, _sets({**fixed, "preset": preset, "specimen": specimen}))
+    sets = {**fixed, "preset": preset, **({"specimen": specimen} if specimen else {})}
+    wall, s = _timed_run(name, engine, parallel, out, _sets(sets))
     loop = s["loop_time"]  # the engine's stepping loops alone (LIGGGHTS: its "Loop time" lines)
     return {"engine": engine, "parallel": parallel, "wall": wall, "engine_wall": s["wall_time"], "loop": loop,
             "steps": s["steps"], "n": s["n_particles"], key: s.get(key)}
@@ -359,7 +382,21 @@ def format_end_to_end(res: dict) -> str:
         v = r.get(key)
         lines.append(f"{r['engine']:>10} {r['n']:6d} {r['steps']:8d} {r['wall']:9.1f} {r['engine_wall']:10.1f} "
                      f"{r['loop']:9.1f} {v if v is None else format(v, '.4g')}")
-    lines.append(f"LIGGGHTS / reference: wall {res['ratio_wall']:.2f}x, stepping loop {res['ratio_loop']:.2f}x")
+    lines.append(f"LIGGGHTS / reference: wall {res['ratio_wall']:.2f}x, stepping loop {res['ratio_loop']:.2f}x, "
+                 f"per step {res['ratio_loop'] * res['rows'][0]['steps'] / max(1, res['rows'][1]['steps']):.2f}x")
+    if res.get("variants"):
+        lines.append(format_variants(res["variants"]))
+    return "\n".join(lines)
+
+
+def format_variants(v: dict) -> str:
+    """The cost per step of each variant against the first, per thread count."""
+    lines = [f"reference engine, cost per step of each {v['param']} (stepped in turn in one process, spin "
+             f"{v['spin']:g} rad/s; host: {v['host']})"]
+    for t, row in v["rows"].items():
+        first = row[f"{v['param']}={v['values'][0]}"]["step"]
+        lines.append(f"  {t} thread{'s' if int(t) > 1 else ''}: " + ", ".join(
+            f"{name} {r['step'] * 1e6:.1f} us ({r['step'] / first:.2f}x)" for name, r in row.items()))
     return "\n".join(lines)
 
 

@@ -70,6 +70,13 @@ class ReferenceEngine:
 
         return profiling.threads(scene, threads)
 
+    def profile_steps(self, scenes: dict, threads: int, spin: float = 0.0) -> dict:
+        """Seconds per step of several scenes stepped in turn in one process:
+        :func:`demwf.engines.reference.profiling.steps`."""
+        from demwf.engines.reference import profiling
+
+        return profiling.steps(scenes, threads, spin=spin)
+
     def write_inputs(self, scene, run_dir, options) -> list:
         return []
 

@@ -59,3 +59,29 @@ def threads(scene, threads: int) -> dict:
             "second_region_fraction": float(s.S[1].mean()), "step_1": one, "step": sh["step"],
             "shares": {k: v for k, v in sh.items() if k != "step"}, "ideal": alone,
             "speedup": one / sh["step"], "ideal_speedup": one / alone, "together_over_alone": sh["step"] / alone}
+
+
+def steps(scenes: dict, threads: int, spin: float = 0.0, steps: int = 200, rounds: int = 15) -> dict:
+    """Seconds per step of each scene's first stage on ``threads`` threads, the scenes' systems stepped in turn in
+    one process (``rounds`` rounds of ``steps`` steps; the fastest round counts), so a slow minute of a shared
+    host hits every scene.  ``spin`` [rad/s]: the standard deviation of a random spin given to every particle
+    first (seed 0), so that rotation-dependent work (a bond law's orientations) is not the trivial case of a
+    lattice at rest; ``steps`` steps are run before timing."""
+    import time
+
+    systems = {}
+    for name, scene in scenes.items():
+        s, law = started(scene, threads)
+        if spin:
+            s.P[:, 2] += np.random.default_rng(0).normal(0.0, spin, s.P[:, 2].shape)
+        mats, model, grav, dt = law
+        s.advance(steps, dt, mats, model, False, grav)
+        systems[name] = (s, law)
+    best = dict.fromkeys(systems, np.inf)
+    for _ in range(rounds):
+        for name, (s, (mats, model, grav, dt)) in systems.items():
+            t0 = time.perf_counter()
+            s.advance(steps, dt, mats, model, False, grav)
+            best[name] = min(best[name], (time.perf_counter() - t0) / steps)
+    return {name: {"step": best[name], "n": len(scenes[name].particles), "broken": int(s.broken)}
+            for name, (s, _) in systems.items()}
