@@ -102,17 +102,18 @@ def _gather2(nb_, b, bi, rollh, typ, mats, T, rolling_history):
 
 
 @njit(**FAST)
-def _fill_params(b, mats):
-    """One type: the parameter fields hold the same value for every contact (filled once per sweep)."""
+def _fill_params(b, mats, t0):
+    """Particles of one type t0 (walls may have others): the pair block's parameter fields hold the same value
+    for every contact (filled once per sweep)."""
     for m in range(BLK):
-        b[ES + m] = mats[0, 0, 0]
-        b[GS + m] = mats[1, 0, 0]
-        b[CN + m] = mats[2, 0, 0]
-        b[CT + m] = mats[3, 0, 0]
-        b[MU + m] = mats[4, 0, 0]
-        b[GAM + m] = mats[5, 0, 0]
-        b[MUR + m] = mats[6, 0, 0]
-        b[COFF + m] = mats[7, 0, 0]
+        b[ES + m] = mats[0, t0, t0]
+        b[GS + m] = mats[1, t0, t0]
+        b[CN + m] = mats[2, t0, t0]
+        b[CT + m] = mats[3, t0, t0]
+        b[MU + m] = mats[4, t0, t0]
+        b[GAM + m] = mats[5, t0, t0]
+        b[MUR + m] = mats[6, t0, t0]
+        b[COFF + m] = mats[7, t0, t0]
 
 
 @njit(**FAST)
@@ -491,7 +492,7 @@ def _finish(a, b_, ext, want_ext, P, I, mode, step, gravity, dt, dmax, t, upto):
 # ---------------------------------------------------------------- sweep
 @njit(**FAST)
 def _sweep_range(t, r0, r1, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, reset_on_sep,
-                 gravity, W, wkind, wtyp, whist, pwf, pwl, ext, bfl, bin_, wforce, dmax, dj, dv,
+                 gravity, W, wkind, wtyp, whist, pwf, pwl, ext, ptype, bfl, bin_, wforce, dmax, dj, dv,
                  shear_update, dt, mode, step, upto):
     """Rows r0..r1-1 of thread t: their walls, then gather, law, scatter block by block, finishing the
     complete particles on the way.
@@ -502,9 +503,11 @@ def _sweep_range(t, r0, r1, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, ma
     b, bw = bfl[t, 0], bfl[t, 1]
     bi, biw = bin_[t, 0], bin_[t, 1]
     wf = wforce[t]
-    T = mats.shape[1]
+    # the pairs' parameters: filled once when the particles have one type (walls may have others), else gathered
+    # pair by pair
+    T = 1 if ptype[0] >= 0 else mats.shape[1]
     if T == 1:
-        _fill_params(b, mats)
+        _fill_params(b, mats, ptype[0])
     if upto >= 6 and pwf[r1] > pwf[r0]:
         _walls(r0, r1, P, I, pwf, pwl, W, wkind, wtyp, whist, wf, mats, model, shear_update, dt, bw, biw)
     Lx, Ly, Lz = Lp[0], Lp[1], Lp[2]
@@ -598,14 +601,13 @@ def _finish_ext(t, ranges, P, I, gravity, dt, mode, step, dmax, ext, dj, dv, nde
 
 @njit(parallel=True, **FLAGS)
 def _sweep_threads(ranges, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, reset_on_sep, gravity,
-                   W, wkind, wtyp, whist, pwf, pwl, ext, bfl, bin_, wforce, dmax, dj, dv, ndef, shear_update, dt,
+                   W, wkind, wtyp, whist, pwf, pwl, ext, ptype, bfl, bin_, wforce, dmax, dj, dv, ndef, shear_update, dt,
                    mode, step, upto):
     nt = ranges.shape[0] - 1
     for t in prange(nt):
         ndef[t * PAD] = _sweep_range(t, ranges[t], ranges[t + 1], P, I, first, nbr, pk, hist, rollh, touch, Lp, hL,
-                                     mats, model, reset_on_sep, gravity, W, wkind, wtyp, whist, pwf, pwl, ext, bfl,
-                                     bin_, wforce, dmax, dj[t], dv[t], shear_update, dt, mode, step,
-                                     upto)
+                                     mats, model, reset_on_sep, gravity, W, wkind, wtyp, whist, pwf, pwl, ext, ptype,
+                                     bfl, bin_, wforce, dmax, dj[t], dv[t], shear_update, dt, mode, step, upto)
     for t in prange(nt):
         _finish_ext(t, ranges, P, I, gravity, dt, mode, step, dmax, ext, dj, dv, ndef, upto)
 
@@ -620,19 +622,19 @@ def sweep(S, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, rese
     dj, dv, ndef, bfl, bin_, wf_threads, dmax, and the list's nbr and first
     as unsigned integers: unsigned indices need no negative-index check).
     """
-    ranges, ext, pwf, pwl, dj, dv, ndef, bfl, bin_, wft, dmax, nbr, first = S
+    ranges, ext, pwf, pwl, dj, dv, ndef, bfl, bin_, wft, dmax, nbr, first, ptype = S
     nt = ranges.shape[0] - 1
     wft[:] = 0.0
     for t in range(nt):
         dmax[t * PAD] = 0.0
     if nt == 1:
         _sweep_range(0, ranges[0], ranges[1], P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model,
-                     reset_on_sep, gravity, W, wkind, wtyp, whist, pwf, pwl, ext, bfl, bin_, wft, dmax, dj[0], dv[0],
-                     shear_update, dt, mode, step, upto)
+                     reset_on_sep, gravity, W, wkind, wtyp, whist, pwf, pwl, ext, ptype, bfl, bin_, wft, dmax, dj[0],
+                     dv[0], shear_update, dt, mode, step, upto)
     else:
         _sweep_threads(ranges, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, reset_on_sep, gravity,
-                       W, wkind, wtyp, whist, pwf, pwl, ext, bfl, bin_, wft, dmax, dj, dv, ndef, shear_update, dt,
-                       mode, step, upto)
+                       W, wkind, wtyp, whist, pwf, pwl, ext, ptype, bfl, bin_, wft, dmax, dj, dv, ndef, shear_update,
+                       dt, mode, step, upto)
     nw = wforce.shape[0]
     wforce[:] = 0.0
     d2 = 0.0
@@ -644,9 +646,10 @@ def sweep(S, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, rese
 
 # ------------------------------------------------------------ partition
 @njit(**FLAGS)
-def partition(first, nbr, wfirst, wlist, n, nw, threads, bfl, bin_, wft, dmax):
+def partition(first, nbr, wfirst, wlist, n, nw, threads, bfl, bin_, wft, dmax, typ):
     """Thread ranges balanced by list entries, the particles with contributions from another thread's rows,
-    per-particle wall lists and deferred buffers (after every rebuild)."""
+    per-particle wall lists and deferred buffers (after every rebuild); and the particles' common type index
+    (``typ`` the 0-based type of each row), or -1 when they have several."""
     nt = max(1, min(threads, n // 64)) if n > 0 else 1
     ranges = np.zeros(nt + 1, np.int64)
     m = first[n]
@@ -686,7 +689,13 @@ def partition(first, nbr, wfirst, wlist, n, nw, threads, bfl, bin_, wft, dmax):
             pwl[0, fill[i]] = w
             pwl[1, fill[i]] = i
             fill[i] += 1
-    return ranges, ext, pwf, pwl, dj, dv, ndef, bfl, bin_, wft, dmax, nbr.astype(np.uint32), first.astype(np.uint64)
+    ptype = np.full(1, int(typ[0]) if n > 0 else 0, np.int64)
+    for i in range(n):
+        if int(typ[i]) != ptype[0]:
+            ptype[0] = -1
+            break
+    return (ranges, ext, pwf, pwl, dj, dv, ndef, bfl, bin_, wft, dmax, nbr.astype(np.uint32), first.astype(np.uint64),
+            ptype)
 
 
 # ------------------------------------------------------------ step loop
@@ -727,7 +736,7 @@ def rebuild(P, I, whist, L, box, Wt, threads, S, Bd):
     if lost >= 0:
         return (first, nbr, pk, hist, rollh, touch), S, lost
     BD.update_rows(I, Bd, first, nbr, pk)
-    S = partition(first, nbr, wfirst, wlist, P.shape[0], W.shape[1], threads, S[7], S[8], S[9], S[10])
+    S = partition(first, nbr, wfirst, wlist, P.shape[0], W.shape[1], threads, S[7], S[8], S[9], S[10], I[2])
     return (first, nbr, pk, hist, rollh, touch), S, -1.0
 
 
@@ -872,11 +881,11 @@ def thread_shares(system, mats, model, gravity, dt, steps=20, repeats=15) -> dic
 @njit(**FLAGS)
 def _repeat_share(steps, t, second, S, P, I, pk, hist, rollh, touch, Lp, hL, mats, model, gravity, W, wkind, wtyp,
                   whist, dt, step):
-    ranges, ext, pwf, pwl, dj, dv, ndef, bfl, bin_, wft, dmax, nbr, first = S
+    ranges, ext, pwf, pwl, dj, dv, ndef, bfl, bin_, wft, dmax, nbr, first, ptype = S
     for s in range(steps):
         if second:
             _finish_ext(t, ranges, P, I, gravity, dt, 2, step + 1 + s, dmax, ext, dj, dv, ndef, 6)
         else:
             ndef[t * PAD] = _sweep_range(t, ranges[t], ranges[t + 1], P, I, first, nbr, pk, hist, rollh, touch, Lp,
-                                         hL, mats, model, False, gravity, W, wkind, wtyp, whist, pwf, pwl, ext, bfl,
-                                         bin_, wft, dmax, dj[t], dv[t], True, dt, 2, step + 1 + s, 6)
+                                         hL, mats, model, False, gravity, W, wkind, wtyp, whist, pwf, pwl, ext, ptype,
+                                         bfl, bin_, wft, dmax, dj[t], dv[t], True, dt, 2, step + 1 + s, 6)

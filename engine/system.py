@@ -106,7 +106,7 @@ class System:
         self.small = small
         self.threads = threads
         self.S = B.partition(self.first, self.nbr, self.wfirst, self.wlist, n, nw, threads,
-                             *B.block_buffers(threads, nw))
+                             *B.block_buffers(threads, nw), I[2])
         self.step = 0
         self.rebuilds = 0
         self._order_at = -1
