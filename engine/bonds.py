@@ -168,7 +168,7 @@ def external_forces(P):
 
 
 #: below this half-angle of a step's rotation the quaternion update takes the series of cos(h) and sin(h) / h to
-#: h^8, whose first omitted terms, h^10 / 10! < 3e-27, are below the round-off (vectorised); above it, sin and cos
+#: h^8, whose first omitted terms, h^10 / 10! < 3e-27, are below the round-off (no libm call); above it, sin and cos
 SERIES_H = 0.01
 
 
@@ -176,7 +176,7 @@ SERIES_H = 0.01
 def rotate_quaternions(P, dt, threads):
     """q <- exp(w dt / 2) q for every particle (w the lab-frame angular velocity at the half step); a particle
     that does not spin keeps its quaternion bit for bit.  The half angle h = |w| dt / 2 of nearly every
-    particle is below ``SERIES_H``: those take the series in a vectorised loop, the others sin and cos after.
+    particle is below ``SERIES_H``: those take the series, the others sin and cos in a second loop.
     Each of ``threads`` threads takes a range of particles (one thread, or fewer than ``SERIAL``: no parallel
     region)."""
     n = P.shape[0]
@@ -245,18 +245,6 @@ def _rotate(q0, q1, q2, q3, vx, vy, vz):
     ty = 2.0 * (q3 * vx - q1 * vz)
     tz = 2.0 * (q1 * vy - q2 * vx)
     return (vx + q0 * tx + q2 * tz - q3 * ty, vy + q0 * ty + q3 * tx - q1 * tz, vz + q0 * tz + q1 * ty - q2 * tx)
-
-
-@njit(inline="always", **FLAGS)
-def _rotation_vector(q0, q1, q2, q3):
-    """The rotation vector (axis times angle, angle in [0, pi]) of a unit quaternion."""
-    if q0 < 0.0:
-        q0, q1, q2, q3 = -q0, -q1, -q2, -q3
-    s = math.sqrt(q1 * q1 + q2 * q2 + q3 * q3)
-    if s < 1e-12:
-        return 2.0 * q1, 2.0 * q2, 2.0 * q3  # small angle: 2 sin(t/2) ~ t
-    f = 2.0 * math.atan2(s, q0) / s
-    return f * q1, f * q2, f * q3
 
 
 #: bonds per block of the first pass (a block's fields stay in the L1 cache)
@@ -485,8 +473,11 @@ def _rotations(m, b):
         b[TBX + k], b[TBY + k], b[TBZ + k] = f * d1, f * d2, f * d3
         b[D0 + k], b[D1 + k], b[D2 + k], b[D3 + k], b[TQ + k] = d0, d1, d2, d3, t
     for k in range(m):
-        if not b[TQ + k] < SERIES_T:
-            b[TBX + k], b[TBY + k], b[TBZ + k] = _rotation_vector(b[D0 + k], b[D1 + k], b[D2 + k], b[D3 + k])
+        if not b[TQ + k] < SERIES_T:  # d0 >= 0 already; a unit quaternion here has |d| > 0.03
+            d1, d2, d3 = b[D1 + k], b[D2 + k], b[D3 + k]
+            sd = math.sqrt(d1 * d1 + d2 * d2 + d3 * d3)
+            f = 2.0 * math.atan2(sd, b[D0 + k]) / sd
+            b[TBX + k], b[TBY + k], b[TBZ + k] = f * d1, f * d2, f * d3
 
 
 @njit(**FLAGS)

@@ -7,14 +7,13 @@ and break steps), on a lattice stressed and spinning enough that the parallel an
 The physics itself is tested against analytic values in tests/test_bonds.py and against LIGGGHTS in crossval.
 """
 
-import numba
 import numpy as np
 import pytest
+from demwf_engine import bonds as BD
+from demwf_engine import sweep as SW
 
 from demwf import experiments
 from demwf.engines.reference.profiling import started
-from demwf_engine import bonds as BD
-from demwf_engine import sweep as SW
 
 
 def _perturbed(law):
@@ -31,19 +30,16 @@ def _perturbed(law):
     return s, dt
 
 
-def _run(s, dt, threads, bonds_subset=None):
-    """Five passes with updates on copies; returns everything the passes write."""
+def _run(s, dt, threads):
+    """Five passes with updates on copies, cut into ``threads`` ranges (the ranges, not Numba's thread count,
+    decide the cut); returns everything the passes write."""
     P, pk = s.P.copy(), s.pk.copy()
     Bd = tuple(a.copy() for a in s.bonds)
     Lp, hL = SW.periodic_lengths(s.lo, s.hi, s.per)
     broken = 0
-    numba.set_num_threads(threads)
-    try:
-        for k in range(5):
-            BD.rotate_quaternions(P, dt, threads)
-            broken += BD.forces(P, s.I, Bd, Lp, hL, dt, k > 0, k, s.first, s.nbr, pk, threads)
-    finally:
-        numba.set_num_threads(1)
+    for k in range(5):
+        BD.rotate_quaternions(P, dt, threads)
+        broken += BD.forces(P, s.I, Bd, Lp, hL, dt, k > 0, k, s.first, s.nbr, pk, threads)
     return broken, P, pk, Bd
 
 

@@ -72,10 +72,10 @@ class ReferenceEngine:
 
     def profile_steps(self, scenes: dict, threads: int, spin: float = 0.0) -> dict:
         """Seconds per step of several scenes stepped in turn in one process:
-        :func:`demwf.engines.reference.profiling.steps`."""
+        :func:`demwf.engines.reference.profiling.step_costs`."""
         from demwf.engines.reference import profiling
 
-        return profiling.steps(scenes, threads, spin=spin)
+        return profiling.step_costs(scenes, threads, spin=spin)
 
     def write_inputs(self, scene, run_dir, options) -> list:
         return []

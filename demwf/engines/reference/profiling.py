@@ -61,7 +61,7 @@ def threads(scene, threads: int) -> dict:
             "speedup": one / sh["step"], "ideal_speedup": one / alone, "together_over_alone": sh["step"] / alone}
 
 
-def steps(scenes: dict, threads: int, spin: float = 0.0, steps: int = 200, rounds: int = 15) -> dict:
+def step_costs(scenes: dict, threads: int, spin: float = 0.0, steps: int = 200, rounds: int = 15) -> dict:
     """Seconds per step of each scene's first stage on ``threads`` threads, the scenes' systems stepped in turn in
     one process (``rounds`` rounds of ``steps`` steps; the fastest round counts), so a slow minute of a shared
     host hits every scene.  ``spin`` [rad/s]: the standard deviation of a random spin given to every particle
