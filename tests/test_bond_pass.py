@@ -77,3 +77,21 @@ def test_bench_lattice_times_each_bond_law_on_its_own_scene():
     assert all(r["step"] > 0 and r["n"] == 384 and r["broken"] == 0 for r in row.values())
     text = bench.format_variants(res)
     assert "bond=harmonic" in text and "(1.00x)" in text
+
+
+def test_quaternion_update_is_the_exact_exponential_on_both_sides_of_the_series_limit():
+    """One step from the identity turns a sphere spinning at w by exp(w dt / 2) = (cos h, sin h w / |w|) with
+    h = |w| dt / 2: the series (h below SERIES_H) and sin/cos (above) give it to round-off, and a sphere that
+    does not spin keeps its quaternion bit for bit."""
+    dt = 1e-6
+    h = np.array([0.0, 1e-9, 1e-4, 0.5 * BD.SERIES_H, 0.999 * BD.SERIES_H, BD.SERIES_H, 0.3, 1.2])
+    axis = np.random.default_rng(5).normal(size=(len(h), 3))
+    axis /= np.linalg.norm(axis, axis=1)[:, None]
+    P = np.zeros((len(h), 10, 3))
+    P[:, 8, 0] = 1.0
+    P[:, 2] = axis * (2.0 * h / dt)[:, None]
+    BD.rotate_quaternions(P, dt, 1)
+    q = np.column_stack([P[:, 8], P[:, 9, 0]])
+    exact = np.column_stack([np.cos(h), np.sin(h)[:, None] * axis])
+    assert np.abs(q - exact).max() < 4e-16
+    assert np.array_equal(q[0], [1.0, 0.0, 0.0, 0.0])
