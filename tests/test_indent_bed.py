@@ -22,7 +22,8 @@ def specimen(tmp_path_factory):
     root = tmp_path_factory.mktemp("runs")
     pour = experiments.get("pour")
     po = runs.run_experiment(pour, pour.resolve({"n": "400", "width": "1.6e-3", "depth": "1e-3", "restitution": "0.06",
-                                                 "t_form": "0.02", "t_settle": "0.01"}), engine="reference",
+                                                 "t_form": "0.02", "t_settle": "0.01",
+                                                 "form_gravity": "1", "t_relax": "0"}), engine="reference",
                              root=root, options=OPTS)
     fl = experiments.get("flatten-bed")
     fo = runs.run_experiment(fl, fl.resolve({"specimen": str(po.path), "time": "4e-3", "retract_time": "4e-3",
@@ -80,7 +81,7 @@ def test_bad_input_one_line(specimen, tmp_path):
     # a specimen of another material: a pour of spheres with another density
     pour = experiments.get("pour")
     other = runs.run_experiment(pour, pour.resolve({"n": "50", "width": "1.6e-3", "depth": "1e-3", "t_form": "1e-3",
-                                                    "t_settle": "1e-3", "restitution": "0.06"}), engine="reference",
+                                                    "t_settle": "1e-3", "t_relax": "0", "restitution": "0.06"}), engine="reference",
                                 root=tmp_path, options=OPTS)
     import h5py
 

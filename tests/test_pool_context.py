@@ -15,7 +15,7 @@ def test_a_sweep_after_a_threaded_run_in_the_same_process(tmp_path):
         from demwf.workflows import runs, sweeps
 
         if __name__ == "__main__":
-            short = {{"n": "200", "t_form": "0.004", "t_settle": "0.001"}}
+            short = {{"n": "200", "t_form": "0.004", "t_relax": "0", "t_settle": "0.001"}}
             opts = RunOptions(progress=False, threads=2)
             exp = experiments.get("pour")
             runs.run_experiment(exp, exp.resolve(short), "reference", root={str(tmp_path)!r}, options=opts)

@@ -32,8 +32,10 @@ PINNED = {
     ("pair-shear", (), "liggghts"): "5b78c5ae5604b5a2",
     ("impact", (), "reference"): "134e6a6df5bf2f62",
     ("impact", (), "liggghts"): "32fdde050b81b061",
-    ("pour", (), "reference"): "1fa0ea2835a7f1a9",
-    ("pour", (), "liggghts"): "000c64d8f18179da",
+    # were 1fa0ea2835a7f1a9 and 000c64d8f18179da (now the hashes of --set form_gravity=1 --set t_form=0.27
+    # --set t_relax=0 --set t_settle=0.04): the pour forms under 4 g and steps down to 1 g (issue 30, item 3)
+    ("pour", (), "reference"): "1740da19ad39b88f",
+    ("pour", (), "liggghts"): "2bb5910d018ae08d",
     ("flatten-bed", (("specimen", "BED"),), "reference"): "4eccf9de65419434",
     # were a7d8470dfc768e92 and c4edc4d03fa61496: indent-bed's default step is 5e-7 s, not the source's 1e-6 s,
     # which is above the bed's damped limit and gave a stiffness 20 % low against 1.25e-7 s (issue 28, item 3)

@@ -5,9 +5,11 @@ in x and y on a floor; a cylinder (axis along y, across the periodic width,
 the bed's material) moves down at 8 mm/s, and back up.  The bed is a
 specimen, formed once and reused by every indentation run on it:
 
-1. ``pour`` — the spheres fall as a loose column and form for the source's
-   0.27 s (E3: 0.35 s) at friction 1e-4, then settle at 0.2 / 0.1 (the source
-   inserted them at a rate from above: docs/reports/specimens.md compares the beds);
+1. ``pour`` — the spheres fall as a loose column and form at friction 1e-4
+   under 4 g, gravity steps down to 1 g, and they settle at 0.2 / 0.1 (the
+   pour's accelerated route; ``preset=source`` forms for the source's 0.27 s,
+   E3: 0.35 s, at 1 g; the source inserted them at a rate from above:
+   docs/reports/specimens.md compares the beds);
 2. ``flatten-bed`` — the source's plate (E2: 0.01 m/s for 16 ms from the
    highest sphere; E3: 0.07 m/s for 6 ms, ending 50 um, half a radius,
    below the 99th-percentile sphere top — from the highest sphere its
@@ -64,7 +66,8 @@ from demwf.specimens.beds import E2
 from demwf.specimens.sources import check_compatible, open_run
 from demwf.specimens.statistics import bed_statistics
 
-#: per scene: indenter radius [m], forming time [s], plate speed [m/s] and time [s]; per preset: spheres, width [m]
+#: per scene: indenter radius [m], the source's forming time [s] (preset=source), plate speed [m/s] and time [s];
+#: per preset: spheres, width [m]
 SCENES = {"E2": {"radius": 2e-3, "t_form": 0.27, "plate_speed": 0.01, "plate_time": 16e-3,
                  "full": (10000, 15e-3), "small": (4000, 6e-3)},
           "E3": {"radius": 3e-3, "t_form": 0.35, "plate_speed": 0.07, "plate_time": 6e-3, "plate_end_depth": 5e-5,
@@ -118,7 +121,7 @@ SIZE = {"small": "small", "full": "full", "source": "full"}
 SOURCE = Preset(
     values={"speed": "8e-3", "source_unloading": "true", "dt": "1e-6"},
     substitutions=(
-        "the bed is a loose column (solid fraction 0.25) left to fall for the source's forming time, not "
+        "the bed is a loose column (solid fraction 0.25) left to fall for the source's forming time at 1 g, not "
         "spheres inserted at 5e4 /s (2e5 /s for E3): the same spheres, frictions and times (docs/reports/specimens.md)",
         f"the flattening plate runs at {PLATE_DT:g} s, not the source's 1e-6 s: at 1e-6 s under the plate the "
         "spheres reach 4.4 m/s and one leaves through the floor (docs/reports/specimens.md)",
@@ -139,8 +142,10 @@ def prepare(p, run):
         return p
     sc = SCENES[p["scene"]]
     n, width = sc[SIZE[p["preset"]]]
-    pour = run("pour", {"n": n, "width": width, "seed": p["seed"], "restitution": p["restitution"],
-                        "t_form": sc["t_form"], "t_settle": 0.04, "dt": p["dt"]}, p["specimen_engine"])
+    bed = {"n": n, "width": width, "seed": p["seed"], "restitution": p["restitution"], "dt": p["dt"]}
+    if p["preset"] == "source":  # the source's forming time at 1 g
+        bed.update(form_gravity=1.0, t_form=sc["t_form"], t_relax=0.0, t_settle=0.04)
+    pour = run("pour", bed, p["specimen_engine"])
     plate = {"specimen": str(pour.path), "speed": sc["plate_speed"], "time": sc["plate_time"],
              "dt": min(p["dt"], PLATE_DT)}
     if "plate_end_depth" in sc:

@@ -37,8 +37,18 @@ def contacts(position, radius, margin: float = 0.0, period_y: float | None = Non
     return pairs[dist < r[pairs[:, 0]] + r[pairs[:, 1]] + margin]
 
 
-def count_contacts(x, r, lo, hi, periodic) -> int:
-    """Number of touching pairs (centre distance < r_i + r_j, periodic images included), O(N log N)."""
+def box_contacts(x, r, lo, hi, periodic):
+    """Touching pairs in a box (centre distance < r_i + r_j, periodic images included), O(N log N).
+
+    Returns
+    -------
+    pairs : (M, 2) int array
+        Index pairs i < j.
+    d : (M, 3) array
+        Minimum-image centre vectors x_j - x_i [m].
+    overlap : (M,) array
+        r_i + r_j - |d| [m], positive.
+    """
     from scipy.spatial import cKDTree
 
     x = np.asarray(x, float)
@@ -53,7 +63,14 @@ def count_contacts(x, r, lo, hi, periodic) -> int:
     y = np.where(per & (y >= L), 0.0, y)  # mod may round up to L
     pairs = cKDTree(y, boxsize=size).query_pairs(2.0 * r.max(), output_type="ndarray")
     if not len(pairs):
-        return 0
-    d = y[pairs[:, 0]] - y[pairs[:, 1]]
+        return np.zeros((0, 2), np.int64), np.zeros((0, 3)), np.zeros(0)
+    d = y[pairs[:, 1]] - y[pairs[:, 0]]
     d = np.where(per, d - np.round(d / size) * size, d)
-    return int((np.sqrt((d * d).sum(1)) < r[pairs[:, 0]] + r[pairs[:, 1]]).sum())
+    overlap = r[pairs[:, 0]] + r[pairs[:, 1]] - np.sqrt((d * d).sum(1))
+    keep = overlap > 0
+    return pairs[keep], d[keep], overlap[keep]
+
+
+def count_contacts(x, r, lo, hi, periodic) -> int:
+    """Number of touching pairs (centre distance < r_i + r_j, periodic images included), O(N log N)."""
+    return len(box_contacts(x, r, lo, hi, periodic)[0])

@@ -6,7 +6,10 @@ thousand steps, then the trajectories part, and any change of round-off
 fresh against code loaded from its cache) gives another member of the same
 ensemble.  What must agree is the settled state's statistics over an
 ensemble of twelve pours (seeds 1-12), one LIGGGHTS rank, restitution 0.06
-on both.
+on both.  The pours form at 1 g (``form_gravity = 1``, no ramp), the ensemble measured below: under the
+default 4 g this 4-diameter-wide box compacts into beds whose packing scatters from 0.63 to 0.72 (it can
+order), too wide for twelve seeds to resolve a bias.  The 4 g route's stages are checked on both engines
+to round-off in tests/crossval/test_pour_route.py.
 
 The tolerance is the ensemble's own: the difference of the two means must
 lie within four standard errors of that difference.  Measured over 24 seeds
@@ -40,7 +43,8 @@ def test_settled_bed_statistics(tmp_path):
     stats = {"liggghts": [], "reference": []}
     for seed in SEEDS:
         p = exp.resolve({"n": "200", "width": "8e-4", "depth": "8e-4", "seed": str(seed), "restitution": "0.06",
-                         "t_form": "0.02", "t_settle": "0.02", "output_every": "40000"})
+                         "t_form": "0.02", "t_settle": "0.02", "form_gravity": "1", "t_relax": "0",
+                         "output_every": "40000"})
         scene = runs.build(exp, p)
         for name in stats:
             s = analyse(run_on(name, scene, tmp_path / f"{name}-{seed}"), p)

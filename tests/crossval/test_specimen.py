@@ -24,7 +24,7 @@ from demwf.workflows import runs
 def specimen(tmp_path_factory):
     exp = experiments.get("pour")
     p = exp.resolve({"n": "1000", "width": "2e-3", "depth": "1e-3", "restitution": "0.06", "t_form": "0.05",
-                     "t_settle": "0.05"})
+                     "t_settle": "0.05", "form_gravity": "1", "t_relax": "0"})
     out = runs.run_experiment(exp, p, engine="reference", root=tmp_path_factory.mktemp("runs"),
                               options=RunOptions(progress=False))
     return out
@@ -33,7 +33,7 @@ def specimen(tmp_path_factory):
 def test_continuation_on_both_engines(specimen, tmp_path):
     assert specimen.summary["kinetic_energy"] < 1e-12  # settled
     exp = experiments.get("pour")
-    q = exp.resolve({"specimen": str(specimen.path), "restitution": "0.06", "t_form": "0", "t_settle": "1e-4",
+    q = exp.resolve({"specimen": str(specimen.path), "restitution": "0.06", "t_form": "0", "t_relax": "0", "t_settle": "1e-4",
                      "output_every": "1", "particles_every": "1"})
     scene = runs.build(exp, q)
     final = Result(specimen.path).final
