@@ -87,7 +87,7 @@ PARAMS = (
           hi=16.0, hi_open=False),
     Param("t_relax", 0.02, "s", "time at low friction in which gravity steps down from form_gravity to 9.81 m/s^2 "
           f"(in {RAMP} geometric steps; a sudden drop makes the bed spring up and lose contacts, and a ramp of 6 ms "
-          "still loses 2 %)", lo=0.0, lo_open=False),
+          "lost 3.7 % of the contacts on E2 small, one of 20 ms 0.9 %)", lo=0.0, lo_open=False),
     Param("t_settle", 0.01, "s", "settling time at friction 0.2, rolling friction 0.1 (the kinetic energy falls below "
           "1e-15 J within 5 ms at 5e-7 s)", lo=0.0, lo_open=False),
     Param("dt", E2["dt"], "s", "time step", lo=0.0),
