@@ -14,6 +14,7 @@ import pytest
 from demwf import experiments
 from demwf.engines import RunOptions
 from demwf.engines import get as engine
+from demwf.errors import InputError
 from demwf.specimens.recipes import lattice
 from demwf.specimens.statistics import bed_statistics, contact_fabric
 from demwf.workflows import runs
@@ -93,7 +94,7 @@ def test_source_route_keeps_its_hash():
 
 
 def test_route_refuses_bad_times():
-    with pytest.raises(Exception, match="at least one step"):
+    with pytest.raises(InputError, match="at least one step"):
         _scene(n=50, width=1e-3, depth=1e-3, t_form=0, t_relax=0, t_settle=0)
-    with pytest.raises(Exception, match="form_gravity"):
+    with pytest.raises(InputError, match=r"form_gravity = 40: allowed range \[1, 16\]"):
         _scene(n=50, width=1e-3, depth=1e-3, form_gravity=40)

@@ -116,7 +116,10 @@ def _stages(p, t_form, frames):
     if n_form + n_relax + n_settle == 0:
         raise InputError("t_form + t_relax + t_settle = 0: allowed range: at least one step in all")
     low = {"friction": E2["friction_form"], "rolling_friction": E2["rolling_friction_form"]}
-    g = (lambda f: {"gravity": [0.0, 0.0, -9.81 * f]}) if k != 1.0 else (lambda f: {})
+
+    def g(f):  # a stage's gravity, f times 9.81 m/s^2; at 1 g throughout no stage sets one (the source's scene)
+        return {"gravity": [0.0, 0.0, -9.81 * f]} if k != 1.0 else {}
+
     stages = [dict(name="form", steps=n_form, **low, **g(k))] if n_form else []
     ramp = RAMP if k != 1.0 and n_relax >= RAMP else 1
     for j in range(ramp if n_relax else 0):  # friction stays low; no frames in between unless asked for
