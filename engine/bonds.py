@@ -181,7 +181,7 @@ def rotate_quaternions(P, dt, threads):
     region)."""
     n = P.shape[0]
     if threads == 1 or n < SERIAL:
-        _rotate_range(0, n, P, dt)
+        _rotate_range(np.int64(0), n, P, dt)
     else:
         _rotate_threads(P, dt, threads)
 
@@ -279,11 +279,11 @@ def forces(P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk, threads):
     if nb == 0:
         return 0
     if threads == 1 or nb < SERIAL:
-        nbroken = _loads_range(0, nb, np.empty(NFIELD * BLK), P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk)
+        nbroken = _loads_range(np.int64(0), nb, np.empty(NFIELD * BLK), P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk)
     else:
         nbroken = _loads_threads(P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk, threads)
     if threads == 1 or P.shape[0] < SERIAL:
-        _gather_range(0, P.shape[0], P, Bd)
+        _gather_range(np.int64(0), P.shape[0], P, Bd)
     else:
         _gather_threads(P, Bd, threads)
     return nbroken

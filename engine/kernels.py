@@ -660,7 +660,7 @@ def forces(P, I, first, nbr, pk, hist, rollh, touch, lo, hi, per, mats, model, r
     if fbuf.shape[0] == 1:
         f[:] = 0.0
         tq[:] = 0.0
-        _pair_range(0, x.shape[0], x, v, om, rad, mass, typ, first, nbr, pk, hist, rollh, touch, L, per,
+        _pair_range(np.int64(0), x.shape[0], x, v, om, rad, mass, typ, first, nbr, pk, hist, rollh, touch, L, per,
                     mats[0], mats[1], mats[2], mats[3], mats[4], mats[5], mats[6], model, shear_update, dt, reset_on_sep,
                     f, tq)
     else:
@@ -708,6 +708,6 @@ def advance(nsteps, step, dt, P, I, first, nbr, pk, hist, rollh, touch, lo, hi, 
             if lost >= 0:
                 return step, first, nbr, pk, hist, rollh, touch, wfirst, wlist, nreb, lost
         forces(P, I, first, nbr, pk, hist, rollh, touch, lo, hi, per, mats, model, reset_on_sep, gravity,
-               W, wkind, wtyp, whist, wforce, wfirst, wlist, fbuf, tbuf, True, dt)
+               W, wkind, wtyp, whist, wforce, wfirst, wlist, fbuf, tbuf, np.bool_(True), dt)
         final_integrate(P[:, 1], P[:, 2], P[:, 3], P[:, 4], I[0], I[1], I[3], dt)
     return step, first, nbr, pk, hist, rollh, touch, wfirst, wlist, nreb, -1.0

@@ -26,6 +26,7 @@ import math
 from demwf_engine import bonds as BD
 from demwf_engine import sweep as B
 from demwf_engine.kernels import FAST, _contact, _wall_gap
+import numpy as np
 from numba import njit
 
 #: scenes of at most this many particles take this loop: on the bench lattice the block sweep takes 2.35, 1.45,
@@ -48,7 +49,8 @@ def advance(nsteps, step, dt, P, I, L, S, box, Wt, whist, wforce, mats, model, r
 @njit(**FAST)
 def setup_forces(P, I, L, S, box, Wt, whist, wforce, mats, model, reset_on_sep, gravity, dt, Bd):
     """A run's setup force evaluation (no history update, no integration), as :func:`engine.sweep.setup_forces`."""
-    _steps(1, 0, dt, P, I, L, S, box, Wt, whist, wforce, mats, model, reset_on_sep, gravity, Bd, True)
+    _steps(np.int64(1), np.int64(0), dt, P, I, L, S, box, Wt, whist, wforce, mats, model, reset_on_sep, gravity, Bd,
+           True)
 
 
 @njit(**FAST)
@@ -115,20 +117,20 @@ def _steps(nsteps, step, dt, P, I, L, S, box, Wt, whist, wforce, mats, model, re
                 s2 += (wpt[w, q] - wold[w, q]) ** 2
             wmove = max(wmove, s2)
         if update and max(d2, wmove) > half_skin2:
-            L, S, lost = B.rebuild(P, I, whist, L, box, Wt, 1, S, Bd)
+            L, S, lost = B.rebuild(P, I, whist, L, box, Wt, np.int64(1), S, Bd)
             nreb += 1
             if lost >= 0:
                 return step, L, S, nreb, lost, nbroken
             first, nbr, pk, hist, rollh, touch = L
             pwf, pwl = S[2], S[3]
         if quats and update:
-            BD.rotate_quaternions(P, dt, 1)
+            BD.rotate_quaternions(P, dt, np.int64(1))
         if external:
             for i in range(n):
                 for q in range(3):
                     P[i, 3, q] += P[i, 10, q]
         if bonded:
-            nbroken += BD.forces(P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk, 1)
+            nbroken += BD.forces(P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk, np.int64(1))
         # walls, particle by particle (the sweep's order)
         for w in range(nw):
             for q in range(3):

@@ -117,6 +117,17 @@ def _fill_params(b, mats, t0):
 
 
 @njit(**FAST)
+def _block_law(nb_, b, model, shear_update, dt, wall):
+    """:func:`_law` with the history-update flag made a compile-time constant: the flag arrives at run time
+    (one compilation of the sweep serves a run's setup evaluation and its steps), the law's loops are
+    compiled for each value, branch-free."""
+    if shear_update:
+        _law(nb_, b, model, True, dt, wall)
+    else:
+        _law(nb_, b, model, False, dt, wall)
+
+
+@njit(**FAST)
 def _law(nb_, b, model, shear_update, dt, wall):
     """The contact law of :func:`engine.kernels._contact` over one block of pairs or (``wall``) of
     particle-wall contacts, part by part.
@@ -352,7 +363,7 @@ def _flush(nb_, b, bi, P, hist, rollh, typ, mats, T, model, shear_update, dt, ow
     if upto >= 2:
         _gather2(nb_, b, bi, rollh, typ, mats, T, model[2] == 2)
     if upto >= 3:
-        _law(nb_, b, model, shear_update, dt, False)
+        _block_law(nb_, b, model, shear_update, dt, False)
     if upto >= 4:
         nd = _scatter(nb_, b, bi, P, hist, rollh, model, own_end, dj, dv, nd)
     return nd
@@ -399,7 +410,7 @@ def _walls(a, b_, P, I, pwf, pwl, W, wkind, wtyp, whist, wforce, mats, model, sh
     x = P[:, 0]
     rad, mass, typ = I[0], I[1], I[2]
     wpt, wdir, wrad, wlen, wvel = W[0], W[1], W[2][:, 0], W[2][:, 1], W[3]
-    m = 0
+    m = np.int64(0)
     for q in range(pwf[a], pwf[b_]):  # the entries of the particles a..b_-1 (in particle order)
         w = pwl[0, q]
         i = pwl[1, q]
@@ -426,11 +437,11 @@ def _walls(a, b_, P, I, pwf, pwl, W, wkind, wtyp, whist, wforce, mats, model, sh
         bi[II + m], bi[JJ + m] = i, w
         m += 1
         if m == BLK:
-            _law(m, b, model, shear_update, dt, True)
+            _block_law(m, b, model, shear_update, dt, True)
             _wall_scatter(m, b, bi, P, whist, wforce, model)
-            m = 0
+            m = np.int64(0)
     if m > 0:
-        _law(m, b, model, shear_update, dt, True)
+        _block_law(m, b, model, shear_update, dt, True)
         _wall_scatter(m, b, bi, P, whist, wforce, model)
 
 
@@ -513,7 +524,7 @@ def _sweep_range(t, r0, r1, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, ma
     Lx, Ly, Lz = Lp[0], Lp[1], Lp[2]
     hx, hy, hz = hL[0], hL[1], hL[2]
     m = np.uint64(0)
-    nd = 0
+    nd = np.int64(0)
     done = r0
     for i in range(r0, r1):
         k0 = first[i]
@@ -523,7 +534,7 @@ def _sweep_range(t, r0, r1, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, ma
                        dv, nd, upto)
             m = np.uint64(0)
             if i - done >= FINISH:
-                _finish(done, i, ext, False, P, I, mode, step, gravity, dt, dmax, t, upto)
+                _finish(done, i, ext, np.bool_(False), P, I, mode, step, gravity, dt, dmax, t, upto)
                 done = i
         xi0, xi1, xi2 = P[i, 0, 0], P[i, 0, 1], P[i, 0, 2]
         vi0, vi1, vi2 = P[i, 1, 0], P[i, 1, 1], P[i, 1, 2]
@@ -578,7 +589,7 @@ def _sweep_range(t, r0, r1, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, ma
     if m > 0:
         nd = _flush(np.int64(m), b, bi, P, hist, rollh, typ, mats, T, model, shear_update, dt, r1, dj,
                    dv, nd, upto)
-    _finish(done, r1, ext, False, P, I, mode, step, gravity, dt, dmax, t, upto)
+    _finish(done, r1, ext, np.bool_(False), P, I, mode, step, gravity, dt, dmax, t, upto)
     return nd
 
 
@@ -596,7 +607,7 @@ def _finish_ext(t, ranges, P, I, gravity, dt, mode, step, dmax, ext, dj, dv, nde
                 P[j, 4, 0] += dv[s, q, 3]
                 P[j, 4, 1] += dv[s, q, 4]
                 P[j, 4, 2] += dv[s, q, 5]
-    _finish(r0, r1, ext, True, P, I, mode, step, gravity, dt, dmax, t, upto)
+    _finish(r0, r1, ext, np.bool_(True), P, I, mode, step, gravity, dt, dmax, t, upto)
 
 
 @njit(parallel=True, **FLAGS)
@@ -605,11 +616,11 @@ def _sweep_threads(ranges, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mat
                    mode, step, upto):
     nt = ranges.shape[0] - 1
     for t in prange(nt):
-        ndef[t * PAD] = _sweep_range(t, ranges[t], ranges[t + 1], P, I, first, nbr, pk, hist, rollh, touch, Lp, hL,
-                                     mats, model, reset_on_sep, gravity, W, wkind, wtyp, whist, pwf, pwl, ext, ptype,
-                                     bfl, bin_, wforce, dmax, dj[t], dv[t], shear_update, dt, mode, step, upto)
+        ndef[t * PAD] = _sweep_range(np.int64(t), ranges[t], ranges[t + 1], P, I, first, nbr, pk, hist, rollh, touch,
+                                     Lp, hL, mats, model, reset_on_sep, gravity, W, wkind, wtyp, whist, pwf, pwl, ext,
+                                     ptype, bfl, bin_, wforce, dmax, dj[t], dv[t], shear_update, dt, mode, step, upto)
     for t in prange(nt):
-        _finish_ext(t, ranges, P, I, gravity, dt, mode, step, dmax, ext, dj, dv, ndef, upto)
+        _finish_ext(np.int64(t), ranges, P, I, gravity, dt, mode, step, dmax, ext, dj, dv, ndef, upto)
 
 
 @njit(**FLAGS)
@@ -628,7 +639,7 @@ def sweep(S, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, rese
     for t in range(nt):
         dmax[t * PAD] = 0.0
     if nt == 1:
-        _sweep_range(0, ranges[0], ranges[1], P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model,
+        _sweep_range(np.int64(0), ranges[0], ranges[1], P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model,
                      reset_on_sep, gravity, W, wkind, wtyp, whist, pwf, pwl, ext, ptype, bfl, bin_, wft, dmax, dj[0],
                      dv[0], shear_update, dt, mode, step, upto)
     else:
@@ -749,9 +760,9 @@ def setup_forces(P, I, L, S, box, Wt, whist, wforce, mats, model, reset_on_sep, 
     Lp, hL = periodic_lengths(lo, hi, per)
     P[:, 3:5] = 0.0
     BD.external_forces(P)
-    BD.forces(P, I, Bd, Lp, hL, dt, False, 0, first, nbr, pk, S[0].shape[0] - 1)
+    BD.forces(P, I, Bd, Lp, hL, dt, np.bool_(False), np.int64(0), first, nbr, pk, S[0].shape[0] - 1)
     sweep(S, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, reset_on_sep, gravity,
-          W, wkind, wtyp, whist, wforce, False, dt, 0, 0, 6)
+          W, wkind, wtyp, whist, wforce, np.bool_(False), dt, np.int64(0), np.int64(0), 6)
 
 
 @njit(**FLAGS)
@@ -793,10 +804,10 @@ def advance(nsteps, step, dt, P, I, L, S, box, Wt, whist, wforce, mats, model, r
         if external:
             BD.external_forces(P)
         if bonded:  # (skipped calls: a two-sphere scene spends 2 us a step, a call costs 0.2 us)
-            nbroken += BD.forces(P, I, Bd, Lp, hL, dt, True, step, first, nbr, pk, threads)
+            nbroken += BD.forces(P, I, Bd, Lp, hL, dt, np.bool_(True), step, first, nbr, pk, threads)
         last = s == nsteps - 1
         d2 = sweep(S, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, reset_on_sep, gravity,
-                   W, wkind, wtyp, whist, wforce, True, dt, 1 if last else 2, step + 1, 6)
+                   W, wkind, wtyp, whist, wforce, np.bool_(True), dt, np.int64(1 if last else 2), step + 1, 6)
         if not last:
             step += 1
             wmove = _move_walls(W, dt)
@@ -836,8 +847,8 @@ def profile(system, mats, model, gravity, dt, steps=20, repeats=5) -> dict:
 def _repeat(steps, S, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, gravity, W, wkind, wtyp, whist,
             wforce, dt, step, upto):
     for s in range(steps):
-        sweep(S, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, False, gravity, W, wkind, wtyp,
-              whist, wforce, True, dt, 2, step + 1 + s, upto)
+        sweep(S, P, I, first, nbr, pk, hist, rollh, touch, Lp, hL, mats, model, np.bool_(False), gravity, W, wkind,
+              wtyp, whist, wforce, np.bool_(True), dt, np.int64(2), step + 1 + s, upto)
 
 
 def thread_shares(system, mats, model, gravity, dt, steps=20, repeats=15) -> dict:
