@@ -1,5 +1,9 @@
 """demwf as users install it: a wheel built from the checkout, installed into a fresh virtual environment
-outside it, runs from any directory (templates from package data, the Numba engine under demwf_engine)."""
+outside it, runs from any directory (templates from package data, the Numba engine under demwf_engine).
+
+The installed engine compiles one kernel and caches it in site-packages; the experiment then runs with
+NUMBA_DISABLE_JIT=1 (the same engine code as plain Python, 30 s, against 70 s to compile the small-scene loop
+cold in the new place: the rest of the suite compiles and runs it from the checkout)."""
 
 import shutil
 import subprocess
@@ -54,7 +58,15 @@ def test_wheel_installs_outside_the_checkout_and_runs(tmp_path):
     out = _run([demwf, "generate", "pair-tensile", "--substitute-restitution", "0.06", "-o", "deck"], work,
                env=env).stdout
     assert (work / "deck" / "deck.in").is_file() and "deck.in" in out
-    s = _run([demwf, "run", "pair-tensile", "--engine", "reference", "--json"], work, env=env).stdout
+    # the engine compiles and caches from its installed place (one kernel: the whole engine takes a minute
+    # cold; the checkout's tests compile and run it), then runs the experiment as plain Python
+    jit = _run([str(py), "-c", "import numpy as np; from demwf_engine import kernels as K; "
+                "print(K.cell_order(np.zeros((2, 3)), np.zeros(3), np.ones(3), 0.5)[3].tolist())"], work,
+               env=env).stdout
+    assert jit.strip() == "[2, 2, 2]", jit
+    assert list((site / "demwf_engine" / "__pycache__").glob("kernels.cell_order-*.nbi")), "no Numba cache written"
+    s = _run([demwf, "run", "pair-tensile", "--engine", "reference", "--json"], work,
+             env=dict(env, NUMBA_DISABLE_JIT="1")).stdout
     assert '"pull_off_force_rel_error"' in s
     import json
 
