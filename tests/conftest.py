@@ -23,13 +23,13 @@ def cli_env():
     return env
 
 
-#: the slowest test files, seconds on 2 cores with a cold Numba cache (a fresh clone's .ci/run, 2026-12-22,
+#: the slowest test files, seconds on 2 cores with a cold Numba cache (a fresh clone's .ci/run, 2026-12-24,
 #: --durations=0 summed per file).  pytest-xdist (--dist loadfile --no-loadscope-reorder) hands files out in
 #: collection order, so the longest go first and the two workers end together; the rest keep their order.
-SLOW_FILES = {"test_beam.py": 190, "test_wheel.py": 145, "test_bad_files.py": 135, "test_impact.py": 125,
-              "test_sweep.py": 110, "test_indent_bed.py": 85, "test_rundirs.py": 80, "test_fuzz.py": 70,
-              "test_sweep_faults.py": 130, "test_bed.py": 50, "test_sweeps.py": 50, "test_streaming.py": 40,
-              "test_replicates.py": 45, "test_calibration.py": 40, "test_bench_small.py": 40, "test_engine_failures.py": 15}
+SLOW_FILES = {"test_beam.py": 260, "test_sweep.py": 130, "test_sweep_faults.py": 85, "test_indent_bed.py": 67,
+              "test_rundirs.py": 60, "test_cli.py": 44, "test_wheel.py": 40, "test_fuzz.py": 34,
+              "test_bulk_calibration.py": 34, "test_bed.py": 33, "test_bad_files.py": 32, "test_streaming.py": 27,
+              "test_beam_bonds.py": 27, "test_sweeps.py": 27, "test_liggghts_pair.py": 26, "test_impact.py": 20}
 
 
 def pytest_collection_modifyitems(config, items):
