@@ -10,4 +10,9 @@ setup evaluation, called with ``False`` and ``0``, compiled the sweep a second t
 flags and counts as run-time values (``np.int64(0)``, ``np.bool_(True)``); where a constant matters to the
 generated loops it is made one at the leaf (``sweep._block_law``), and the small loop keeps its two
 compilations (setup and steps), whose inlined law differs in round-off otherwise.
+
+Numba's cache checks each function against its own source file only: a kernel cached from ``sweep.py`` keeps
+the code it took from ``kernels.py`` after ``kernels.py`` changes.  After editing one engine file, delete
+``engine/__pycache__/*.nbi`` and ``*.nbc`` (an installed package replaces all its files, so an upgrade
+recompiles everything).
 """

@@ -115,16 +115,69 @@ def _cell(c, off, n, per):
     return g
 
 
-@njit(**FLAGS)
-def build_pairs(x, rad, lo, hi, per, skin, cid, start, nc):
-    """Half neighbour list (CSR by i, j > i) of pairs closer than r_i + r_j + skin.
+#: neighbour builds of fewer particles stay on the calling thread (a parallel region costs 10-30 us)
+PARALLEL_BUILD_N = 2000
 
-    Particles must already be sorted by cell (``cid`` non-decreasing).
+
+@njit(**FLAGS)
+def build_pairs(x, rad, lo, hi, per, skin, cid, start, nc, threads):
+    """Half neighbour list (CSR by i, j > i) of pairs closer than r_i + r_j + skin; rows sorted by j.
+
+    Particles must already be sorted by cell (``cid`` non-decreasing, z the fastest cell axis).  The
+    particles are split into one contiguous range per thread (:func:`_rows`, on ``threads`` threads from
+    ``PARALLEL_BUILD_N`` particles on); each range's rows go into its own buffer, sized generously and
+    doubled if a range overflows it, then the buffers are joined in order, so the list does not depend on
+    the number of threads.  (``threads`` is an argument: ``numba.get_num_threads()`` in compiled code
+    would make every caller uncachable.)
     """
     n = x.shape[0]
-    L = hi - lo
+    nt = max(1, threads) if n >= PARALLEL_BUILD_N else 1
+    bounds = np.empty(nt + 1, np.int64)
+    for t in range(nt + 1):
+        bounds[t] = t * n // nt
+    cap = 16 * ((n + nt - 1) // nt) + 64
+    cnt = np.zeros(n, np.int64)
+    used = np.zeros(nt, np.int64)
+    while True:
+        buf = np.empty((nt, cap), np.int64)
+        if nt == 1:
+            used[0] = _rows(0, n, x, rad, lo, hi, per, skin, cid, start, nc, buf[0], cnt)
+        else:
+            _rows_threads(bounds, x, rad, lo, hi, per, skin, cid, start, nc, buf, cnt, used)
+        if used.max() <= cap:
+            break
+        cap = 2 * used.max()
+    first = np.zeros(n + 1, np.int64)
+    for i in range(n):
+        first[i + 1] = first[i] + cnt[i]
+    nbr = np.empty(first[n], np.int64)
+    for t in range(nt):
+        a = first[bounds[t]]
+        nbr[a:a + used[t]] = buf[t, :used[t]]
+    return first, nbr
+
+
+@njit(parallel=True, **FLAGS)
+def _rows_threads(bounds, x, rad, lo, hi, per, skin, cid, start, nc, buf, cnt, used):
+    for t in prange(bounds.shape[0] - 1):
+        used[t] = _rows(bounds[t], bounds[t + 1], x, rad, lo, hi, per, skin, cid, start, nc, buf[t], cnt)
+
+
+@njit(**FLAGS)
+def _rows(i0, i1, x, rad, lo, hi, per, skin, cid, start, nc, out, cnt):
+    """The rows of particles i0..i1-1 into ``out`` (their lengths into ``cnt``); returns the entries found,
+    which may exceed ``out``'s length (then only counted: the caller retries with a larger buffer).
+
+    The neighbour cells along z of one (x, y) column are consecutive cells, so their particles are one
+    contiguous index range, scanned at once (unless it wraps around a periodic z side); only j > i is
+    scanned (a cell before i's holds only j < i).
+    """
+    Lx, Ly, Lz = (hi[0] - lo[0]) * per[0], (hi[1] - lo[1]) * per[1], (hi[2] - lo[2]) * per[2]
+    hx = 0.5 * Lx if per[0] else np.inf
+    hy = 0.5 * Ly if per[1] else np.inf
+    hz = 0.5 * Lz if per[2] else np.inf
     # unique neighbour-cell offsets per axis (fewer than 3 cells: no duplicates)
-    offs = np.empty((3, 3), np.int64)
+    offs = np.zeros((3, 3), np.int64)
     noff = np.empty(3, np.int64)
     for k in range(3):
         if nc[k] >= 3:
@@ -134,17 +187,25 @@ def build_pairs(x, rad, lo, hi, per, skin, cid, start, nc):
             offs[k, 0], offs[k, 1] = 0, 1
             noff[k] = 2
         else:
-            offs[k, 0] = 0
             noff[k] = 1
-    cap = 16 * n + 64
-    nbr = np.empty(cap, np.int64)
-    first = np.zeros(n + 1, np.int64)
+    nz = nc[2]
+    cap = out.shape[0]
     m = 0
-    for i in range(n):
+    for i in range(i0, i1):
+        m0 = m
         c = cid[i]
-        cz = c % nc[2]
-        cy = (c // nc[2]) % nc[1]
-        cx = c // (nc[2] * nc[1])
+        cz = c % nz
+        cy = (c // nz) % nc[1]
+        cx = c // (nz * nc[1])
+        xi0, xi1, xi2 = x[i, 0], x[i, 1], x[i, 2]
+        ri = rad[i]
+        # the z cells of a column: one run [z0, z1] unless the stencil wraps around a periodic side
+        if nz < 3:
+            z0, z1, run = 0, nz - 1, True
+        elif not per[2]:
+            z0, z1, run = max(cz - 1, 0), min(cz + 1, nz - 1), True
+        else:
+            z0, z1, run = cz - 1, cz + 1, 1 <= cz <= nz - 2
         for a in range(noff[0]):
             gx = _cell(cx, offs[0, a], nc[0], per[0])
             if gx < 0:
@@ -153,32 +214,38 @@ def build_pairs(x, rad, lo, hi, per, skin, cid, start, nc):
                 gy = _cell(cy, offs[1, b], nc[1], per[1])
                 if gy < 0:
                     continue
-                for e in range(noff[2]):
-                    gz = _cell(cz, offs[2, e], nc[2], per[2])
-                    if gz < 0:
-                        continue
-                    g = (gx * nc[1] + gy) * nc[2] + gz
-                    for j in range(start[g], start[g + 1]):
-                        if j <= i:
-                            continue
-                        dx = _min_image(x[i, 0] - x[j, 0], L[0], per[0])
-                        dy = _min_image(x[i, 1] - x[j, 1], L[1], per[1])
-                        dz = _min_image(x[i, 2] - x[j, 2], L[2], per[2])
-                        cut = rad[i] + rad[j] + skin
+                col = (gx * nc[1] + gy) * nz
+                for e in range(1 if run else noff[2]):
+                    if run:
+                        j0, j1 = start[col + z0], start[col + z1 + 1]
+                    else:
+                        g = col + _cell(cz, offs[2, e], nz, True)
+                        j0, j1 = start[g], start[g + 1]
+                    for j in range(max(j0, i + 1), j1):
+                        dx = xi0 - x[j, 0]
+                        dx = dx - Lx * (dx > hx) + Lx * (dx < -hx)
+                        dy = xi1 - x[j, 1]
+                        dy = dy - Ly * (dy > hy) + Ly * (dy < -hy)
+                        dz = xi2 - x[j, 2]
+                        dz = dz - Lz * (dz > hz) + Lz * (dz < -hz)
+                        cut = ri + rad[j] + skin
                         if dx * dx + dy * dy + dz * dz < cut * cut:
-                            if m == cap:
-                                cap *= 2
-                                tmp = np.empty(cap, np.int64)
-                                tmp[:m] = nbr[:m]
-                                nbr = tmp
-                            nbr[m] = j
+                            if m < cap:
+                                out[m] = j
                             m += 1
-        first[i + 1] = m
-    # sort each particle's neighbours (deterministic order for history lookup)
-    for i in range(n):
-        seg = nbr[first[i]:first[i + 1]]
-        seg.sort()
-    return first, nbr[:m].copy()
+        cnt[i] = m - m0
+        # sort the row (deterministic order for the history lookup): a row wrapping around a periodic side
+        # is nearly sorted, the others are sorted already, so insertion sort is linear (a library sort on
+        # 2 000 short rows cost a third of the whole build)
+        if m <= cap:
+            for q in range(m0 + 1, m):
+                v = out[q]
+                p = q - 1
+                while p >= m0 and out[p] > v:
+                    out[p + 1] = out[p]
+                    p -= 1
+                out[p + 1] = v
+    return m
 
 
 @njit(**FLAGS)
@@ -589,7 +656,7 @@ def max_disp_sq(x, xhold, lo, hi, per):
 # ------------------------------------------------------------- step loop
 @njit(**FLAGS)
 def _permute(a, order):
-    b = a.copy()
+    b = np.empty_like(a)
     for k in range(order.shape[0]):
         b[k] = a[order[k]]
     return b
@@ -611,14 +678,14 @@ def pair_constants(first, nbr, rad, mass):
 
 
 @njit(**FLAGS)
-def rebuild(P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell, W, wkind):
+def rebuild(P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell, W, wkind, threads):
     """Wrap, sort particles by cell, build the pair list, carry touching pairs' history.
 
     ``P`` holds the per-particle float arrays interleaved as (N, k, 3): x, v, om,
     f, tq, pvel, x0, xhold; ``I`` the per-particle scalars (k, N): rad, mass,
-    typ, mode, step0, id.  Both are permuted in place.  Returns the new
-    list, history, the wall neighbour lists and -1, or the id of a particle
-    outside the box.
+    typ, mode, step0, id.  Both are permuted in place.  The pair list is built
+    on ``threads`` threads.  Returns the new list, history, the wall neighbour
+    lists and -1, or the id of a particle outside the box.
     """
     x = P[:, 0]
     wrap_positions(x, lo, hi, per)
@@ -637,7 +704,7 @@ def rebuild(P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell
     if whist.shape[1] > 0:
         whist[:] = _permute(whist, order)
     cid = _permute(cid, order)
-    nf, nn = build_pairs(P[:, 0], I[0], lo, hi, per, skin, cid, start, nc)
+    nf, nn = build_pairs(P[:, 0], I[0], lo, hi, per, skin, cid, start, nc, threads)
     h, r, t = transfer_history(first, nbr, touch, hist, rollh, inv, nf, nn)
     P[:, 7] = P[:, 0]
     wf, wl = wall_neighbours(P[:, 0], I[0], skin, wkind, W[0], W[1], W[2][:, 0], W[2][:, 1], whist)
@@ -703,7 +770,7 @@ def advance(nsteps, step, dt, P, I, first, nbr, pk, hist, rollh, touch, lo, hi, 
             wmove = max(wmove, d2)
         if max(max_disp_sq(P[:, 0], P[:, 7], lo, hi, per), wmove) > 0.25 * skin * skin:
             first, nbr, pk, hist, rollh, touch, wfirst, wlist, lost = rebuild(
-                P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell, W, wkind)
+                P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell, W, wkind, fbuf.shape[0])
             nreb += 1
             if lost >= 0:
                 return step, first, nbr, pk, hist, rollh, touch, wfirst, wlist, nreb, lost

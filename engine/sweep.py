@@ -743,7 +743,7 @@ def rebuild(P, I, whist, L, box, Wt, threads, S, Bd):
     lo, hi, per, skin, cell = box
     W, wkind, wtyp = Wt
     first, nbr, pk, hist, rollh, touch, wfirst, wlist, lost = K.rebuild(
-        P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell, W, wkind)
+        P, I, whist, first, nbr, hist, rollh, touch, lo, hi, per, skin, cell, W, wkind, threads)
     if lost >= 0:
         return (first, nbr, pk, hist, rollh, touch), S, lost
     BD.update_rows(I, Bd, first, nbr, pk)

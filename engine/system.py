@@ -169,7 +169,7 @@ class System:
         (self.first, self.nbr, self.pk, self.hist, self.rollh, self.touch, self.wfirst, self.wlist,
          lost) = K.rebuild(
             self.P, self.I, self.whist, self.first, self.nbr, self.hist, self.rollh, self.touch,
-            self.lo, self.hi, self.per, self.skin, self.cell, self.W, self.wkind)
+            self.lo, self.hi, self.per, self.skin, self.cell, self.W, self.wkind, self.threads)
         self.rebuilds += 1
         self._check(lost)
         K.forces(self.P, self.I, self.first, self.nbr, self.pk, self.hist, self.rollh, self.touch, self.lo, self.hi,
