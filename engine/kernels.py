@@ -115,6 +115,18 @@ def _cell(c, off, n, per):
     return g
 
 
+@njit(**FLAGS)
+def periodic_lengths(lo, hi, per):
+    """(L, L/2) per axis for the branch-free minimum image; (0, inf) along non-periodic axes."""
+    Lp = np.zeros(3)
+    hL = np.full(3, np.inf)
+    for k in range(3):
+        if per[k]:
+            Lp[k] = hi[k] - lo[k]
+            hL[k] = 0.5 * Lp[k]
+    return Lp, hL
+
+
 #: neighbour builds of fewer particles stay on the calling thread (a parallel region costs 10-30 us)
 PARALLEL_BUILD_N = 2000
 
@@ -172,10 +184,9 @@ def _rows(i0, i1, x, rad, lo, hi, per, skin, cid, start, nc, out, cnt):
     contiguous index range, scanned at once (unless it wraps around a periodic z side); only j > i is
     scanned (a cell before i's holds only j < i).
     """
-    Lx, Ly, Lz = (hi[0] - lo[0]) * per[0], (hi[1] - lo[1]) * per[1], (hi[2] - lo[2]) * per[2]
-    hx = 0.5 * Lx if per[0] else np.inf
-    hy = 0.5 * Ly if per[1] else np.inf
-    hz = 0.5 * Lz if per[2] else np.inf
+    Lp, hL = periodic_lengths(lo, hi, per)
+    Lx, Ly, Lz = Lp[0], Lp[1], Lp[2]
+    hx, hy, hz = hL[0], hL[1], hL[2]
     # unique neighbour-cell offsets per axis (fewer than 3 cells: no duplicates)
     offs = np.zeros((3, 3), np.int64)
     noff = np.empty(3, np.int64)

@@ -23,11 +23,12 @@ from __future__ import annotations
 
 import math
 
-from demwf_engine import bonds as BD
-from demwf_engine import sweep as B
-from demwf_engine.kernels import FAST, _contact, _wall_gap
 import numpy as np
 from numba import njit
+
+from demwf_engine import bonds as BD
+from demwf_engine import sweep as B
+from demwf_engine.kernels import FAST, _contact, _wall_gap, periodic_lengths
 
 #: scenes of at most this many particles take this loop: on the bench lattice the block sweep takes 2.35, 1.45,
 #: 1.06, 1.01 and 0.94 times as long at 9, 27, 64, 125 and 216 spheres (docs/reports/reference-engine.md)
@@ -63,7 +64,7 @@ def _steps(nsteps, step, dt, P, I, L, S, box, Wt, whist, wforce, mats, model, re
     external = P.shape[1] > 10
     lo, hi, per, skin, cell = box
     W, wkind, wtyp = Wt
-    Lp, hL = B.periodic_lengths(lo, hi, per)
+    Lp, hL = periodic_lengths(lo, hi, per)
     Lx, Ly, Lz = Lp[0], Lp[1], Lp[2]
     hx, hy, hz = hL[0], hL[1], hL[2]
     tang, coh, rollm, limf, tred = model[0], model[1], model[2], model[3], model[4]

@@ -46,7 +46,7 @@ from numba import njit, prange
 
 from demwf_engine import bonds as BD
 from demwf_engine import kernels as K
-from demwf_engine.kernels import FAST, FLAGS, _wall_gap
+from demwf_engine.kernels import FAST, FLAGS, _wall_gap, periodic_lengths
 
 #: contacts per block (the block of one thread stays in the L1/L2 cache)
 BLK = 64
@@ -721,18 +721,6 @@ def _move_walls(W, dt):
             s += (W[0][w, q] - W[4][w, q]) ** 2
         d2 = max(d2, s)
     return d2
-
-
-@njit(**FLAGS)
-def periodic_lengths(lo, hi, per):
-    """(L, L/2) per axis for the branch-free minimum image; (0, inf) along non-periodic axes."""
-    Lp = np.zeros(3)
-    hL = np.full(3, np.inf)
-    for k in range(3):
-        if per[k]:
-            Lp[k] = hi[k] - lo[k]
-            hL[k] = 0.5 * Lp[k]
-    return Lp, hL
 
 
 @njit(**FLAGS)

@@ -130,12 +130,12 @@ def contact_fabric(d, overlap, ri, rj, z, slab: float) -> dict:
     if not len(overlap):
         return {"fabric_anisotropy": math.nan, "force_cv": math.nan, "force_p90": math.nan}
     n = d / np.linalg.norm(d, axis=1)[:, None]
-    F = (n[:, :, None] * n[:, None, :]).mean(0)
+    F = (n * n).mean(0)  # the fabric tensor's diagonal: F_xx, F_yy, F_zz
     f = np.sqrt(ri * rj / (ri + rj)) * overlap**1.5
     k = np.floor((z - z.min()) / slab).astype(np.int64)
     mean = np.bincount(k, f) / np.maximum(np.bincount(k), 1)
     g = f / mean[k]
-    return {"fabric_anisotropy": float(5.0 * (F[2, 2] - 0.5 * (F[0, 0] + F[1, 1]))),
+    return {"fabric_anisotropy": float(5.0 * (F[2] - 0.5 * (F[0] + F[1]))),
             "force_cv": float(g.std()), "force_p90": float(np.percentile(g, 90))}
 
 
