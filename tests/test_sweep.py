@@ -8,6 +8,9 @@ quantity relative to its largest magnitude over all particles.
 """
 
 import itertools
+import json
+import subprocess
+import sys
 
 import numba
 import numpy as np
@@ -133,7 +136,14 @@ def test_bench_parts_and_compile_report_each_part():
                                   "integration and body forces", "walls"]
     assert row["contacts"] > 2000 and sum(row["parts"].values()) <= row["step"] * (1 + 1e-12)
     assert "ns per contact" in bench.format_parts(res)
-    out = bench._compile_worker(len(bench.MODELS) - 1)
+    # the warm compile is measured in a fresh process loading the cache; this process fills the cache first (in a
+    # fresh clone the small loop may not have been compiled by any test yet: cold, it takes a minute)
+    k = len(bench.MODELS) - 1
+    bench._compile_worker(k)
+    p = subprocess.run([sys.executable, "-m", "demwf.workflows.bench", "--compile-worker", str(k)], capture_output=True,
+                       text=True, timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    out = json.loads(p.stdout.strip().splitlines()[-1])
     assert out["model"] == "history/doubled/epsd2/limitForce/tangential_reduce" and out["compile_time"] < 2.0
 
 
