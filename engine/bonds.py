@@ -48,12 +48,14 @@ Arrays (grouped as ``Bd = (ids, rows, par, state, out, flag, step, opts, acc, pf
     particle ids of i and j (rows follow the particles through rebuilds).
 ``rows`` (nb, 2) int64
     their current rows (:func:`update_rows`).
-``par`` (nb, 12)
+``par`` (12, nb)
     k_n [N/m], k_t [N/m], k_tw [N m/rad], k_b [N m/rad], L0 [m], r_b [m],
-    A [m^2], B [m^4], J [m^4], c_tw [-], sigma_max [Pa], tau_max [Pa].
-``state`` (nb, 10)
+    A [m^2], B [m^4], J [m^4], c_tw [-], sigma_max [Pa], tau_max [Pa]: one row per
+    field (:func:`group` transposes the (nb, 12) table), so that a block's laws read
+    each field as a contiguous run of bonds, without a copy.
+``state`` (10, nb)
     parallel: F_n [N], F_t (3) [N], M_n [N m], M_t (3) [N m];
-    objective: n0_i (3), n0_j (3), q_rel0 (4).
+    objective: n0_i (3), n0_j (3), q_rel0 (4); one row per field as ``par``.
 ``out`` (nb, 8)
     the last evaluation: F on j (3) [N], M on j (3) [N m] (without the lever
     torque), sigma [Pa], tau [Pa].
@@ -68,8 +70,9 @@ Arrays (grouped as ``Bd = (ids, rows, par, state, out, flag, step, opts, acc, pf
     the last evaluation's force on i, torque on i and torque on j (lever
     included) [N, N m]: the first pass writes them (each thread a contiguous
     range of bonds, in blocks of ``BLK``: a scalar gather of what the law
-    reads into a flat block, the law in loops over the block that Numba
-    vectorises, a scalar write with the breakage test), the second adds them
+    reads of the particles into a flat block, the law in loops over the block
+    and the bonds' field rows of ``par`` and ``state`` that Numba vectorises,
+    a scalar write with the breakage test), the second adds them
     to the particles (each thread a range of particles, each particle its own
     bonds in ``plist`` order), so no two threads write one particle and the
     sums do not depend on the threads or the blocks (tests/test_bond_pass.py).
@@ -79,7 +82,8 @@ Arrays (grouped as ``Bd = (ids, rows, par, state, out, flag, step, opts, acc, pf
 
 Orientations (law 2 only) are quaternions (w, x, y, z) in ``P[:, 8, 0:3]``
 and ``P[:, 9, 0]``, advanced each step by :func:`rotate_quaternions` with
-the half-step angular velocity.
+the half-step angular velocity (in chunks of ``ROT`` particles gathered into
+a scratch, so that the update is vectorised).
 """
 
 from __future__ import annotations
@@ -103,11 +107,12 @@ def empty():
 
 
 def group(ids, par, state, out, flag, opts, n: int):
-    """The bond group of ``ids`` (nb, 2) with its parameters, state, output and broken flags, for ``n``
-    particles (the rows, the accumulators and the particle-to-bond lists are allocated here)."""
+    """The bond group of ``ids`` (nb, 2) with its parameters ``par`` (nb, NPAR), state ``state`` (nb, NSTATE),
+    output and broken flags, for ``n`` particles (the rows, the accumulators and the particle-to-bond lists are
+    allocated here).  The group holds the parameters and the state transposed, field by field (see ``par``)."""
     nb = ids.shape[0]
-    return (ids, np.zeros((nb, 2), np.int64), par, state, out, flag, np.full(nb, -1, np.int64), opts,
-            np.zeros((nb, 9)), np.zeros(n + 1, np.int64), np.zeros(2 * nb, np.int64))
+    return (ids, np.zeros((nb, 2), np.int64), np.ascontiguousarray(par.T), np.ascontiguousarray(state.T), out, flag,
+            np.full(nb, -1, np.int64), opts, np.zeros((nb, 9)), np.zeros(n + 1, np.int64), np.zeros(2 * nb, np.int64))
 
 
 @njit(**FLAGS)
@@ -193,20 +198,19 @@ def _rotate_threads(P, dt, nt):
         _rotate_range(t * n // nt, (t + 1) * n // nt, P, dt)
 
 
+#: particles per chunk of the quaternion update (its scratch of 7 x ROT floats stays in the L1 cache)
+ROT = 128
+
+
 @njit(**FLAGS)
 def _rotate_range(i0, i1, P, dt):
-    """:func:`rotate_quaternions` for the particle rows i0..i1."""
+    """:func:`rotate_quaternions` for the particle rows i0..i1, in chunks of ``ROT`` particles: the spins and
+    quaternions gathered into a scratch, the series' update in a loop over it that Numba vectorises (the same
+    operations as one particle at a time, so the same bits), the quaternions written back."""
+    w = np.empty(7 * ROT)
     large = 0
-    for i in range(i0, i1):
-        wx, wy, wz = P[i, 2, 0], P[i, 2, 1], P[i, 2, 2]
-        th = math.sqrt(wx * wx + wy * wy + wz * wz) * dt
-        h2 = 0.25 * th * th
-        c = 1.0 - 0.5 * h2 * (1.0 - h2 * (1.0 / 12.0) * (1.0 - h2 * (1.0 / 30.0) * (1.0 - h2 * (1.0 / 56.0))))
-        sinc = 1.0 - h2 * (1.0 / 6.0) * (1.0 - h2 * 0.05 * (1.0 - h2 * (1.0 / 42.0) * (1.0 - h2 * (1.0 / 72.0))))
-        s = 0.5 * dt * sinc  # sin(h) / |w|
-        big = 0.5 * th >= SERIES_H
-        large += big
-        _turn(P, i, wx * s, wy * s, wz * s, c, th == 0.0 or big)
+    for s in range(i0, i1, ROT):
+        large += _rotate_chunk(s, min(ROT, i1 - s), P, dt, w)
     if large == 0:
         return
     for i in range(i0, i1):
@@ -217,19 +221,57 @@ def _rotate_range(i0, i1, P, dt):
             _turn(P, i, wx * s, wy * s, wz * s, math.cos(0.5 * th), False)
 
 
+@njit(**FLAGS)
+def _rotate_chunk(s, m, P, dt, w):
+    """The series' update of rows s..s+m (a row that does not spin, or turns by ``SERIES_H`` or more, keeps its
+    quaternion here); the number of the latter."""
+    for k in range(m):
+        i = s + k
+        w[k], w[ROT + k], w[2 * ROT + k] = P[i, 2, 0], P[i, 2, 1], P[i, 2, 2]
+        w[3 * ROT + k], w[4 * ROT + k], w[5 * ROT + k], w[6 * ROT + k] = P[i, 8, 0], P[i, 8, 1], P[i, 8, 2], P[i, 9, 0]
+    large = 0
+    for k in range(m):
+        wx, wy, wz = w[k], w[ROT + k], w[2 * ROT + k]
+        th = math.sqrt(wx * wx + wy * wy + wz * wz) * dt
+        h2 = 0.25 * th * th
+        c = 1.0 - 0.5 * h2 * (1.0 - h2 * (1.0 / 12.0) * (1.0 - h2 * (1.0 / 30.0) * (1.0 - h2 * (1.0 / 56.0))))
+        sinc = 1.0 - h2 * (1.0 / 6.0) * (1.0 - h2 * 0.05 * (1.0 - h2 * (1.0 / 42.0) * (1.0 - h2 * (1.0 / 72.0))))
+        sc = 0.5 * dt * sinc  # sin(h) / |w|
+        big = 0.5 * th >= SERIES_H
+        large += big
+        keep = th == 0.0 or big
+        w0, x0, y0, z0 = w[3 * ROT + k], w[4 * ROT + k], w[5 * ROT + k], w[6 * ROT + k]
+        w1, x1, y1, z1 = _qturn(w0, x0, y0, z0, wx * sc, wy * sc, wz * sc, c)
+        w[3 * ROT + k] = w0 if keep else w1
+        w[4 * ROT + k] = x0 if keep else x1
+        w[5 * ROT + k] = y0 if keep else y1
+        w[6 * ROT + k] = z0 if keep else z1
+    for k in range(m):
+        i = s + k
+        P[i, 8, 0], P[i, 8, 1], P[i, 8, 2], P[i, 9, 0] = w[3 * ROT + k], w[4 * ROT + k], w[5 * ROT + k], w[6 * ROT + k]
+    return large
+
+
 @njit(inline="always", **FLAGS)
 def _turn(P, i, ax, ay, az, c, keep):
     """Particle i's quaternion times (c, ax, ay, az), normalised (``keep``: unchanged)."""
     w0, x0, y0, z0 = P[i, 8, 0], P[i, 8, 1], P[i, 8, 2], P[i, 9, 0]
+    w1, x1, y1, z1 = _qturn(w0, x0, y0, z0, ax, ay, az, c)
+    P[i, 8, 0] = w0 if keep else w1
+    P[i, 8, 1] = x0 if keep else x1
+    P[i, 8, 2] = y0 if keep else y1
+    P[i, 9, 0] = z0 if keep else z1
+
+
+@njit(inline="always", **FLAGS)
+def _qturn(w0, x0, y0, z0, ax, ay, az, c):
+    """(c, ax, ay, az) times the quaternion (w0, x0, y0, z0), normalised."""
     w1 = c * w0 - ax * x0 - ay * y0 - az * z0
     x1 = c * x0 + ax * w0 + ay * z0 - az * y0
     y1 = c * y0 - ax * z0 + ay * w0 + az * x0
     z1 = c * z0 + ax * y0 - ay * x0 + az * w0
     nq = 1.0 / math.sqrt(w1 * w1 + x1 * x1 + y1 * y1 + z1 * z1)
-    P[i, 8, 0] = w0 if keep else w1 * nq
-    P[i, 8, 1] = x0 if keep else x1 * nq
-    P[i, 8, 2] = y0 if keep else y1 * nq
-    P[i, 9, 0] = z0 if keep else z1 * nq
+    return w1 * nq, x1 * nq, y1 * nq, z1 * nq
 
 
 @njit(inline="always", **FLAGS)
@@ -250,11 +292,11 @@ def _rotate(q0, q1, q2, q3, vx, vy, vz):
 #: bonds per block of the first pass (a block's fields stay in the L1 cache)
 BLK = 64
 #: float fields of a block (offsets in units of BLK): the gathered inputs, then what the law computes
-(DX, DY, DZ, FI, KN, KT, KTW, KB, XL0, VIX, VIY, VIZ, WIX, WIY, WIZ, VJX, VJY, VJZ, WJX, WJY, WJZ,
- S0, S1, S2, S3, S4, S5, S6, S7, S8, S9, QA0, QA1, QA2, QA3, QB0, QB1, QB2, QB3,
+(DX, DY, DZ, FI, VIX, VIY, VIZ, WIX, WIY, WIZ, VJX, VJY, VJZ, WJX, WJY, WJZ,
+ S0, S1, S2, S3, S4, S5, S6, S7, QA0, QA1, QA2, QA3, QB0, QB1, QB2, QB3,
  NX, NY, NZ, FN, FTX, FTY, FTZ, MN, MX, MY, MZ, TBX, TBY, TBZ, FX, FY, FZ, SIG, TAU,
- XA, XRB, XB4, XJ4, XCTW, D0, D1, D2, D3, TQ, TIX, TIY, TIZ, TJX, TJY, TJZ) = tuple(k * BLK for k in range(74))
-NFIELD = 74
+ D0, D1, D2, D3, TQ, TIX, TIY, TIZ, TJX, TJY, TJZ) = tuple(k * BLK for k in range(62))
+NFIELD = 62
 #: below this tan(theta / 2) (theta = 3.4 deg) the objective law's rotation angle comes from the series of
 #: atan(t) / t to t^10, whose first omitted term, t^12 / 13 < 5e-20, is below the round-off (vectorised);
 #: above it (or for a quaternion the series cannot take) from the arc tangent
@@ -338,17 +380,18 @@ def _loads_threads(P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk, nt):
 def _loads_range(q0, q1, b, P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk):
     """The first pass over bonds q0..q1 in blocks of BLK (``b`` the block); the number broken now."""
     law = Bd[7][0]
+    par, state = Bd[2], Bd[3]
     nbroken = 0
     for s in range(q0, q1, BLK):
         m = min(BLK, q1 - s)
         _gather(s, m, b, P, I[0], Bd, Lp, hL, law, update)
-        _normal(m, b)
+        _normal(s, m, b, par)
         if law == 1:
-            _incremental(m, b, dt, update)
+            _incremental(s, m, b, par, state, dt, update)
         elif law == 2:
-            _rotations(m, b)
-            _objective(m, b)
-        _combine(m, b, law)
+            _rotations(s, m, b, state)
+            _objective(s, m, b, par, state)
+        _combine(s, m, b, par, law)
         nbroken += _write(s, m, b, I[0], Bd, law, update, step, first, nbr, pk)
     return nbroken
 
@@ -356,10 +399,10 @@ def _loads_range(q0, q1, b, P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk):
 @njit(**FLAGS)
 def _gather(s, m, b, P, rad, Bd, Lp, hL, law, update):
     """Bonds s..s+m into the block: the branch vector d = x_j - x_i (minimum image), i's share of the radius sum,
-    the law's parameters and state, and what the law reads of the particles (spins and velocities, or
-    orientations).  Harmonic bonds, which read little, take a loop of their own (without the minimum image
-    when no side is periodic)."""
-    rows, par, state = Bd[1], Bd[2], Bd[3]
+    and what the law reads of the particles (spins and velocities, or orientations).  The laws read the bonds'
+    parameters and state from their field rows directly.  Harmonic bonds, which read little, take a loop of
+    their own (without the minimum image when no side is periodic)."""
+    rows = Bd[1]
     periodic = Lp[0] > 0.0 or Lp[1] > 0.0 or Lp[2] > 0.0
     if law == 0 and not periodic:  # the minimum image is the identity: x - 0 (x > h) + 0 (x < -h) = x
         for k in range(m):
@@ -369,7 +412,6 @@ def _gather(s, m, b, P, rad, Bd, Lp, hL, law, update):
             b[DY + k] = P[c, 0, 1] - P[a, 0, 1]
             b[DZ + k] = P[c, 0, 2] - P[a, 0, 2]
             b[FI + k] = rad[a] / (rad[a] + rad[c])
-            b[KN + k], b[XL0 + k] = par[q, 0], par[q, 4]
         return
     for k in range(m):
         q = s + k
@@ -381,12 +423,6 @@ def _gather(s, m, b, P, rad, Bd, Lp, hL, law, update):
         dz = P[c, 0, 2] - P[a, 0, 2]
         b[DZ + k] = dz - Lp[2] * (dz > hL[2]) + Lp[2] * (dz < -hL[2])
         b[FI + k] = rad[a] / (rad[a] + rad[c])
-        b[KN + k], b[KT + k], b[KTW + k], b[KB + k], b[XL0 + k] = par[q, 0], par[q, 1], par[q, 2], par[q, 3], par[q, 4]
-        if law > 0:
-            b[XRB + k], b[XA + k], b[XB4 + k], b[XJ4 + k], b[XCTW + k] = (par[q, 5], par[q, 6], par[q, 7],
-                                                                           par[q, 8], par[q, 9])
-            for f in range(10):
-                b[S0 + f * BLK + k] = state[q, f]
         if law == 1 and update:
             for e in range(3):
                 b[VIX + e * BLK + k] = P[a, 1, e]
@@ -399,22 +435,26 @@ def _gather(s, m, b, P, rad, Bd, Lp, hL, law, update):
 
 
 @njit(**FLAGS)
-def _normal(m, b):
+def _normal(s, m, b, par):
     """The unit normal and the harmonic normal force F_n = k_n (L - L0) (every law's start)."""
+    kn, l0 = par[0, s:s + m], par[4, s:s + m]
     for k in range(m):
         dx, dy, dz = b[DX + k], b[DY + k], b[DZ + k]
         L = math.sqrt(dx * dx + dy * dy + dz * dz)
         b[NX + k], b[NY + k], b[NZ + k] = dx / L, dy / L, dz / L
-        b[FN + k] = b[KN + k] * (L - b[XL0 + k])
+        b[FN + k] = kn[k] * (L - l0[k])
         b[FTX + k] = b[FTY + k] = b[FTZ + k] = 0.0
         b[MN + k] = b[MX + k] = b[MY + k] = b[MZ + k] = 0.0
 
 
 @njit(**FLAGS)
-def _incremental(m, b, dt, update):
-    """The parallel bond's increments (``update``) and the projection of its stored shear force and bending
-    moment onto the current tangent plane."""
+def _incremental(s, m, b, par, state, dt, update):
+    """The parallel bond's stored loads plus their increments (``update``; without, the stored loads) into the
+    block, and the projection of the shear force and bending moment onto the current tangent plane."""
     if update:
+        knr, ktr, ktwr, kbr = par[0, s:s + m], par[1, s:s + m], par[2, s:s + m], par[3, s:s + m]
+        g0, g1, g2, g3 = state[0, s:s + m], state[1, s:s + m], state[2, s:s + m], state[3, s:s + m]
+        g4, g5, g6, g7 = state[4, s:s + m], state[5, s:s + m], state[6, s:s + m], state[7, s:s + m]
         for k in range(m):
             nx, ny, nz, fi = b[NX + k], b[NY + k], b[NZ + k], b[FI + k]
             dx, dy, dz = b[DX + k], b[DY + k], b[DZ + k]
@@ -428,15 +468,19 @@ def _incremental(m, b, dt, update):
             vn = vx * nx + vy * ny + vz * nz
             wx, wy, wz = wjx - wix, wjy - wiy, wjz - wiz
             wn = wx * nx + wy * ny + wz * nz
-            kn, kt, ktw, kb = b[KN + k], b[KT + k], b[KTW + k], b[KB + k]
-            b[S0 + k] += kn * vn * dt
-            b[S1 + k] += kt * (vx - vn * nx) * dt
-            b[S2 + k] += kt * (vy - vn * ny) * dt
-            b[S3 + k] += kt * (vz - vn * nz) * dt
-            b[S4 + k] += ktw * wn * dt
-            b[S5 + k] += kb * (wx - wn * nx) * dt
-            b[S6 + k] += kb * (wy - wn * ny) * dt
-            b[S7 + k] += kb * (wz - wn * nz) * dt
+            kn, kt, ktw, kb = knr[k], ktr[k], ktwr[k], kbr[k]
+            b[S0 + k] = g0[k] + kn * vn * dt
+            b[S1 + k] = g1[k] + kt * (vx - vn * nx) * dt
+            b[S2 + k] = g2[k] + kt * (vy - vn * ny) * dt
+            b[S3 + k] = g3[k] + kt * (vz - vn * nz) * dt
+            b[S4 + k] = g4[k] + ktw * wn * dt
+            b[S5 + k] = g5[k] + kb * (wx - wn * nx) * dt
+            b[S6 + k] = g6[k] + kb * (wy - wn * ny) * dt
+            b[S7 + k] = g7[k] + kb * (wz - wn * nz) * dt
+    else:
+        for f in range(8):
+            for k in range(m):
+                b[S0 + f * BLK + k] = state[f, s + k]
     for k in range(m):
         nx, ny, nz = b[NX + k], b[NY + k], b[NZ + k]
         s1, s2, s3, s5, s6, s7 = b[S1 + k], b[S2 + k], b[S3 + k], b[S5 + k], b[S6 + k], b[S7 + k]
@@ -456,15 +500,16 @@ def _incremental(m, b, dt, update):
 
 
 @njit(**FLAGS)
-def _rotations(m, b):
+def _rotations(s, m, b, state):
     """The objective law's rotation since bonding, in i's frame: the rotation vector of q_d = (q_i^* q_j)
     q_rel0^*, angle in [0, pi].  With t = tan(theta / 2) = |q_d's vector| / q_d's scalar (sign made positive),
     theta / sin(theta / 2) = (2 / cos(theta / 2)) atan(t) / t: the series below ``SERIES_T`` in a vectorised
     loop, the arc tangent in a second loop for the rest."""
+    p0, p1, p2, p3 = state[6, s:s + m], state[7, s:s + m], state[8, s:s + m], state[9, s:s + m]
     for k in range(m):
         qa0, qa1, qa2, qa3 = b[QA0 + k], b[QA1 + k], b[QA2 + k], b[QA3 + k]
         r0, r1, r2, r3 = _qmul(qa0, -qa1, -qa2, -qa3, b[QB0 + k], b[QB1 + k], b[QB2 + k], b[QB3 + k])
-        d0, d1, d2, d3 = _qmul(r0, r1, r2, r3, b[S6 + k], -b[S7 + k], -b[S8 + k], -b[S9 + k])
+        d0, d1, d2, d3 = _qmul(r0, r1, r2, r3, p0[k], -p1[k], -p2[k], -p3[k])
         sg = -1.0 if d0 < 0.0 else 1.0
         d0, d1, d2, d3 = sg * d0, sg * d1, sg * d2, sg * d3
         t = math.sqrt(d1 * d1 + d2 * d2 + d3 * d3) / d0
@@ -481,32 +526,35 @@ def _rotations(m, b):
 
 
 @njit(**FLAGS)
-def _objective(m, b):
+def _objective(s, m, b, par, state):
     """The objective law's shear force (the material points' offset normal to n) and moments (the rotation
     vector split into twist and bending)."""
+    ktr, ktwr, kbr, l0 = par[1, s:s + m], par[2, s:s + m], par[3, s:s + m], par[4, s:s + m]
+    g0, g1, g2, g3, g4, g5 = (state[0, s:s + m], state[1, s:s + m], state[2, s:s + m], state[3, s:s + m],
+                              state[4, s:s + m], state[5, s:s + m])
     for k in range(m):
         nx, ny, nz, fi = b[NX + k], b[NY + k], b[NZ + k], b[FI + k]
         qa0, qa1, qa2, qa3 = b[QA0 + k], b[QA1 + k], b[QA2 + k], b[QA3 + k]
-        nix, niy, niz = _rotate(qa0, qa1, qa2, qa3, b[S0 + k], b[S1 + k], b[S2 + k])
-        njx, njy, njz = _rotate(b[QB0 + k], b[QB1 + k], b[QB2 + k], b[QB3 + k], b[S3 + k], b[S4 + k], b[S5 + k])
-        L0 = b[XL0 + k]
+        nix, niy, niz = _rotate(qa0, qa1, qa2, qa3, g0[k], g1[k], g2[k])
+        njx, njy, njz = _rotate(b[QB0 + k], b[QB1 + k], b[QB2 + k], b[QB3 + k], g3[k], g4[k], g5[k])
+        L0 = l0[k]
         li = fi * L0
         lj = L0 - li
         ux = b[DX + k] - li * nix - lj * njx
         uy = b[DY + k] - li * niy - lj * njy
         uz = b[DZ + k] - li * niz - lj * njz
         un = ux * nx + uy * ny + uz * nz
-        kt = b[KT + k]
+        kt = ktr[k]
         b[FTX + k], b[FTY + k], b[FTZ + k] = kt * (ux - un * nx), kt * (uy - un * ny), kt * (uz - un * nz)
         tx, ty, tz = _rotate(qa0, qa1, qa2, qa3, b[TBX + k], b[TBY + k], b[TBZ + k])
         tn = tx * nx + ty * ny + tz * nz
-        b[MN + k] = b[KTW + k] * tn
-        kb = b[KB + k]
+        b[MN + k] = ktwr[k] * tn
+        kb = kbr[k]
         b[MX + k], b[MY + k], b[MZ + k] = kb * (tx - tn * nx), kb * (ty - tn * ny), kb * (tz - tn * nz)
 
 
 @njit(**FLAGS)
-def _combine(m, b, law):
+def _combine(s, m, b, par, law):
     """F = F_n n + F_t, the twist added to the moment, and (laws with a section) the stresses sigma and tau."""
     for k in range(m):
         nx, ny, nz, Fn, Mn = b[NX + k], b[NY + k], b[NZ + k], b[FN + k], b[MN + k]
@@ -524,14 +572,15 @@ def _combine(m, b, law):
         b[TJY + k] = -My - (cjz * Fx - cjx * Fz)
         b[TJZ + k] = -Mz - (cjx * Fy - cjy * Fx)
     if law > 0:
+        rbr, ar, b4r, j4r, ctwr = par[5, s:s + m], par[6, s:s + m], par[7, s:s + m], par[8, s:s + m], par[9, s:s + m]
         for k in range(m):
             nx, ny, nz, Fn, Mn = b[NX + k], b[NY + k], b[NZ + k], b[FN + k], b[MN + k]
             Mx, My, Mz = b[MX + k], b[MY + k], b[MZ + k]
             Ftx, Fty, Ftz = b[FTX + k], b[FTY + k], b[FTZ + k]
-            A, rb = b[XA + k], b[XRB + k]
+            A, rb = ar[k], rbr[k]
             Mt = math.sqrt((Mx - Mn * nx) ** 2 + (My - Mn * ny) ** 2 + (Mz - Mn * nz) ** 2)
-            b[SIG + k] = Fn / A + Mt * rb / b[XB4 + k]
-            b[TAU + k] = math.sqrt(Ftx * Ftx + Fty * Fty + Ftz * Ftz) / A + b[XCTW + k] * abs(Mn) * rb / b[XJ4 + k]
+            b[SIG + k] = Fn / A + Mt * rb / b4r[k]
+            b[TAU + k] = math.sqrt(Ftx * Ftx + Fty * Fty + Ftz * Ftz) / A + ctwr[k] * abs(Mn) * rb / j4r[k]
 
 
 @njit(**FLAGS)
@@ -549,7 +598,7 @@ def _write(s, m, b, rad, Bd, law, update, step, first, nbr, pk):
             continue
         if law == 1:
             for f in range(8):
-                state[q, f] = b[S0 + f * BLK + k]
+                state[f, q] = b[S0 + f * BLK + k]
         Fx, Fy, Fz = b[FX + k], b[FY + k], b[FZ + k]
         Mx, My, Mz = b[MX + k], b[MY + k], b[MZ + k]
         if law > 0:
@@ -557,8 +606,8 @@ def _write(s, m, b, rad, Bd, law, update, step, first, nbr, pk):
             out[q, 6], out[q, 7] = sigma, tau
             # sigma / sigma_max >= 1 exactly when sigma >= sigma_max (a correctly rounded quotient of positive
             # numbers), so the ratios are computed for a breaking bond only
-            if update and (sigma >= par[q, 10] or tau >= par[q, 11]):
-                rs, rt = sigma / par[q, 10], tau / par[q, 11]
+            if update and (sigma >= par[10, q] or tau >= par[11, q]):
+                rs, rt = sigma / par[10, q], tau / par[11, q]
                 flag[q] = 1 if rs >= rt else 2
                 bstep[q] = step
                 nbroken += 1

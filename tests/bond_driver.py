@@ -29,7 +29,7 @@ def rigid_rotation(law, axis, steps_per_turn, turns, preload=True, r=1e-4, L0=2.
     Bd = kernel_arrays(model, table, np.array([1, 2]), x0)
     if preload:  # a loaded bond: shear along x, tension, a bending and a twisting moment (in the start frame)
         if law == "parallel":
-            Bd[3][0, :8] = (1e-4, 2e-4, 0.0, 0.0, 3e-9, 0.0, 5e-9, 0.0)
+            Bd[3][:8, 0] = (1e-4, 2e-4, 0.0, 0.0, 3e-9, 0.0, 5e-9, 0.0)
         else:  # the same loads as a deformation against the bonding state (n0_j tilted, reference twisted)
             kn, kt = model.stiffnesses()["axial"], model.stiffnesses()["shear"]
             kb, ktw = model.stiffnesses()["bending"], model.stiffnesses()["twisting"]
@@ -37,12 +37,12 @@ def rigid_rotation(law, axis, steps_per_turn, turns, preload=True, r=1e-4, L0=2.
             Bd = kernel_arrays(model, table, np.array([1, 2]), x0)
             lj = 0.5 * table.length[0]
             t = 2e-4 / kt / lj  # tilt of j's reference direction that gives a shear displacement along x
-            Bd[3][0, 3:6] = (-math.sin(t), 0.0, math.cos(t))
+            Bd[3][3:6, 0] = (-math.sin(t), 0.0, math.cos(t))
             # reference relative orientation: j turned by -(bend about y, twist about z) so the deviation is +
             th = np.array([0.0, 5e-9 / kb, 3e-9 / ktw])
             ang = np.linalg.norm(th)
             q = np.concatenate([[math.cos(ang / 2)], math.sin(ang / 2) * th / ang])
-            Bd[3][0, 6:10] = qconj(q)
+            Bd[3][6:10, 0] = qconj(q)
     dt = 2 * math.pi / w / steps_per_turn
     dth = w * dt
     P = np.zeros((2, 10, 3))

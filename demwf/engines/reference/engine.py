@@ -215,7 +215,7 @@ def _final_bonds(scene, sysm):
     ids_q, q = sysm.orientations()
     q_of_id = dict(zip(ids_q.tolist(), q))
     Bd = sysm.bonds
-    state = rebase_state(scene.bond_model, Bd[0], Bd[3], q_of_id)
+    state = rebase_state(scene.bond_model, Bd[0], Bd[3].T, q_of_id)  # the kernels hold it field by field
     t = scene.bonds
     return bondlib.BondTable(t.i, t.j, t.length, state, Bd[5])
 
