@@ -292,11 +292,11 @@ def _rotate(q0, q1, q2, q3, vx, vy, vz):
 #: bonds per block of the first pass (a block's fields stay in the L1 cache)
 BLK = 64
 #: float fields of a block (offsets in units of BLK): the gathered inputs, then what the law computes
-(DX, DY, DZ, FI, VIX, VIY, VIZ, WIX, WIY, WIZ, VJX, VJY, VJZ, WJX, WJY, WJZ,
+(DX, DY, DZ, FI, VX, VY, VZ, WX, WY, WZ,
  S0, S1, S2, S3, S4, S5, S6, S7, QA0, QA1, QA2, QA3, QB0, QB1, QB2, QB3,
  NX, NY, NZ, FN, FTX, FTY, FTZ, MN, MX, MY, MZ, TBX, TBY, TBZ, FX, FY, FZ, SIG, TAU,
- D0, D1, D2, D3, TQ, TIX, TIY, TIZ, TJX, TJY, TJZ) = tuple(k * BLK for k in range(62))
-NFIELD = 62
+ D0, D1, D2, D3, TQ, TIX, TIY, TIZ, TJX, TJY, TJZ) = tuple(k * BLK for k in range(56))
+NFIELD = 56
 #: below this tan(theta / 2) (theta = 3.4 deg) the objective law's rotation angle comes from the series of
 #: atan(t) / t to t^10, whose first omitted term, t^12 / 13 < 5e-20, is below the round-off (vectorised);
 #: above it (or for a quaternion the series cannot take) from the arc tangent
@@ -399,7 +399,8 @@ def _loads_range(q0, q1, b, P, I, Bd, Lp, hL, dt, update, step, first, nbr, pk):
 @njit(**FLAGS)
 def _gather(s, m, b, P, rad, Bd, Lp, hL, law, update):
     """Bonds s..s+m into the block: the branch vector d = x_j - x_i (minimum image), i's share of the radius sum,
-    and what the law reads of the particles (spins and velocities, or orientations).  The laws read the bonds'
+    and what the law reads of the particles (the parallel law: the velocity of j's material point at c
+    relative to i's, and w_j - w_i; the objective law: the orientations).  The laws read the bonds'
     parameters and state from their field rows directly.  Harmonic bonds, which read little, take a loop of
     their own (without the minimum image when no side is periodic)."""
     rows = Bd[1]
@@ -417,18 +418,22 @@ def _gather(s, m, b, P, rad, Bd, Lp, hL, law, update):
         q = s + k
         a, c = rows[q, 0], rows[q, 1]
         dx = P[c, 0, 0] - P[a, 0, 0]
-        b[DX + k] = dx - Lp[0] * (dx > hL[0]) + Lp[0] * (dx < -hL[0])
+        dx = dx - Lp[0] * (dx > hL[0]) + Lp[0] * (dx < -hL[0])
         dy = P[c, 0, 1] - P[a, 0, 1]
-        b[DY + k] = dy - Lp[1] * (dy > hL[1]) + Lp[1] * (dy < -hL[1])
+        dy = dy - Lp[1] * (dy > hL[1]) + Lp[1] * (dy < -hL[1])
         dz = P[c, 0, 2] - P[a, 0, 2]
-        b[DZ + k] = dz - Lp[2] * (dz > hL[2]) + Lp[2] * (dz < -hL[2])
-        b[FI + k] = rad[a] / (rad[a] + rad[c])
-        if law == 1 and update:
-            for e in range(3):
-                b[VIX + e * BLK + k] = P[a, 1, e]
-                b[WIX + e * BLK + k] = P[a, 2, e]
-                b[VJX + e * BLK + k] = P[c, 1, e]
-                b[WJX + e * BLK + k] = P[c, 2, e]
+        dz = dz - Lp[2] * (dz > hL[2]) + Lp[2] * (dz < -hL[2])
+        fi = rad[a] / (rad[a] + rad[c])
+        b[DX + k], b[DY + k], b[DZ + k], b[FI + k] = dx, dy, dz, fi
+        if law == 1 and update:  # the velocity of j's material point at c relative to i's, and w_j - w_i
+            cix, ciy, ciz = fi * dx, fi * dy, fi * dz  # c - x_i
+            cjx, cjy, cjz = cix - dx, ciy - dy, ciz - dz  # c - x_j
+            wix, wiy, wiz = P[a, 2, 0], P[a, 2, 1], P[a, 2, 2]
+            wjx, wjy, wjz = P[c, 2, 0], P[c, 2, 1], P[c, 2, 2]
+            b[VX + k] = P[c, 1, 0] + wjy * cjz - wjz * cjy - P[a, 1, 0] - (wiy * ciz - wiz * ciy)
+            b[VY + k] = P[c, 1, 1] + wjz * cjx - wjx * cjz - P[a, 1, 1] - (wiz * cix - wix * ciz)
+            b[VZ + k] = P[c, 1, 2] + wjx * cjy - wjy * cjx - P[a, 1, 2] - (wix * ciy - wiy * cix)
+            b[WX + k], b[WY + k], b[WZ + k] = wjx - wix, wjy - wiy, wjz - wiz
         elif law == 2:
             b[QA0 + k], b[QA1 + k], b[QA2 + k], b[QA3 + k] = P[a, 8, 0], P[a, 8, 1], P[a, 8, 2], P[a, 9, 0]
             b[QB0 + k], b[QB1 + k], b[QB2 + k], b[QB3 + k] = P[c, 8, 0], P[c, 8, 1], P[c, 8, 2], P[c, 9, 0]
@@ -449,54 +454,45 @@ def _normal(s, m, b, par):
 
 @njit(**FLAGS)
 def _incremental(s, m, b, par, state, dt, update):
-    """The parallel bond's stored loads plus their increments (``update``; without, the stored loads) into the
-    block, and the projection of the shear force and bending moment onto the current tangent plane."""
+    """The parallel bond's stored loads plus their increments (``update``; without, the stored loads), with the
+    shear force and the bending moment projected onto the current tangent plane, into the block."""
+    g0, g1, g2, g3 = state[0, s:s + m], state[1, s:s + m], state[2, s:s + m], state[3, s:s + m]
+    g4, g5, g6, g7 = state[4, s:s + m], state[5, s:s + m], state[6, s:s + m], state[7, s:s + m]
     if update:
         knr, ktr, ktwr, kbr = par[0, s:s + m], par[1, s:s + m], par[2, s:s + m], par[3, s:s + m]
-        g0, g1, g2, g3 = state[0, s:s + m], state[1, s:s + m], state[2, s:s + m], state[3, s:s + m]
-        g4, g5, g6, g7 = state[4, s:s + m], state[5, s:s + m], state[6, s:s + m], state[7, s:s + m]
         for k in range(m):
-            nx, ny, nz, fi = b[NX + k], b[NY + k], b[NZ + k], b[FI + k]
-            dx, dy, dz = b[DX + k], b[DY + k], b[DZ + k]
-            cix, ciy, ciz = fi * dx, fi * dy, fi * dz  # c - x_i
-            cjx, cjy, cjz = cix - dx, ciy - dy, ciz - dz  # c - x_j
-            wix, wiy, wiz = b[WIX + k], b[WIY + k], b[WIZ + k]
-            wjx, wjy, wjz = b[WJX + k], b[WJY + k], b[WJZ + k]
-            vx = b[VJX + k] + wjy * cjz - wjz * cjy - b[VIX + k] - (wiy * ciz - wiz * ciy)
-            vy = b[VJY + k] + wjz * cjx - wjx * cjz - b[VIY + k] - (wiz * cix - wix * ciz)
-            vz = b[VJZ + k] + wjx * cjy - wjy * cjx - b[VIZ + k] - (wix * ciy - wiy * cix)
+            nx, ny, nz = b[NX + k], b[NY + k], b[NZ + k]
+            vx, vy, vz, wx, wy, wz = b[VX + k], b[VY + k], b[VZ + k], b[WX + k], b[WY + k], b[WZ + k]
             vn = vx * nx + vy * ny + vz * nz
-            wx, wy, wz = wjx - wix, wjy - wiy, wjz - wiz
             wn = wx * nx + wy * ny + wz * nz
             kn, kt, ktw, kb = knr[k], ktr[k], ktwr[k], kbr[k]
-            b[S0 + k] = g0[k] + kn * vn * dt
-            b[S1 + k] = g1[k] + kt * (vx - vn * nx) * dt
-            b[S2 + k] = g2[k] + kt * (vy - vn * ny) * dt
-            b[S3 + k] = g3[k] + kt * (vz - vn * nz) * dt
-            b[S4 + k] = g4[k] + ktw * wn * dt
-            b[S5 + k] = g5[k] + kb * (wx - wn * nx) * dt
-            b[S6 + k] = g6[k] + kb * (wy - wn * ny) * dt
-            b[S7 + k] = g7[k] + kb * (wz - wn * nz) * dt
+            _project(b, k, nx, ny, nz, g0[k] + kn * vn * dt, g1[k] + kt * (vx - vn * nx) * dt,
+                     g2[k] + kt * (vy - vn * ny) * dt, g3[k] + kt * (vz - vn * nz) * dt, g4[k] + ktw * wn * dt,
+                     g5[k] + kb * (wx - wn * nx) * dt, g6[k] + kb * (wy - wn * ny) * dt,
+                     g7[k] + kb * (wz - wn * nz) * dt)
     else:
-        for f in range(8):
-            for k in range(m):
-                b[S0 + f * BLK + k] = state[f, s + k]
-    for k in range(m):
-        nx, ny, nz = b[NX + k], b[NY + k], b[NZ + k]
-        s1, s2, s3, s5, s6, s7 = b[S1 + k], b[S2 + k], b[S3 + k], b[S5 + k], b[S6 + k], b[S7 + k]
-        p = s1 * nx + s2 * ny + s3 * nz
-        s1 -= p * nx
-        s2 -= p * ny
-        s3 -= p * nz
-        p = s5 * nx + s6 * ny + s7 * nz
-        s5 -= p * nx
-        s6 -= p * ny
-        s7 -= p * nz
-        b[S1 + k], b[S2 + k], b[S3 + k], b[S5 + k], b[S6 + k], b[S7 + k] = s1, s2, s3, s5, s6, s7
-        b[FN + k] = b[S0 + k]
-        b[FTX + k], b[FTY + k], b[FTZ + k] = s1, s2, s3
-        b[MN + k] = b[S4 + k]
-        b[MX + k], b[MY + k], b[MZ + k] = s5, s6, s7
+        for k in range(m):
+            _project(b, k, b[NX + k], b[NY + k], b[NZ + k], g0[k], g1[k], g2[k], g3[k], g4[k], g5[k], g6[k], g7[k])
+
+
+@njit(inline="always", **FLAGS)
+def _project(b, k, nx, ny, nz, s0, s1, s2, s3, s4, s5, s6, s7):
+    """The parallel bond's loads (F_n, F_t, M_n, M_t) into block slot k, F_t and M_t projected onto the plane
+    normal to n; the state to store is the same loads (S0..S7)."""
+    p = s1 * nx + s2 * ny + s3 * nz
+    s1 -= p * nx
+    s2 -= p * ny
+    s3 -= p * nz
+    p = s5 * nx + s6 * ny + s7 * nz
+    s5 -= p * nx
+    s6 -= p * ny
+    s7 -= p * nz
+    b[S0 + k], b[S1 + k], b[S2 + k], b[S3 + k] = s0, s1, s2, s3
+    b[S4 + k], b[S5 + k], b[S6 + k], b[S7 + k] = s4, s5, s6, s7
+    b[FN + k] = s0
+    b[FTX + k], b[FTY + k], b[FTZ + k] = s1, s2, s3
+    b[MN + k] = s4
+    b[MX + k], b[MY + k], b[MZ + k] = s5, s6, s7
 
 
 @njit(**FLAGS)
