@@ -34,6 +34,27 @@ def test_flexural_modulus_and_elastic_limit_recovered(noise):
     assert out["elastic_limit_deflection_low"] <= 8e-8 * (1 + 1e-9) <= out["elastic_limit_deflection_high"] * (1 + 2e-9)
     assert out["elastic_limit_stress"] == pytest.approx(3 * L * S * 8e-8 / (2 * W * H * H), rel=0.01)
     assert out["n_load_drops"] == 0 and math.isnan(out["flexural_yield"]) and "no load drop" in out["first_drop_reason"]
+    # what is read at the limit carries its interval: it holds the true values and is narrow on one sharp limit
+    assert out["elastic_limit_stable"]
+    for k, v in (("flexural_modulus", E), ("elastic_limit_stress", 3 * L * S * 8e-8 / (2 * W * H * H))):
+        assert out[f"{k}_low"] <= out[k] <= out[f"{k}_high"]
+        assert out[f"{k}_low"] <= v * 1.01 and out[f"{k}_high"] >= v * 0.99 and out[f"{k}_high"] < 1.05 * out[f"{k}_low"]
+
+
+def test_an_ambiguous_limit_widens_the_flexural_modulus_interval():
+    """Two kinks of near-equal weight: 80 % of the record puts the limit at the first, the whole at the second;
+    the modulus interval holds both fits' moduli and the limit is flagged unstable."""
+    S = euler_stiffness()
+    d = np.linspace(0, 3e-7, 300)
+    F = S * d - 0.4 * S * np.maximum(d - 0.6e-7, 0) - 0.47 * S * np.maximum(d - 2.2e-7, 0)
+    loading = np.ones(len(d), bool)
+    whole, part = bd.curve(d, F, L, W, H, loading, ~loading), bd.curve(d[d <= 2.4e-7], F[d <= 2.4e-7], L, W, H,
+                                                                        loading[d <= 2.4e-7], ~loading[d <= 2.4e-7])
+    assert whole["elastic_limit_deflection"] > 2e-7 and part["elastic_limit_deflection"] < 0.8e-7
+    assert not whole["elastic_limit_stable"]
+    for Ef in (whole["flexural_modulus"], part["flexural_modulus"]):
+        assert whole["flexural_modulus_low"] <= Ef * (1 + 1e-9) and whole["flexural_modulus_high"] >= Ef * (1 - 1e-9)
+    assert whole["flexural_modulus_high"] > 1.3 * whole["flexural_modulus_low"]
 
 
 def test_timoshenko_inverts_the_shear_deflection():

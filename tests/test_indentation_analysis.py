@@ -130,3 +130,35 @@ def test_not_a_power_law_is_not_resolved():
     F = 1.31e-4 - 8e-5 / (1 + np.exp(-(x - 0.15) / 0.05))  # a sigmoid drop, no power law
     out = ind.oliver_pharr(h, F, R)
     assert not out["resolved"] and "not a power law" in out["unloading_reason"]
+
+
+@pytest.mark.parametrize("noise", [0.0, 0.01])
+def test_properties_at_the_limit_carry_its_interval(noise):
+    """One sharp limit: every window finds it, and the stiffness, modulus and Tabor yield intervals hold the
+    values at the true limit and stay narrow."""
+    rng = np.random.default_rng(3)
+    h = np.linspace(0, 4e-4, 400)
+    F = hinge(h) + noise * 2.0 * rng.standard_normal(len(h))
+    o = ind.elastic_limit(h, F, R=R)
+    assert o["elastic_limit_stable"]
+    true = {"indentation_stiffness": 2.0e4, "indentation_modulus": ind.indentation_modulus(2.0e4, 1e-4, R),
+            "tabor_yield": 2.0 / float(ind.projected_area(1e-4, R)) / ind.TABOR}
+    for k, v in true.items():
+        assert o[f"{k}_low"] <= o[k] <= o[f"{k}_high"]
+        # the interval is the limit's share only (the slope's own scatter is in its stderr): within 1 % here
+        assert o[f"{k}_low"] <= v * 1.01 and o[f"{k}_high"] >= v * 0.99, k
+        assert o[f"{k}_high"] - o[f"{k}_low"] < 0.05 * v, k
+
+
+def test_an_ambiguous_limit_widens_the_modulus_interval():
+    """Two kinks of near-equal weight: the fits of 80 % of the record choose the first, the whole record the
+    second; the modulus interval holds both moduli and the limit is flagged unstable."""
+    h = np.linspace(0, 3e-4, 300)
+    F = 3e4 * h - 1.2e4 * np.maximum(h - 0.6e-4, 0) - 1.4e4 * np.maximum(h - 2.2e-4, 0)
+    whole, part = ind.elastic_limit(h, F, R=R), ind.elastic_limit(h, F, R=R, fit_to=0.8)
+    assert whole["elastic_limit_depth"] > 1.8e-4 and part["elastic_limit_depth"] < 0.8e-4
+    assert not whole["elastic_limit_stable"]
+    for E in (whole["indentation_modulus"], part["indentation_modulus"]):
+        assert whole["indentation_modulus_low"] <= E * (1 + 1e-9)
+        assert whole["indentation_modulus_high"] >= E * (1 - 1e-9)
+    assert whole["indentation_modulus_high"] > 1.5 * whole["indentation_modulus_low"]

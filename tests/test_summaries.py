@@ -54,3 +54,17 @@ def test_show_several_runs_and_a_bad_one(tmp_path):
                        capture_output=True, text=True)
     assert p.returncode == 2 and "missing" in p.stderr and "no such file or directory" in p.stderr
     assert "Traceback" not in p.stderr
+
+
+def test_show_prints_the_interval_a_property_inherits_from_the_elastic_limit(capsys):
+    """A summary value with ``_low`` / ``_high`` is printed with its interval; one without, or with NaN bounds,
+    alone."""
+    from demwf.cli.common import print_summary
+
+    s = {"experiment": "indent-bed", "run_dir": "x", "indentation_modulus": 1612.0,
+         "indentation_modulus_low": 1574.0, "indentation_modulus_high": 1647.0, "tabor_yield": 210.6,
+         "tabor_yield_low": math.nan, "tabor_yield_high": math.nan, "max_force": 7e-4}
+    print_summary(s)
+    lines = {ln.split()[0]: ln for ln in capsys.readouterr().out.splitlines()[1:]}
+    assert "[1574, 1647] (elastic-limit fit, 95 %)" in lines["indentation_modulus"]
+    assert "[" not in lines["tabor_yield"] and "[" not in lines["max_force"]

@@ -90,7 +90,7 @@ import math
 
 import numpy as np
 
-from demwf.analysis.curves import toe_segmented_fit
+from demwf.analysis.curves import limit_profile, toe_segmented_fit, value_range
 from demwf.physics.contacts import contacts, separation
 
 
@@ -529,13 +529,13 @@ def curve(d, F, l, w, h, loading, unloading, poisson: float = 0.25, min_drop: fl
     """
     d, F = np.asarray(d, float), np.asarray(F, float)
     dl, Fl = d[loading], F[loading]
-    fit = toe_segmented_fit(dl, Fl)
+    fit, fit_x, fit_y = toe_segmented_fit(dl, Fl), dl, Fl
     # the elastic part ends at the first load drop at the latest: fit again up to it
     dr = load_drops(dl[dl >= fit["toe_end"]], Fl[dl >= fit["toe_end"]], min_drop=min_drop, n_sigma=n_sigma)
     if dr["drops"]:
         upto = dl <= dr["drops"][0]["deflection"]
         try:
-            fit = toe_segmented_fit(dl[upto], Fl[upto])
+            fit, fit_x, fit_y = toe_segmented_fit(dl[upto], Fl[upto]), dl[upto], Fl[upto]
         except ValueError:
             pass  # too few samples before the first drop: keep the fit of the whole curve
     S, x0 = fit["slope"], fit["zero_offset"]
@@ -549,6 +549,12 @@ def curve(d, F, l, w, h, loading, unloading, poisson: float = 0.25, min_drop: fl
            "flexural_modulus": flexural_modulus(S, l, w, h),
            "flexural_modulus_timoshenko": timoshenko_modulus(S, l, w, h, poisson),
            "elastic_limit_stress": float(flexural_stress(fit["breakpoint_force"], l, w, h))}
+    # what is read at the elastic limit inherits its interval: the range over the fits constrained at each
+    # breakpoint inside the limit's 95 % interval (NaN without a limit)
+    prof, out["elastic_limit_stable"] = limit_profile(toe_segmented_fit, fit_x, fit_y, fit)
+    for name, v in (("flexural_stiffness", prof["slope"]), ("flexural_modulus", flexural_modulus(prof["slope"], l, w, h)),
+                    ("elastic_limit_stress", flexural_stress(prof["force"], l, w, h))):
+        out[f"{name}_low"], out[f"{name}_high"] = value_range(v)
     after = dl >= fit["toe_end"]
     dr = load_drops(dl[after] - x0, Fl[after], min_drop=min_drop, n_sigma=n_sigma)
     drops = [{k: v for k, v in x.items() if not k.startswith("index")} for x in dr["drops"]]

@@ -12,6 +12,10 @@
   toe compensation of flexural tests (ASTM D790, ISO 178: the elastic line
   extended to zero force defines the corrected zero).  A first segment
   steeper than ``toe_ratio`` of the elastic slope is no toe.
+* :func:`limit_profile` — the fits constrained at each breakpoint inside
+  the limit's interval, and the fits of smaller windows: what a property
+  read at the limit (a stiffness, a modulus, a stress) is evaluated over to
+  get the interval it inherits from the limit.
 * :func:`phases` — loading and unloading samples of a record in time order.
 * :func:`read_xy_table` — two columns from a CSV with a header or a
   whitespace-separated number table such as a LIGGGHTS ``fix print`` file.
@@ -100,7 +104,10 @@ def segmented_fit(x, y, fit_to: float = 1.0, min_points: int = 5) -> dict:
         interval), ``breakpoint_force`` [N] (the fitted force there),
         ``slope`` [N/m] (first segment), ``slope_stderr`` [N/m] (of a straight
         line through the samples before the breakpoint), ``post_slope``
-        [N/m], ``samples_before``, ``limit`` (bool).  When two segments do
+        [N/m], ``samples_before``, ``limit`` (bool), ``profile`` (the fit
+        constrained at each breakpoint inside the interval: a dict of arrays
+        ``breakpoint``, ``slope`` and ``force``, from which a property that
+        depends on the limit gets its own interval).  When two segments do
         not fit significantly better than one line (F test, 95 %) or the
         slope changes by less than MIN_CHANGE, the curve has no elastic limit
         within the record: ``limit`` is False, the breakpoint numbers are NaN
@@ -148,10 +155,71 @@ def segmented_fit(x, y, fit_to: float = 1.0, min_points: int = 5) -> dict:
     if not _significant(sse_l, sse_b, 2, n, 4, abs(D) / max(abs(S), abs(S + D), 1e-300)):
         nan = math.nan
         return {"breakpoint": nan, "breakpoint_force": nan, "breakpoint_low": nan, "breakpoint_high": nan,
-                "slope": S_l, "slope_stderr": se_l, "post_slope": nan, "samples_before": n, "limit": False}
+                "slope": S_l, "slope_stderr": se_l, "post_slope": nan, "samples_before": n, "limit": False,
+                "profile": _profile([nan], [S_l], [nan])}
+    fits = [(bi, _hinge_sse(x, y, bi)[1]) for bi in np.append(inside, b)]
+    profile = _profile([bi for bi, _ in fits], [c[1] for _, c in fits], [c[0] + c[1] * bi for bi, c in fits])
     return {"breakpoint": float(b), "breakpoint_force": c0 + S * b, "breakpoint_low": low, "breakpoint_high": high,
             "slope": S, "slope_stderr": stderr, "post_slope": S + D, "samples_before": int(before.sum()),
-            "limit": True}
+            "limit": True, "profile": profile}
+
+
+#: smaller fit windows (fractions of the largest abscissa) whose fits also bound what is read at the elastic limit
+WINDOWS = (0.8, 0.9)
+
+
+def limit_profile(fit, x, y, main: dict, windows=WINDOWS) -> tuple[dict, bool]:
+    """The elastic limit's profile over its 95 % interval and over smaller fit windows, and whether it is stable.
+
+    A loading curve that softens gradually has no sharp limit: the fitted breakpoint can jump between two
+    near-equal minima when the fitted part shrinks by a tenth (E2 full beds: 59 or 205 um on one bed).  A
+    property read at the limit is then only known to within what those fits give.
+
+    Parameters
+    ----------
+    fit : callable
+        The fit, ``fit(x, y, fit_to=w)`` (:func:`segmented_fit`, :func:`toe_segmented_fit`).
+    x, y : arrays
+        The samples ``main`` was fitted to.
+    main : dict
+        The fit of all of them.
+    windows : tuple of float
+        The other fit windows.
+
+    Returns
+    -------
+    profile : dict
+        ``main``'s profile joined with each window's (``breakpoint``, ``slope``, ``force`` arrays).
+    stable : bool
+        The 95 % interval of every window that finds a limit overlaps ``main``'s (and none finds one where
+        ``main`` has none; a smaller window may well miss a limit near the end of the record).
+    """
+    parts, stable = [main["profile"]], True
+    for w in windows:
+        try:
+            o = fit(x, y, fit_to=w)
+        except ValueError:  # too few samples in the window
+            continue
+        parts.append(o["profile"])
+        if o["limit"] and not (main["limit"] and o["breakpoint_high"] >= main["breakpoint_low"]
+                               and o["breakpoint_low"] <= main["breakpoint_high"]):
+            stable = False
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}, stable
+
+
+def value_range(values) -> tuple[float, float]:
+    """(min, max) of the finite ``values``; NaN, NaN when there are none."""
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    return (float(v.min()), float(v.max())) if len(v) else (math.nan, math.nan)
+
+
+def _profile(breakpoints, slopes, forces) -> dict:
+    """The fit constrained at each breakpoint inside its 95 % interval: ``breakpoint`` [m], the elastic ``slope``
+    [N/m] and the fitted ``force`` there [N], as arrays (what a property that depends on the elastic limit is
+    evaluated over to give its own interval; without a limit, the line's slope with NaN breakpoint and force)."""
+    return {"breakpoint": np.asarray(breakpoints, float), "slope": np.asarray(slopes, float),
+            "force": np.asarray(forces, float)}
 
 
 def _sse_basis(x, y, knots):
@@ -212,7 +280,8 @@ def toe_segmented_fit(x, y, fit_to: float = 1.0, min_points: int = 5, toe_ratio:
             nan = math.nan
             return {"breakpoint": nan, "breakpoint_force": nan, "breakpoint_low": nan, "breakpoint_high": nan,
                     "slope": Sr, "slope_stderr": se, "post_slope": nan, "samples_before": int(rest.sum()),
-                    "limit": False, "toe": True, "toe_end": b1, "zero_offset": -c / Sr if Sr > 0 else 0.0}
+                    "limit": False, "toe": True, "toe_end": b1, "zero_offset": -c / Sr if Sr > 0 else 0.0,
+                    "profile": _profile([nan], [Sr], [nan])}
         if two["limit"]:
             x0 = two["breakpoint"] - two["breakpoint_force"] / two["slope"] if two["slope"] > 0 else 0.0
         else:
@@ -226,12 +295,15 @@ def toe_segmented_fit(x, y, fit_to: float = 1.0, min_points: int = 5, toe_ratio:
     cm, *_ = np.linalg.lstsq(X, y[mid], rcond=None)
     rm = y[mid] - X @ cm
     stderr = float(math.sqrt((rm @ rm) / max(b - a - 1, 1) * np.linalg.inv(X.T @ X)[1, 1]))
+    fits = [(bj, _sse_basis(x, y, (b1, bj))[1]) for bj in np.append(inside, b2)]
+    profile = _profile([bj for bj, _ in fits], [c[1] + c[2] for _, c in fits],
+                       [c[0] + c[1] * b1 + (c[1] + c[2]) * (bj - b1) for bj, c in fits])
     return {"breakpoint": b2, "breakpoint_force": float(y1 + S * (b2 - b1)),
             "breakpoint_low": float(min(inside.min(), b2)) if len(inside) else b2,
             "breakpoint_high": float(max(inside.max(), b2)) if len(inside) else b2,
             "slope": float(S), "slope_stderr": stderr, "post_slope": float(S + D2),
             "samples_before": int(b - a), "limit": True, "toe": toe, "toe_end": b1,
-            "zero_offset": float(b1 - y1 / S) if S > 0 else 0.0}
+            "zero_offset": float(b1 - y1 / S) if S > 0 else 0.0, "profile": profile}
 
 
 def phases(h) -> tuple[np.ndarray, np.ndarray]:

@@ -11,7 +11,10 @@ What each function computes, and from which source:
   objectively: a continuous two-segment linear fit with a 95 % interval of
   the breakpoint (:func:`.curves.segmented_fit`: segmented regression,
   Muggeo 2003; Hudson 1966).  The slope of the first segment is the loading
-  stiffness ``S``.
+  stiffness ``S``.  What is read at the limit (``S``, the modulus, Tabor's
+  yield) gets the interval it inherits from the limit's: its range over the
+  fits constrained at each breakpoint inside the limit's interval and over
+  the fits of smaller windows (:func:`.curves.limit_profile`).
 * :func:`projected_area` — the source's area function ``A = pi (2 R h - h^2)``
   (the cylinder treated as a cross-section of a spherical indentation), with
   ``indentation_modulus`` ``E = sqrt(pi) / (2 sqrt(A)) S`` (Oliver & Pharr
@@ -41,7 +44,7 @@ import math
 
 import numpy as np
 
-from demwf.analysis.curves import segmented_fit
+from demwf.analysis.curves import limit_profile, segmented_fit, value_range
 
 #: the Mesarovic–Fleck ratio a/R at which plasticity is fully developed
 MESAROVIC_FLECK = 0.16
@@ -71,8 +74,9 @@ def mesarovic_fleck_depth(R) -> float:
     return R - math.sqrt(R * R - (MESAROVIC_FLECK * R) ** 2)
 
 
-def elastic_limit(h, F, fit_to: float = 1.0, min_points: int = 5) -> dict:
-    """The elastic limit of a loading curve by a continuous two-segment fit (:func:`.curves.segmented_fit`).
+def elastic_limit(h, F, fit_to: float = 1.0, min_points: int = 5, R: float | None = None) -> dict:
+    """The elastic limit of a loading curve by a continuous two-segment fit (:func:`.curves.segmented_fit`),
+    and what is read at it, each with the interval it inherits from the limit's.
 
     Parameters
     ----------
@@ -82,6 +86,8 @@ def elastic_limit(h, F, fit_to: float = 1.0, min_points: int = 5) -> dict:
         Fit the samples up to this fraction of the largest depth.
     min_points : int
         At least this many samples on each side of the breakpoint.
+    R : float, optional
+        Indenter radius [m]: also the source's modulus and Tabor's yield at the limit.
 
     Returns
     -------
@@ -92,14 +98,35 @@ def elastic_limit(h, F, fit_to: float = 1.0, min_points: int = 5) -> dict:
         ``indentation_stiffness_stderr`` [N/m], ``post_yield_stiffness``
         [N/m], ``elastic_samples``, ``elastic_limit_reached`` (False, with NaN
         limit numbers and the slope of one line, when two segments do not fit
-        significantly better than one).
+        significantly better than one); with ``R``, ``indentation_modulus``
+        [Pa] (:func:`indentation_modulus` at the limit) and ``tabor_yield``
+        [Pa].  Each of the stiffness, modulus and yield has ``_low`` /
+        ``_high``: its range over the fits constrained at each breakpoint
+        inside the limit's 95 % interval and over the fits of 0.8 and 0.9 of
+        the record (:func:`.curves.limit_profile`; NaN without a limit).  A
+        property read at the limit inherits the limit's uncertainty; this
+        interval is that uncertainty, beside the replicates' statistical
+        one.  ``elastic_limit_stable``: the smaller windows' limits have
+        intervals that overlap its.
     """
     o = segmented_fit(h, F, fit_to=fit_to, min_points=min_points)
-    return {"elastic_limit_depth": o["breakpoint"], "elastic_limit_force": o["breakpoint_force"],
-            "elastic_limit_depth_low": o["breakpoint_low"], "elastic_limit_depth_high": o["breakpoint_high"],
-            "indentation_stiffness": o["slope"], "indentation_stiffness_stderr": o["slope_stderr"],
-            "post_yield_stiffness": o["post_slope"], "elastic_samples": o["samples_before"],
-            "elastic_limit_reached": o["limit"]}
+    out = {"elastic_limit_depth": o["breakpoint"], "elastic_limit_force": o["breakpoint_force"],
+           "elastic_limit_depth_low": o["breakpoint_low"], "elastic_limit_depth_high": o["breakpoint_high"],
+           "indentation_stiffness": o["slope"], "indentation_stiffness_stderr": o["slope_stderr"],
+           "post_yield_stiffness": o["post_slope"], "elastic_samples": o["samples_before"],
+           "elastic_limit_reached": o["limit"]}
+    laws = {"indentation_stiffness": lambda b, S, f: S}
+    if R is not None:
+        hy = out["elastic_limit_depth"]
+        out["indentation_modulus"] = indentation_modulus(out["indentation_stiffness"], hy, R)
+        out["tabor_yield"] = out["elastic_limit_force"] / float(projected_area(hy, R)) / TABOR
+        laws.update(indentation_modulus=lambda b, S, f: indentation_modulus(S, b, R),
+                    tabor_yield=lambda b, S, f: f / float(projected_area(b, R)) / TABOR)
+    prof, out["elastic_limit_stable"] = limit_profile(segmented_fit, h, F, o)
+    for name, law in laws.items():
+        v = [law(*x) for x in zip(prof["breakpoint"], prof["slope"], prof["force"])]
+        out[f"{name}_low"], out[f"{name}_high"] = value_range(v)
+    return out
 
 
 def oliver_pharr(h, F, R, upper: float = 0.5, eps: float = EPSILON_PARABOLOID, min_points: int = 8,
@@ -225,10 +252,7 @@ def curve(h, F, R, loading, unloading, min_recovery: float = 0.0) -> dict:
     """
     h, F = np.asarray(h, float), np.asarray(F, float)
     hl, Fl = h[loading], F[loading]
-    out = elastic_limit(hl, Fl)
-    S, hy = out["indentation_stiffness"], out["elastic_limit_depth"]
-    out["indentation_modulus"] = indentation_modulus(S, hy, R)
-    out["tabor_yield"] = out["elastic_limit_force"] / float(projected_area(hy, R)) / TABOR
+    out = elastic_limit(hl, Fl, R=R)
     hmf = mesarovic_fleck_depth(R)
     order = np.argsort(hl)
     out["mesarovic_fleck_depth"] = hmf

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import math
 from pathlib import Path
 
 from demwf import experiments
@@ -103,6 +104,9 @@ def print_summary(s: dict, keys: tuple[tuple[str, str], ...] | None = None) -> N
         elif k == "shear_plateau_force":
             extra = f"   (vs Coulomb limit: {s['plateau_rel_error']:+.2e})"
         unit = units.get(k) or ("N" if k.endswith(("_max_force", "_final_force_z")) else "")
+        lo, hi = s.get(f"{k}_low"), s.get(f"{k}_high")
+        if not extra and isinstance(lo, float) and isinstance(hi, float) and math.isfinite(lo) and math.isfinite(hi):
+            extra = f"   [{lo:.4g}, {hi:.4g}] (elastic-limit fit, 95 %)"
         print(f"  {k:28s} {fmt(s[k]):>14s} {unit}{extra}")
     bars = {k[:-len("_numerical_error_rel")]: v for k, v in s.items() if k.endswith("_numerical_error_rel")}
     if bars:
