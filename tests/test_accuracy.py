@@ -108,3 +108,27 @@ def test_a_run_at_a_recorded_setting_carries_the_records_error_bars(tmp_path):
     other = runs.run_experiment(exp, exp.resolve({"gamma": "1e10"}), engine="reference", root=tmp_path,
                                 options=opts).summary
     assert not any(k.endswith("_numerical_error_rel") for k in other)
+
+
+def test_a_record_on_one_specimen_holds_for_the_setting_and_says_so(tmp_path):
+    """A bulk record fixes its specimen (a step sweep must): the specimen is named apart from the settings, so a
+    run at the same settings on another specimen is offered the record, with the caveat printed; the shipped
+    indent-bed record refuses 5 % on its peak force's noise floor (one bed perturbed by 1e-6 scatters by 8.8 %)."""
+    import pandas as pd
+
+    t = pd.DataFrame([{"engine": "reference", "dt": v, "property": "max_force", "value": 1.0 + v, "reference": 1.0,
+                       "rel_error": v, "wall_time": 1.0 / v, "particle_steps": 1e6 / v} for v in (0.1, 0.2)])
+    rec = accuracy.make_record("impact", "dt_fraction", "reference", t.rename(columns={"dt": "dt_fraction"}),
+                               {"specimen": "/somewhere/flatten-bed/abc"}, 0.2)
+    assert rec["fixed"] == {} and rec["specimen"] == "/somewhere/flatten-bed/abc"
+    with pytest.raises(InputError, match="noise floor of max_force is 0.088"):
+        accuracy.choose(experiments.get("indent-bed"), 0.05, "reference", {}, tmp_path)
+    shipped = accuracy.records("indent-bed", "reference", tmp_path)["dt"]
+    assert shipped["specimen"] and shipped["fixed"] == {}
+    for k in ("dt", "speed"):  # the specimen is no setting a run must share: a default run gets the error bars
+        assert k not in shipped["fixed"]
+    bars = accuracy.error_bars(experiments.get("indent-bed"), experiments.get("indent-bed").resolve({}), "reference",
+                               tmp_path)
+    # the step error at the default (0.16 %) is below the floor of repeats (1.3 %): the floor is the bar
+    assert bars["indentation_stiffness_numerical_error_rel"] == pytest.approx(0.0132, abs=1e-4)
+    assert bars["max_force_numerical_error_rel"] == pytest.approx(0.0882, abs=1e-4)

@@ -53,6 +53,13 @@ def test_impact_chart_with_a_noise_floor(tmp_path):
     with pytest.raises(Exception, match="noise-from seeds: impact has no random specimen"):
         charts.speed_accuracy("impact", "dt_fraction", ["0.1", "0.2"], ["reference"], root=tmp_path / "runs",
                               noise=2, noise_from="seeds")
+    # the repeats at another point (the default, where the reference is costly to repeat): that point's floor
+    at = charts.speed_accuracy("impact", "dt_fraction", ["0.05", "0.1", "0.2"], ["reference"],
+                               root=tmp_path / "runs", out_dir=tmp_path, noise=2, noise_at="0.2")
+    assert 0 <= at["noise"]["reference:max_force"] < 1e-5 and at["noise"]["reference:max_force"] != floor
+    with pytest.raises(Exception, match=r"--noise-at 0.3: not one of the knob's values \(0.05, 0.1, 0.2"):
+        charts.speed_accuracy("impact", "dt_fraction", ["0.05", "0.1", "0.2"], ["reference"],
+                              root=tmp_path / "runs", noise=2, noise_at="0.3")
 
 
 def test_impact_chart_measures_the_integrators_order(tmp_path):

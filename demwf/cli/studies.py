@@ -50,7 +50,8 @@ def cmd_chart(args) -> int:
         return 0
     out = charts.speed_accuracy(args.experiment, knob, values, args.engine or [engines.CHART_DEFAULT], fixed, args.runs,
                                 args.workers, args.output, opts, with_auto=args.auto, reference=args.reference,
-                                noise=args.noise_floor, noise_from=args.noise_from, record=args.record)
+                                noise=args.noise_floor, noise_from=args.noise_from, record=args.record,
+                                noise_at=args.noise_at)
     print(f"chart: {out['png']}\ntable: {out['csv']}")
     if out["auto"] is not None:
         print(f"  --auto's choice (starred): {out['auto'].name} = {out['auto'].value:.4g} ({out['auto'].reason})")
@@ -108,6 +109,9 @@ def add(sub) -> None:
     p.add_argument("--noise-floor", type=int, default=0, metavar="N",
                    help="speed-accuracy: repeat the reference point N times to measure each property's noise "
                    "floor (a band; orders fitted above it)")
+    p.add_argument("--noise-at", default=None, metavar="VALUE",
+                   help="speed-accuracy: make the --noise-floor repeats at this knob value (e.g. the default) "
+                   "instead of the reference point, the costliest one")
     p.add_argument("--record", action="store_true",
                    help="speed-accuracy: store the errors as a convergence record (RUNS/convergence) for "
                    "demwf run --accuracy (the knob's default is added to the values)")

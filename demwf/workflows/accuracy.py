@@ -7,11 +7,14 @@ demwf.workflows.charts: the analytic value where the experiment has one, else th
 has no error of its own and is not offered), with the noise floor where it was measured.  ``demwf chart speed-accuracy NAME --knob K=V1,... --record`` writes one
 into ``ROOT/convergence/``; those that ship with demwf (``demwf/workflows/convergence/``) were made the same way
 (their commands and dates: docs/reports/sweeps.md).  A user's record of the same experiment, knob and engine
-replaces the shipped one.
+replaces the shipped one.  A record made on one fixed specimen (``--set specimen=``, as a step sweep of a bulk
+experiment must be) names it in ``specimen`` and holds for runs on other specimens of the same setting, which
+the plan says.
 
 A run made **at a recorded setting** (every parameter as the records held it, each knob at one of its measured
 values) gets its numerical error bars from them without any extra run (:func:`error_bars`): the summary's
-``<property>_numerical_error_rel`` is the predicted relative error of each headline property, and
+``<property>_numerical_error_rel`` is the predicted relative error of each headline property (never below the
+noise floor a record measured for it: a smaller measured error is within the scatter of repeats), and
 ``numerical_error_from`` names the records.
 
 The choice: every combination of the knobs' **measured** values (none is extrapolated beyond its record) has,
@@ -57,7 +60,10 @@ def make_record(experiment: str, knob: str, engine: str, table, fixed: dict, def
                                   else math.nan) for _, r in g.iterrows()}
         points.append({"value": float(value), "particle_steps": float(g["particle_steps"].iloc[0]),
                        "wall_time": float(g["wall_time"].iloc[0]), "errors": errors})
+    fixed = dict(fixed)
+    specimen = fixed.pop("specimen", None)  # one specimen measured, not a setting a run must share
     return {"experiment": experiment, "knob": knob, "engine": engine, "default": float(default), "fixed": fixed,
+            **({"specimen": str(specimen)} if specimen else {}),
             "noise": {p: v for (e, p), v in (noise or {}).items() if e == engine},
             "points": sorted(points, key=lambda p: p["value"]), "date": date.today().isoformat(),
             "host": platform.node() + " " + platform.processor(), "command": command}
@@ -116,7 +122,9 @@ class Plan:
                        + ", ".join(self.others) + ", so the predicted errors assume these do not change them")
         for k, r in self.records.items():
             out.append(f"  record {k}: {r['engine']}, {r['date']}, {r['host'].strip()}, values "
-                       + ", ".join(f"{p['value']:g}" for p in r["points"]))
+                       + ", ".join(f"{p['value']:g}" for p in r["points"])
+                       + (f"; measured on one specimen ({Path(r['specimen']).name}): another one's errors may "
+                          "differ by the noise floor" if r.get("specimen") else ""))
         return out
 
     def summary(self) -> dict:
@@ -163,6 +171,14 @@ def bound(prop: str, chosen: dict, base: dict, recs: dict) -> float:
     return min(totals[j] + sum(v for k, v in shifts.items() if k != j) for j in totals)
 
 
+def noise_floor(prop: str, recs: dict) -> float:
+    """The largest noise floor the records measured for ``prop`` (0 where none did): no measured error is
+    smaller than the scatter of repeats of one setting, so a predicted error is at least this."""
+    v = [r.get("noise", {}).get(prop, math.nan) for r in recs.values()]
+    v = [x for x in v if math.isfinite(x)]
+    return max(v) if v else 0.0
+
+
 def choose(exp, tolerance: float, engine: str, given: dict, root="runs") -> Plan:
     """The cheapest measured settings predicted to reach ``tolerance`` on the headline properties (see the module
     docstring); a one-line InputError where the records cannot promise it."""
@@ -200,7 +216,7 @@ def choose(exp, tolerance: float, engine: str, given: dict, root="runs") -> Plan
     w0 = min(b["wall_time"] for b in base.values())
     best, closest = None, None
     for combo in itertools.product(*options.values()):
-        errs = {prop: bound(prop, dict(zip(options, combo)), base, recs) for prop in headline}
+        errs = {prop: max(bound(prop, dict(zip(options, combo)), base, recs), noise_floor(prop, recs)) for prop in headline}
         ratio = math.prod(p["particle_steps"] / base[n]["particle_steps"] for n, p in zip(options, combo))
         wratio = math.prod(p["wall_time"] / base[n]["wall_time"] for n, p in zip(options, combo))
         worst = max(errs.values()) if all(math.isfinite(v) for v in errs.values()) else math.inf
@@ -247,7 +263,7 @@ def error_bars(exp, params: dict, engine: str, root="runs") -> dict:
         base = {n: _default_point(r) for n, r in recs.items()}
     except InputError:
         return {}
-    out = {f"{k}_numerical_error_rel": bound(k, chosen, base, recs) for k in headline}
+    out = {f"{k}_numerical_error_rel": max(bound(k, chosen, base, recs), noise_floor(k, recs)) for k in headline}
     out = {k: v for k, v in out.items() if math.isfinite(v)}
     if out:
         out["numerical_error_from"] = "; ".join(f"record over {n} ({r['engine']}, {r['date']})"

@@ -142,6 +142,14 @@ def order(knob_values, err, noise: float | None = None) -> float:
     return float(np.polyfit(np.log(x[sel]), np.log(e[sel]), 1)[0])
 
 
+def _same(a, b) -> bool:
+    """Two knob values as text: equal as numbers where both are, else as text."""
+    try:
+        return math.isclose(float(a), float(b), rel_tol=1e-9)
+    except ValueError:
+        return str(a) == str(b)
+
+
 def noise_values(table, knob: str, props) -> dict:
     """{(engine, property): relative noise floor}: the sample standard deviation over the mean of the points
     of ``table`` (the reference point and its repeats, status ok), nan with fewer than two."""
@@ -215,12 +223,14 @@ def auto_value(exp, knob: str, fixed: dict, root="runs", options=None):
 
 def speed_accuracy(experiment: str, knob: str | None = None, values=None, engines=("reference",), fixed=None,
                    root="runs", workers: int = 1, out_dir=None, options=None, with_auto: bool = False,
-                   reference=None, noise: int = 0, noise_from: str = "perturb", record: bool = False):
+                   reference=None, noise: int = 0, noise_from: str = "perturb", record: bool = False,
+                   noise_at=None):
     """Sweep the knob, chart every property's error against wall time and particle-steps; return the paths and
     the measured orders.  ``with_auto`` adds the value ``demwf run --auto`` chooses for the knob (a star on the
     chart, ``auto`` in the table); ``reference`` makes the point of that knob value the reference (the
     cores' default: their smallest value; see the module docstring); ``noise`` repeats of the reference
-    point (``noise_from``: perturb or seeds) measure the noise floor, drawn as a band; ``record`` stores the
+    point (``noise_from``: perturb or seeds; ``noise_at``: of that knob value instead, e.g. the default, where the
+    reference is the costliest point to repeat) measure the noise floor, drawn as a band; ``record`` stores the
     table as a convergence record per engine in ``root/convergence`` (demwf.workflows.accuracy), the knob's
     default added to the sweep."""
     import matplotlib
@@ -286,9 +296,11 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
             raise InputError(f"--noise-floor {noise}: allowed range [2, inf) repeats (a spread needs three points)")
         if reference is not None:
             raise InputError("--noise-floor: not with --reference (a model choice's difference is no convergence)")
+        if noise_at is not None and not any(_same(noise_at, v) for v in values):
+            raise InputError(f"--noise-at {noise_at}: not one of the knob's values ({', '.join(values)})")
         for eng in t["engine"].unique():
             g = t[(t["engine"] == eng)]
-            ref_value = g.loc[g["particle_steps"].idxmax(), knob]
+            ref_value = g.loc[g["particle_steps"].idxmax(), knob] if noise_at is None else noise_at
             text = f"{ref_value:.12g}" if isinstance(ref_value, (int, float, np.number)) else str(ref_value)
             rgrid = {**_repeats(exp, knob, text, noise, noise_from, dict(fixed or {})),
                      **{k: [v] for k, v in (fixed or {}).items() if k != "seed" or noise_from != "seeds"}}
@@ -349,7 +361,9 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
         for eng in t["engine"].unique():
             rec = accuracy.make_record(experiment, knob, eng, t, dict(fixed or {}), default, floors,
                                        command=f"demwf chart speed-accuracy {experiment} --knob {knob}="
-                                       + ",".join(values) + f" --engine {eng}")
+                                       + ",".join(values) + f" --engine {eng}"
+                                       + (f" --noise-floor {noise}" if noise else "")
+                                       + (f" --noise-at {noise_at}" if noise and noise_at is not None else ""))
             stored.append(accuracy.write_record(rec, root))
     return {"png": png, "csv": csv, "orders": orders, "records": stored,
             "failed": bad[["point", "reason"]].to_dict("records"), "table": t, "auto": chosen, "noise": {f"{e}:{p}": v for (e, p), v in floors.items()}}
