@@ -132,3 +132,25 @@ def test_a_record_on_one_specimen_holds_for_the_setting_and_says_so(tmp_path):
     # the step error at the default (0.16 %) is below the floor of repeats (1.3 %): the floor is the bar
     assert bars["indentation_stiffness_numerical_error_rel"] == pytest.approx(0.0132, abs=1e-4)
     assert bars["max_force_numerical_error_rel"] == pytest.approx(0.0882, abs=1e-4)
+
+
+def test_a_knob_with_a_derived_default_is_recorded_against_the_value_the_defaults_take(tmp_path, monkeypatch):
+    """bend-3pt's step is derived from its spheres (None): the record's default is the value the defaults run
+    used (read from its summary), and a run at the defaults (dt None) gets the error bars of that point."""
+    from types import SimpleNamespace
+
+    exp = experiments.get("bend-3pt")
+    monkeypatch.setattr(runs, "run_experiment", lambda *a, **k: SimpleNamespace(summary={"dt": 3e-11}))
+    assert charts.derived_default(exp, "dt", {}, "reference", tmp_path) == 3e-11
+    props = exp.chart.properties
+    pts = [{"value": v, "particle_steps": 1e9 * 3e-11 / v, "wall_time": 500 * 3e-11 / v,
+            "errors": {p: (0.01 if v == 3e-11 else 0.04) if v > 1.5e-11 else math.nan for p in props}}
+           for v in (1.5e-11, 3e-11, 6e-11)]
+    accuracy.write_record({"experiment": "bend-3pt", "knob": "dt", "engine": "reference", "default": 3e-11,
+                           "fixed": {}, "noise": {}, "points": pts, "date": "2026-12-24", "host": "test",
+                           "command": "planted"}, tmp_path)
+    bars = accuracy.error_bars(exp, exp.resolve({}), "reference", tmp_path)
+    assert {f"{p}_numerical_error_rel" for p in props} <= set(bars)
+    assert bars["flexural_modulus_numerical_error_rel"] == pytest.approx(0.01)
+    plan = accuracy.choose(exp, 0.05, "reference", {}, tmp_path)
+    assert plan.values == {"dt": 6e-11}

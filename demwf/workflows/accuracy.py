@@ -247,6 +247,8 @@ def error_bars(exp, params: dict, engine: str, root="runs") -> dict:
     except InputError:
         return {}
     headline = list(exp.chart.properties) if exp.chart else []
+    # a knob with a derived default (None) takes the value the record measured as its default
+    params = {**params, **{k: r["default"] for k, r in recs.items() if params.get(k, 0) is None}}
     if not recs or not headline or not all(isinstance(params.get(k), (int, float)) for k in recs):
         return {}
     for rec in recs.values():  # every other parameter as this record held it

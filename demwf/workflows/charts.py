@@ -150,6 +150,22 @@ def _same(a, b) -> bool:
         return str(a) == str(b)
 
 
+def derived_default(exp, knob: str, fixed: dict, engine: str, root, options=None) -> float:
+    """The value a knob with a derived default (None: set by the scene, e.g. bend-3pt's step from its spheres)
+    takes at ``fixed``: the defaults run (or reused: the point of that value has the same scene and hash) and the
+    value read from its summary (the knob's ``summary_key``)."""
+    from demwf.engines import RunOptions
+    from demwf.workflows import runs
+
+    k = next((k for k in exp.knobs if k.param == knob and k.summary_key), None)
+    if k is None:
+        raise InputError(f"--record: {knob} has a derived default and {exp.name} names no summary key for it; "
+                         f"chart it with --set {knob}=VALUE to record it against that value")
+    base = runs.run_experiment(exp, exp.resolve(fixed), engine=engine, root=root,
+                               options=options or RunOptions(progress=False))
+    return float(base.summary[k.summary_key])
+
+
 def noise_values(table, knob: str, props) -> dict:
     """{(engine, property): relative noise floor}: the sample standard deviation over the mean of the points
     of ``table`` (the reference point and its repeats, status ok), nan with fewer than two."""
@@ -274,11 +290,13 @@ def speed_accuracy(experiment: str, knob: str | None = None, values=None, engine
         if cores or reference is not None:
             raise InputError("--record: a record is of an accuracy knob, not of the cores or a model choice")
         default = exp.param(knob).default
-        if not isinstance(default, (int, float)) or isinstance(default, bool):
-            raise InputError(f"--record: {knob} has a derived default (set by the scene), so the record's cost "
-                             "cannot be put against the defaults; chart a knob with a fixed default")
         if knob in (fixed or {}):
             default = float(exp.param(knob).parse(fixed[knob]))
+        elif default is None:
+            default = derived_default(exp, knob, dict(fixed or {}), engines[0], root, options)
+        if not isinstance(default, (int, float)) or isinstance(default, bool):
+            raise InputError(f"--record: {knob}'s default {default!r} is not a number to put the record's cost "
+                             "against; chart a numerical accuracy knob")
         if all(abs(float(v) / default - 1) > 1e-9 for v in values):
             values.append(f"{default:.12g}")
     grid = {knob: list(values), **{k: [v] for k, v in (fixed or {}).items()}}
