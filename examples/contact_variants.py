@@ -7,8 +7,8 @@ docs/reports/indentation.md ("The creep's mechanism, at the converged step") was
     python examples/contact_variants.py RUN_DIR_OF_A_FLATTENED_BED elastic 0.008 --runs runs
 
 Variants: ``base`` (unchanged), ``elastic`` (restitution 0.9: little damping), ``nofriction`` (sliding and
-rolling friction off), ``norolling`` (rolling resistance off), ``cohesion10`` (ten times the cohesion energy
-density).  Prints one JSON line with the headline figures and the run's directory.
+rolling friction off), ``norolling`` (rolling resistance off), ``cohesionK`` (K times the cohesion energy
+density, e.g. ``cohesion10``).  Prints one JSON line with the headline figures and the run's directory.
 """
 
 from __future__ import annotations
@@ -28,6 +28,13 @@ def _all(v: float) -> list[list[float]]:
     return [[v, v], [v, v]]  # the bed's material and the indenter's
 
 
+def _number(text: str) -> bool:
+    try:
+        return float(text) > 0
+    except ValueError:
+        return False
+
+
 def variant(scene, name: str):
     """``scene`` with the contact law of variant ``name`` (see the module docstring)."""
     h = scene.header()
@@ -38,10 +45,12 @@ def variant(scene, name: str):
         it["friction"], ct["rolling"], it["rolling_friction"] = _all(0.0), "none", None
     elif name == "norolling":
         ct["rolling"], it["rolling_friction"] = "none", None
-    elif name == "cohesion10":
-        it["cohesion_energy_density"] = [[10.0 * x for x in row] for row in it["cohesion_energy_density"]]
+    elif name.startswith("cohesion") and _number(name[len("cohesion"):]):
+        k = float(name[len("cohesion"):])
+        it["cohesion_energy_density"] = [[k * x for x in row] for row in it["cohesion_energy_density"]]
     elif name != "base":
-        raise SystemExit(f"variant {name!r}: allowed values base, elastic, nofriction, norolling, cohesion10")
+        raise SystemExit(f"variant {name!r}: allowed values base, elastic, nofriction, norolling, cohesionK "
+                         "(K a positive factor, e.g. cohesion10)")
     return scene.replace(interactions=it, contact=ct)
 
 
