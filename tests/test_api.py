@@ -67,3 +67,26 @@ def test_every_public_name_is_on_the_api_page():
     page = (ROOT / "docs" / "api.md").read_text()
     for name in demwf.__all__:
         assert f"demwf.{name}" in page or f"`{name}`" in page, name
+
+
+def test_contact_variants_example_changes_one_sub_model_at_a_time():
+    """examples/contact_variants.py (the E2 creep study): each variant changes only its own part of the law."""
+    sys.path.insert(0, str(ROOT / "examples"))
+    try:
+        import contact_variants as cv
+    finally:
+        sys.path.pop(0)
+    s = demwf.load_scene(ROOT / "examples" / "cylinder_press.toml")
+    base = cv.variant(s, "base")
+    assert base.contact == s.contact and base.interactions == s.interactions
+    e = cv.variant(s, "elastic")
+    assert e.interactions.restitution == [[0.9, 0.9], [0.9, 0.9]] and e.interactions.friction == s.interactions.friction
+    nf = cv.variant(s, "nofriction")
+    assert nf.interactions.friction == [[0.0, 0.0], [0.0, 0.0]] and nf.contact.rolling == "none"
+    nr = cv.variant(s, "norolling")
+    assert nr.contact.rolling == "none" and nr.interactions.friction == s.interactions.friction
+    c = cv.variant(s, "cohesion2.5")
+    assert c.interactions.cohesion_energy_density == [[2.5e4, 2.5e4], [2.5e4, 2.5e4]]
+    assert c.interactions.restitution == s.interactions.restitution
+    with pytest.raises(SystemExit, match="allowed values"):
+        cv.variant(s, "cohesion-1")
