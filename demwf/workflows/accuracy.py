@@ -151,12 +151,21 @@ def _measured(point: dict) -> bool:
     return any(math.isfinite(v) for v in point["errors"].values())
 
 
+def noise_floor(prop: str, recs: dict) -> float:
+    """The largest noise floor the records measured for ``prop`` (0 where none did): no measured error is
+    smaller than the scatter of repeats of one setting, so a predicted error is at least this."""
+    v = [r.get("noise", {}).get(prop, math.nan) for r in recs.values()]
+    v = [x for x in v if math.isfinite(x)]
+    return max(v) if v else 0.0
+
+
 def bound(prop: str, chosen: dict, base: dict, recs: dict) -> float:
     """The predicted error of ``prop`` at the knob values ``chosen`` (knob -> record point): each record measured
     the whole error at its point, the other knobs at their defaults, so with the knobs' effects adding up, the
     error is that of one knob's point plus the shift each other knob makes from its default point; the bound
-    takes the absolute value of each and the smallest over which knob comes first.  A knob whose record has no
-    error for ``prop`` at any point does not move it (nothing to add)."""
+    takes the absolute value of each and the smallest over which knob comes first, and is never below the
+    property's noise floor (:func:`noise_floor`).  A knob whose record has no error for ``prop`` at any point
+    does not move it (nothing to add)."""
     shifts, totals = {}, {}
     for n, p in chosen.items():
         if not any(math.isfinite(_signed(q, prop)) for q in recs[n]["points"]):
@@ -168,15 +177,7 @@ def bound(prop: str, chosen: dict, base: dict, recs: dict) -> float:
         shifts[n] = abs(s - s0) if math.isfinite(s0) else abs(s)
     if not totals:
         return math.nan
-    return min(totals[j] + sum(v for k, v in shifts.items() if k != j) for j in totals)
-
-
-def noise_floor(prop: str, recs: dict) -> float:
-    """The largest noise floor the records measured for ``prop`` (0 where none did): no measured error is
-    smaller than the scatter of repeats of one setting, so a predicted error is at least this."""
-    v = [r.get("noise", {}).get(prop, math.nan) for r in recs.values()]
-    v = [x for x in v if math.isfinite(x)]
-    return max(v) if v else 0.0
+    return max(min(totals[j] + sum(v for k, v in shifts.items() if k != j) for j in totals), noise_floor(prop, recs))
 
 
 def choose(exp, tolerance: float, engine: str, given: dict, root="runs") -> Plan:
@@ -216,7 +217,7 @@ def choose(exp, tolerance: float, engine: str, given: dict, root="runs") -> Plan
     w0 = min(b["wall_time"] for b in base.values())
     best, closest = None, None
     for combo in itertools.product(*options.values()):
-        errs = {prop: max(bound(prop, dict(zip(options, combo)), base, recs), noise_floor(prop, recs)) for prop in headline}
+        errs = {prop: bound(prop, dict(zip(options, combo)), base, recs) for prop in headline}
         ratio = math.prod(p["particle_steps"] / base[n]["particle_steps"] for n, p in zip(options, combo))
         wratio = math.prod(p["wall_time"] / base[n]["wall_time"] for n, p in zip(options, combo))
         worst = max(errs.values()) if all(math.isfinite(v) for v in errs.values()) else math.inf
@@ -248,7 +249,7 @@ def error_bars(exp, params: dict, engine: str, root="runs") -> dict:
         return {}
     headline = list(exp.chart.properties) if exp.chart else []
     # a knob with a derived default (None) takes the value the record measured as its default
-    params = {**params, **{k: r["default"] for k, r in recs.items() if params.get(k, 0) is None}}
+    params = {**params, **{k: r["default"] for k, r in recs.items() if k in params and params[k] is None}}
     if not recs or not headline or not all(isinstance(params.get(k), (int, float)) for k in recs):
         return {}
     for rec in recs.values():  # every other parameter as this record held it
@@ -265,7 +266,7 @@ def error_bars(exp, params: dict, engine: str, root="runs") -> dict:
         base = {n: _default_point(r) for n, r in recs.items()}
     except InputError:
         return {}
-    out = {f"{k}_numerical_error_rel": max(bound(k, chosen, base, recs), noise_floor(k, recs)) for k in headline}
+    out = {f"{k}_numerical_error_rel": bound(k, chosen, base, recs) for k in headline}
     out = {k: v for k, v in out.items() if math.isfinite(v)}
     if out:
         out["numerical_error_from"] = "; ".join(f"record over {n} ({r['engine']}, {r['date']})"
