@@ -6,6 +6,9 @@ docs/reports/indentation.md ("The creep's mechanism, at the converged step") was
 
     python examples/contact_variants.py RUN_DIR_OF_A_FLATTENED_BED elastic 0.008 --runs runs
 
+Other indent-bed parameters as ``--set KEY=VALUE`` (e.g. ``--set preset=source`` for the source's step and
+unloading; the speed argument wins over the preset's).
+
 Variants: ``base`` (unchanged), ``elastic`` (restitution 0.9: little damping), ``nofriction`` (sliding and
 rolling friction off), ``norolling`` (rolling resistance off), ``cohesionK`` (K times the cohesion energy
 density, e.g. ``cohesion10``).  Prints one JSON line with the headline figures and the run's directory.
@@ -20,8 +23,8 @@ from demwf import experiments
 from demwf.engines import RunOptions
 from demwf.workflows import runs
 
-KEYS = ("indentation_stiffness", "indentation_modulus", "indentation_modulus_low", "indentation_modulus_high",
-        "elastic_limit_depth", "elastic_limit_stable", "max_force", "line_hardness", "wall_time")
+KEYS = ("indentation_stiffness", "initial_stiffness", "indentation_modulus", "indentation_modulus_low",
+        "indentation_modulus_high", "elastic_limit_depth", "elastic_limit_stable", "max_force", "line_hardness", "wall_time")
 
 
 def _all(v: float) -> list[list[float]]:
@@ -61,9 +64,13 @@ def main() -> None:
     ap.add_argument("speed", help="loading speed [m/s]")
     ap.add_argument("--runs", default="runs")
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="another indent-bed parameter")
     a = ap.parse_args()
     exp = experiments.get("indent-bed")
-    params = runs.prepared(exp, exp.resolve({"specimen": a.bed, "speed": a.speed}), a.runs)
+    sets = dict(kv.split("=", 1) for kv in a.set if "=" in kv)
+    if len(sets) != len(a.set):
+        raise SystemExit(f"--set {next(kv for kv in a.set if '=' not in kv)!r}: give KEY=VALUE")
+    params = runs.prepared(exp, exp.resolve({**sets, "specimen": a.bed, "speed": a.speed}), a.runs)
     scene = variant(runs.build(exp, params), a.variant)
     out = runs.run_scene(scene, f"creep-{a.variant}", "reference", RunOptions(threads=a.threads, progress=False),
                          a.runs, analyse=lambda r: exp.analyse(r, params),

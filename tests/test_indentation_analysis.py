@@ -162,3 +162,17 @@ def test_an_ambiguous_limit_widens_the_modulus_interval():
         assert whole["indentation_modulus_low"] <= E * (1 + 1e-9)
         assert whole["indentation_modulus_high"] >= E * (1 - 1e-9)
     assert whole["indentation_modulus_high"] > 1.5 * whole["indentation_modulus_low"]
+
+
+def test_initial_stiffness_is_the_slope_over_a_fixed_window():
+    """``initial_stiffness`` is the slope over the first INITIAL_WINDOW of depth, wherever the limit falls: on a
+    hinge at 150 um it is the first slope, on one at 60 um the least-squares slope of both segments' part."""
+    h = np.linspace(0, 4e-4, 801)
+    s = ind.curve(h, hinge(h, hy=1.5e-4), R, np.ones(len(h), bool), np.zeros(len(h), bool))
+    assert s["initial_stiffness"] == pytest.approx(2.0e4, rel=1e-9)
+    g = hinge(h, hy=6e-5)
+    m = h <= ind.INITIAL_WINDOW
+    expect = np.polyfit(h[m], g[m], 1)[0]
+    assert ind.window_slope(h, g, 0.0, ind.INITIAL_WINDOW) == pytest.approx(expect, rel=1e-12)
+    assert 5e3 < expect < 2.0e4 * 0.95  # the second segment lowers it: a planted error would show
+    assert math.isnan(ind.window_slope(h[h < 8e-5], g[h < 8e-5], 0.0, ind.INITIAL_WINDOW))  # record too short

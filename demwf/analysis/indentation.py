@@ -15,6 +15,10 @@ What each function computes, and from which source:
   yield) gets the interval it inherits from the limit's: its range over the
   fits constrained at each breakpoint inside the limit's interval and over
   the fits of smaller windows (:func:`.curves.limit_profile`).
+* :func:`window_slope` — the least-squares slope of the loading curve over a fixed depth window; over
+  ``INITIAL_WINDOW`` below first contact it is ``initial_stiffness``, which, unlike ``S``, does not move with
+  the automatic elastic limit (how loading speeds and contact models are compared,
+  docs/reports/indentation.md).
 * :func:`projected_area` — the source's area function ``A = pi (2 R h - h^2)``
   (the cylinder treated as a cross-section of a spherical indentation), with
   ``indentation_modulus`` ``E = sqrt(pi) / (2 sqrt(A)) S`` (Oliver & Pharr
@@ -55,6 +59,18 @@ EPSILON_PARABOLOID = 0.75
 #: the power-law exponent's fit bounds (Oliver & Pharr found 1.2-1.6) and the least acceptable R^2
 M_BOUNDS = (1.0, 4.0)
 MIN_R2 = 0.98
+#: the depth window [m] of ``initial_stiffness``: within the elastic part of the E2/E3 beds (limits 50-240 um)
+INITIAL_WINDOW = 1e-4
+
+
+def window_slope(h, F, lo: float, hi: float) -> float:
+    """The least-squares slope [N/m] of ``F`` [N] against ``h`` [m] over ``lo <= h <= hi`` [m] (NaN when the
+    record does not reach ``hi`` or holds fewer than 3 samples there)."""
+    h, F = np.asarray(h, float), np.asarray(F, float)
+    m = (h >= lo) & (h <= hi)
+    if m.sum() < 3 or h.max() < hi:
+        return math.nan
+    return float(np.polyfit(h[m], F[m], 1)[0])
 
 
 def projected_area(h, R):
@@ -246,7 +262,8 @@ def curve(h, F, R, loading, unloading, min_recovery: float = 0.0) -> dict:
 
     ``loading`` and ``unloading`` are boolean masks of the samples (the
     unloading mask in time order from the start of unloading).  Returns the
-    elastic limit, stiffness, the source's modulus at the elastic limit,
+    elastic limit, stiffness, the slope over the first INITIAL_WINDOW of depth (``initial_stiffness``), the
+    source's modulus at the elastic limit,
     Tabor's yield, the Mesarovic–Fleck depth and force, the peak, and the
     Oliver–Pharr figures (with ``resolved`` and ``unloading_reason``).
     """
@@ -258,6 +275,7 @@ def curve(h, F, R, loading, unloading, min_recovery: float = 0.0) -> dict:
     out["mesarovic_fleck_depth"] = hmf
     out["mesarovic_fleck_force"] = float(np.interp(hmf, hl[order], Fl[order])) if hl.max() >= hmf else math.nan
     # the peak load of the loading part (a spike of either sign after it, or at the deepest sample, is not it)
+    out["initial_stiffness"] = window_slope(hl, Fl, 0.0, INITIAL_WINDOW)
     out["max_depth"], out["max_force"] = float(hl.max()), float(Fl.max())
     out["force_at_max_depth"] = float(Fl[int(np.argmax(hl))])
     out.update(oliver_pharr(h[unloading], F[unloading], R, min_recovery=min_recovery))

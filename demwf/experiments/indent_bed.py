@@ -437,6 +437,7 @@ EXPERIMENT = Experiment(
     shown=(
         ("max_force", "N"),
         ("indentation_stiffness", "N/m"),
+        ("initial_stiffness", "N/m"),
         ("elastic_limit_depth", "m"),
         ("elastic_limit_force", "N"),
         ("indentation_modulus", "Pa"),
