@@ -90,3 +90,29 @@ def test_contact_variants_example_changes_one_sub_model_at_a_time():
     assert c.interactions.restitution == s.interactions.restitution
     with pytest.raises(SystemExit, match="allowed values"):
         cv.variant(s, "cohesion-1")
+
+
+def test_inserted_bed_example_makes_a_specimen_flatten_bed_takes(tmp_path):
+    """examples/inserted_bed.py (the bed row of the gap to the source): spheres inserted at a rate on LIGGGHTS
+    become a run of their own with every sphere kept, at rest on the floor, that flatten-bed accepts."""
+    from demwf import experiments
+    from demwf.engines import RunOptions
+    from demwf.workflows import runs
+
+    sys.path.insert(0, str(ROOT / "examples"))
+    try:
+        import inserted_bed as ib
+    finally:
+        sys.path.pop(0)
+    pour = experiments.get("pour")
+    p = pour.resolve({"n": "300", "width": "2e-3", "depth": "1e-3", **ib.SOURCE_ROUTE, "t_form": "0.21",
+                      "t_settle": "0.005", "restitution": "0.06"})
+    bed_dir, info = ib.inserted_pour(pour, p, tmp_path, 1, RunOptions(progress=False))
+    assert info["n_inserted"] == 300 and info["stage_counts"] == {"form": 300, "settle": 300}
+    bed = demwf.load(bed_dir).result
+    x, r = bed.final["position"], bed.particles["radius"]
+    assert len(x) == 300 and (x[:, 2] - r).min() > -1e-3 * r.max()  # none through the floor
+    assert (x[:, 2] + r).max() < 0.55 * runs.build(pour, p).box.hi[2]  # all fell out of the insertion region
+    flat = experiments.get("flatten-bed")
+    scene = runs.build(flat, flat.resolve({"specimen": str(bed_dir)}))
+    assert len(scene.particles) == 300
