@@ -62,3 +62,4 @@ nav:
       - Bending: reports/bending.md
       - Bonds: reports/bonds.md
       - Sweeps and charts: reports/sweeps.md
+      - The suite's wall time: reports/ci.md
