@@ -107,6 +107,7 @@ def test_analyse_indentation_cli(tmp_path):
     s = json.loads(p.stdout)
     assert s["indentation_stiffness"] == pytest.approx(2e4, rel=0.01)
     assert s["elastic_limit_depth"] == pytest.approx(1e-4, rel=0.01)
+    assert s["initial_stiffness"] == pytest.approx(2e4, rel=1e-9)  # the first 100 um are the first segment
     assert s["resolved"] and s["unloading_exponent"] == pytest.approx(1.5, rel=0.01)
     assert (tmp_path / "curve-indentation" / "load_depth.png").exists()
     # a LIGGGHTS fix print file: '#' comments, columns by index (step, depth in um, force in mN)
