@@ -24,7 +24,8 @@ from demwf.engines import RunOptions
 from demwf.workflows import runs
 
 KEYS = ("indentation_stiffness", "initial_stiffness", "indentation_modulus", "indentation_modulus_low",
-        "indentation_modulus_high", "elastic_limit_depth", "elastic_limit_stable", "max_force", "line_hardness", "wall_time")
+        "indentation_modulus_high", "elastic_limit_depth", "elastic_limit_stable", "max_force", "line_hardness",
+        "wall_time")
 
 
 def _all(v: float) -> list[list[float]]:

@@ -10,10 +10,10 @@ both beds on LIGGGHTS with the source's forming (0.27 s at 1 g and low friction,
   ``n / 0.2 s`` into the column's box above 55 % of its height), the same stages.
 
 LIGGGHTS needs a restitution above 0.05, so both beds form at 0.06.  Each bed is then flattened and indented
-in the same way on the reference engine (flatten-bed at its defaults and indent-bed's plate step; indent-bed at the step and restitution
-of its defaults and the given speed), and the script prints one JSON line per bed: the bed's statistics, the
-headline figures and the loading curve's slope over fixed depth windows (0-100 and 100-200 um), which do not
-move with the automatic elastic limit.  This is the "bed" row of the gap to the source in
+in the same way on the reference engine (flatten-bed at its defaults and indent-bed's plate step; indent-bed
+at the step and restitution of its defaults and the given speed), and the script prints one JSON line per bed:
+the bed's statistics, the headline figures with ``initial_stiffness`` (the slope over the first 100 um) and the
+slope from 100 to 200 um, which do not move with the automatic elastic limit.  This is the "bed" row of the gap to the source in
 docs/reports/indentation.md:
 
     python examples/inserted_bed.py --seeds 1 2 3 --runs runs-bed
@@ -40,22 +40,19 @@ SOURCE_ROUTE = {"form_gravity": "1", "t_form": "0.27", "t_relax": "0", "t_settle
 #: E2 small as indent-bed makes it
 SMALL = {"n": "4000", "width": "6e-3"}
 KEYS = ("indentation_stiffness", "initial_stiffness", "indentation_modulus", "indentation_modulus_low",
-        "indentation_modulus_high", "elastic_limit_depth", "elastic_limit_stable", "max_force", "line_hardness", "packing_fraction",
-        "coordination", "bed_height", "wall_time")
-WINDOWS = ((0.0, 1e-4), (1e-4, 2e-4))
+        "indentation_modulus_high", "elastic_limit_depth", "elastic_limit_stable", "max_force", "line_hardness",
+        "packing_fraction", "coordination", "bed_height", "wall_time")
+#: the deeper window [m of depth] (the first 100 um are the summary's ``initial_stiffness``)
+DEEP = (1e-4, 2e-4)
 
 
-def slopes(run_dir, threshold: float = 0.01) -> dict:
-    """The loading curve's least-squares slope [N/m] over each of WINDOWS [m of depth] and the force at their
-    ends [N]."""
+def deeper(run_dir, threshold: float = 0.01) -> dict:
+    """The loading curve's least-squares slope [N/m] over DEEP and the force [N] at 100 and 200 um."""
     h, F, names, _ = load_depth(open_run(run_dir), threshold)
     load = (names == "load") & (h >= 0)
     h, F = h[load], F[load]
-    out = {}
-    for a, b in WINDOWS:
-        out[f"slope_{a * 1e6:.0f}_{b * 1e6:.0f}um"] = window_slope(h, F, a, b)
-        out[f"force_at_{b * 1e6:.0f}um"] = float(np.interp(b, h, F))
-    return out
+    return {"slope_100_200um": window_slope(h, F, *DEEP), "force_at_100um": float(np.interp(DEEP[0], h, F)),
+            "force_at_200um": float(np.interp(DEEP[1], h, F))}
 
 
 def inserted_pour(exp, p, root: Path, seed: int, engine_options: RunOptions):
@@ -98,7 +95,7 @@ def main() -> None:
             q = indent.resolve({"specimen": str(f.path), "speed": a.speed, "source_unloading": "true"})
             r = runs.run_experiment(indent, q, engine="reference", root=root, options=ref)
             print(json.dumps({"seed": seed, "route": route, "bed": str(bed_dir), "bed_wall_time": wall,
-                              "indent": str(r.path), **{k: r.summary.get(k) for k in KEYS}, **slopes(r.path)}),
+                              "indent": str(r.path), **{k: r.summary.get(k) for k in KEYS}, **deeper(r.path)}),
                   flush=True)
 
 

@@ -262,8 +262,8 @@ def curve(h, F, R, loading, unloading, min_recovery: float = 0.0) -> dict:
 
     ``loading`` and ``unloading`` are boolean masks of the samples (the
     unloading mask in time order from the start of unloading).  Returns the
-    elastic limit, stiffness, the slope over the first INITIAL_WINDOW of depth (``initial_stiffness``), the
-    source's modulus at the elastic limit,
+    elastic limit, stiffness, the slope over the first ``INITIAL_WINDOW`` of
+    depth (``initial_stiffness``), the source's modulus at the elastic limit,
     Tabor's yield, the Mesarovic–Fleck depth and force, the peak, and the
     Oliver–Pharr figures (with ``resolved`` and ``unloading_reason``).
     """
@@ -274,8 +274,8 @@ def curve(h, F, R, loading, unloading, min_recovery: float = 0.0) -> dict:
     order = np.argsort(hl)
     out["mesarovic_fleck_depth"] = hmf
     out["mesarovic_fleck_force"] = float(np.interp(hmf, hl[order], Fl[order])) if hl.max() >= hmf else math.nan
-    # the peak load of the loading part (a spike of either sign after it, or at the deepest sample, is not it)
     out["initial_stiffness"] = window_slope(hl, Fl, 0.0, INITIAL_WINDOW)
+    # the peak load of the loading part (a spike of either sign after it, or at the deepest sample, is not it)
     out["max_depth"], out["max_force"] = float(hl.max()), float(Fl.max())
     out["force_at_max_depth"] = float(Fl[int(np.argmax(hl))])
     out.update(oliver_pharr(h[unloading], F[unloading], R, min_recovery=min_recovery))

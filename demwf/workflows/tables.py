@@ -112,8 +112,8 @@ KINDS = {"indentation": indentation, "bending": bending}
 
 #: per kind: the summary keys ``demwf analyse`` prints, with their units
 SHOWN = {
-    "indentation": (("indentation_stiffness", "N/m"), ("initial_stiffness", "N/m"), ("elastic_limit_depth", "m"), ("elastic_limit_force", "N"),
-                    ("indentation_modulus", "Pa"), ("tabor_yield", "Pa"), ("unloading_stiffness", "N/m"),
+    "indentation": (("indentation_stiffness", "N/m"), ("initial_stiffness", "N/m"), ("elastic_limit_depth", "m"),
+                    ("elastic_limit_force", "N"), ("indentation_modulus", "Pa"), ("tabor_yield", "Pa"), ("unloading_stiffness", "N/m"),
                     ("contact_depth", "m"), ("indentation_modulus_unloading", "Pa"), ("hardness", "Pa"),
                     ("line_contact_modulus", "Pa"), ("line_hardness", "Pa"), ("max_depth", "m"),
                     ("unloading_reason", "")),
